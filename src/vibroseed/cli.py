@@ -1,0 +1,176 @@
+"""The ``vibroseed`` command: thin wrappers around the Python API."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+from rich.console import Console
+from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+from rich.table import Table
+
+from .engine import SimulationError
+from .output import OutputError, prepare_out_dir, write_csv, write_json
+from .scenario import ScenarioError, Scenario, dump_scenario, load_scenario
+
+app = typer.Typer(add_completion=False, no_args_is_help=True,
+                  help="Simulate and design vibrating air-suction seed-metering devices.")
+console = Console(stderr=True)
+
+ScenarioArg = Annotated[Optional[Path], typer.Argument(help="scenario TOML (default: the paper's)")]
+SetOpt = Annotated[Optional[list[str]], typer.Option("--set", help="override section.key=value")]
+OutOpt = Annotated[Path, typer.Option("--out", help="output folder")]
+ForceOpt = Annotated[bool, typer.Option("--force", help="overwrite a finished run in --out")]
+ThreadsOpt = Annotated[Optional[int], typer.Option("--threads", help="numba threads (default: all cores)")]
+
+
+def _fail(msg: str, code: int = 2) -> None:
+    console.print(f"[bold red]error:[/] {msg}", highlight=False)
+    raise typer.Exit(code)
+
+
+def _load(scenario: Optional[Path], overrides: Optional[list[str]]) -> Scenario:
+    try:
+        return load_scenario(scenario, overrides or [])
+    except ScenarioError as err:
+        _fail(str(err))
+        raise  # unreachable
+
+
+def _threads(n: Optional[int]) -> None:
+    if n is not None:
+        import numba
+
+        if not 1 <= n <= numba.config.NUMBA_NUM_THREADS:
+            _fail(f"--threads {n}: allowed 1 to {numba.config.NUMBA_NUM_THREADS}")
+        numba.set_num_threads(n)
+
+
+def _print_reports(s: Scenario) -> None:
+    table = Table(title="contact pairs (what the parameters really give)")
+    for col in ("pair", "mass used", "e", "e if M = m", "tc [us]", "steps/contact", "advised dt [us]"):
+        table.add_column(col)
+    for r in s.contact_reports():
+        table.add_row(r.pair, r.mass_convention, f"{r.restitution:.3f}", f"{r.restitution_whole_seed_mass:.3f}",
+                      f"{r.contact_time * 1e6:.1f}", f"{r.steps_per_contact:.1f}", f"{r.advised_timestep * 1e6:.2f}")
+    console.print(table)
+    for r in s.contact_reports():
+        for w in r.warnings:
+            console.print(f"[yellow]warning:[/] {w}", highlight=False)
+
+
+@app.command()
+def simulate(scenario: ScenarioArg = None, set_: SetOpt = None, out: OutOpt = Path("out/simulate"),
+             force: ForceOpt = False, threads: ThreadsOpt = None,
+             plots: Annotated[bool, typer.Option(help="write figures")] = True) -> None:
+    """The bed under vibration: G(t), H(t), their means and harmonics."""
+    from .plots import plot_series, plot_spectra
+    from .simulate import run_simulation
+
+    s = _load(scenario, set_)
+    _threads(threads)
+    try:
+        out_dir = prepare_out_dir(out, "summary.json", force)
+    except OutputError as err:
+        _fail(str(err))
+    (out_dir / "scenario.toml").write_text(dump_scenario(s))
+    _print_reports(s)
+    with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.percentage:>5.1f}%"),
+                  TimeElapsedColumn(), TimeRemainingColumn(), console=console) as bar:
+        task = bar.add_task("starting", total=1.0)
+
+        def progress(frac: float, msg: str) -> None:
+            bar.update(task, completed=frac, description=msg)
+
+        try:
+            res = run_simulation(s, progress)
+        except SimulationError as err:
+            _fail(str(err), 3)
+        except KeyboardInterrupt:
+            _fail("interrupted before vibration started (while settling): nothing to write", 130)
+    write_csv(out_dir / "series.csv", {"t": res.t, "G": res.G, "H": res.H, "tray_z": res.tray_z, "h_v": res.h_v})
+    write_json(out_dir / "summary.json", res.summary)
+    if plots and len(res.t) > 1:
+        plot_series(res, out_dir / "series.png")
+        plot_spectra(res, out_dir / "spectra.png")
+    sm = res.summary
+    if res.status == "interrupted":
+        console.print(f"[yellow]interrupted:[/] wrote the {len(res.t)} samples computed so far to {out_dir}")
+    else:
+        G0 = sm["G0"]
+        console.print(
+            f"Kv {sm['kv']:.3f}  h_s {sm['h_s']:.3f}  G0 {G0 * 1e3:.3f} mm  H0 {sm['H0']:.3f}  "
+            f"periodic after {sm['transient_periods']} periods  "
+            f"{sm['particle_steps_per_second']:.3g} particle-steps/s", highlight=False)
+    for w in sm["warnings"][len([w for r in s.contact_reports() for w in r.warnings]):]:
+        console.print(f"[yellow]warning:[/] {w}", highlight=False)
+    print(f"wrote {out_dir}")
+    if res.status == "interrupted":
+        raise typer.Exit(130)
+
+
+@app.command()
+def contact(scenario: ScenarioArg = None, set_: SetOpt = None, out: OutOpt = Path("out/contact"),
+            measure: Annotated[bool, typer.Option("--measure", help="also simulate one collision per pair")] = False,
+            phases: Annotated[int, typer.Option(help="contact-start offsets within a step for --measure")] = 16) -> None:
+    """Per pair: effective restitution, contact time, steps per contact, advised step."""
+    s = _load(scenario, set_)
+    out_dir = Path(out)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    _print_reports(s)
+    reports = [r.as_dict() for r in s.contact_reports()]
+    if measure:
+        from .collision import measure_spread
+
+        for rep in reports:
+            pp = s.pair_parameters(rep["pair"])
+            m = measure_spread(rep["pair"], pp, s.seed.radius, s.seed_mass, s.run.timestep,
+                               s.contact.clamp_normal_force, phases)
+            rep["measured"] = m
+            console.print(
+                f"{rep['pair']}: measured at dt = {s.run.timestep:g} s: e = {m['restitution_mean']:.4f} "
+                f"(range {m['restitution_min']:.4f} to {m['restitution_max']:.4f} over {phases} contact "
+                f"starts within a step) vs theory {rep['restitution']:.4f}; tc = "
+                f"{m['contact_time_mean'] * 1e6:.2f} us vs {rep['contact_time'] * 1e6:.2f} us", highlight=False)
+    write_json(out_dir / "contact.json", {"clamp_normal_force": s.contact.clamp_normal_force,
+                                          "damping_mass": s.contact.damping_mass, "pairs": reports})
+    print(f"wrote {out_dir / 'contact.json'}")
+
+
+@app.command()
+def bench(cases: Annotated[str, typer.Option(help="comma-separated: tray-1k,tray-8k,tray-32k")] = "tray-1k,tray-8k,tray-32k",
+          threads: Annotated[str, typer.Option(help="comma-separated thread counts")] = "1,2",
+          steps: Annotated[Optional[int], typer.Option(help="timed steps per case (default: ~4e7 particle-steps)")] = None,
+          as_json: Annotated[bool, typer.Option("--json", help="print one JSON object")] = False) -> None:
+    """Engine throughput in particle-steps per second."""
+    from .bench import run_bench
+
+    try:
+        recs = run_bench([c.strip() for c in cases.split(",") if c.strip()],
+                         [int(t) for t in threads.split(",") if t.strip()], steps,
+                         log=(lambda m: console.print(m, highlight=False)))
+    except ValueError as err:
+        _fail(str(err))
+    if as_json:
+        print(json.dumps({"cases": recs}, indent=2))
+    else:
+        for r in recs:
+            print(f"{r['case']:9s} seeds {r['seeds']:6d} threads {r['threads']} "
+                  f"{r['particle_steps_per_second']:.3e} particle-steps/s")
+
+
+@app.command("scenario")
+def show_scenario(scenario: ScenarioArg = None, set_: SetOpt = None) -> None:
+    """Print the resolved scenario (every key, defaults filled in) as TOML."""
+    print(dump_scenario(_load(scenario, set_)), end="")
+
+
+def main() -> None:  # pragma: no cover
+    app()
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(app())

@@ -1,0 +1,97 @@
+"""The compiled time loop: velocity Verlet with neighbour-list upkeep.
+
+One step (DESIGN §1.3, the paper's explicit central difference)::
+
+    v += a dt/2;  w += alpha dt/2;  x += v dt        kick_drift
+      (and the predicted v + a dt/2 for the dashpots)
+    t += dt; tray height and velocity at t             tray_kinematics
+    seed-seed forces at x, with the predicted v, w     pair_forces
+    sum per seed + walls + gravity; v += a dt/2 ...    gather_and_kick
+    if a seed's next drift leaves skin/2: rebuild      rebuild
+
+Rebuilds happen at step boundaries, so a capacity overflow can hand control
+back to Python in a consistent state: :func:`advance` returns how many steps
+it made and why it stopped.
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+from . import params as P
+from .forces import gather_and_kick, kick_drift, pair_forces
+from .neighbors import build_neighbor_list, build_reverse, transfer_history, wrap_positions
+from .tray import tray_kinematics
+
+STATUS_OK = 0
+STATUS_OVERFLOW = -1
+
+
+@njit(cache=True)
+def rebuild(pos, radius, p, nbr, nnbr, pair_xi, nbr_new, nnbr_new, xi_new,
+            rev_ptr, rev_i, rev_k, pos_build):
+    """Rebuild the list at the current positions, carrying contact histories.
+
+    Returns the largest row count; above the capacity nothing was changed
+    but the periodic wrap, and the caller must grow the arrays.
+    """
+    if p[P.PERIODIC] > 0.0:
+        wrap_positions(pos, p[P.LX], p[P.LY])
+    most = build_neighbor_list(pos, radius, p[P.LX], p[P.LY], p[P.PERIODIC] > 0.0, p[P.SKIN],
+                               nbr_new, nnbr_new)
+    if most > nbr.shape[1]:
+        return most
+    transfer_history(nbr, nnbr, pair_xi, nbr_new, nnbr_new, xi_new)
+    nbr[:] = nbr_new
+    nnbr[:] = nnbr_new
+    pair_xi[:] = xi_new
+    build_reverse(nbr, nnbr, rev_ptr, rev_i, rev_k)
+    pos_build[:] = pos
+    return most
+
+
+@njit(cache=True)
+def evaluate_forces(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, force, torque, floor_fz,
+                    nbr, nnbr, pair_xi, pair_f, pair_t, rev_ptr, rev_i, rev_k, wall_xi,
+                    pos_build, p, t, err):
+    """Forces at the current state without moving or growing contact springs (start-up)."""
+    zw, vw = tray_kinematics(int(p[P.TRAY_MODE]), p[P.TRAY_AMP], p[P.TRAY_OMEGA], t)
+    pair_forces(pos, vel_pred, omega_pred, radius, nbr, nnbr, pair_xi, pair_f, pair_t, p, 0.0, err)
+    gather_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, nnbr, pair_f, pair_t,
+                    rev_ptr, rev_i, rev_k, wall_xi, force, torque, floor_fz, p,
+                    zw, vw, 0.0, 0.0, pos_build, err)
+
+
+@njit(cache=True)
+def advance(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, force, torque, floor_fz,
+            nbr, nnbr, pair_xi, pair_f, pair_t, nbr_new, nnbr_new, xi_new,
+            rev_ptr, rev_i, rev_k, wall_xi, pos_build, p, step0, nsteps, err):
+    """Advance ``nsteps`` steps from step number ``step0`` (time ``step0 * dt``).
+
+    Returns ``(steps_done, status)``: status 0 done, ``STATUS_OVERFLOW`` the
+    list needs more capacity (``err[4]`` holds the row count needed), or a
+    positive ``forces.ERR_*`` code with the seeds involved in ``err[1:3]``.
+    """
+    dt = p[P.DT]
+    g = p[P.GRAVITY]
+    mode = int(p[P.TRAY_MODE])
+    amp = p[P.TRAY_AMP]
+    om = p[P.TRAY_OMEGA]
+    for s in range(nsteps):
+        kick_drift(pos, vel, omega, vel_pred, omega_pred, force, torque, inv_mass, inv_inertia, g, dt)
+        t = (step0 + s + 1) * dt
+        zw, vw = tray_kinematics(mode, amp, om, t)
+        pair_forces(pos, vel_pred, omega_pred, radius, nbr, nnbr, pair_xi, pair_f, pair_t, p, dt, err)
+        gather_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, nnbr, pair_f, pair_t,
+                        rev_ptr, rev_i, rev_k, wall_xi, force, torque, floor_fz, p,
+                        zw, vw, 0.5 * dt, dt, pos_build, err)
+        if err[0] != 0:
+            return s + 1, err[0]
+        if err[3] != 0:
+            err[3] = 0
+            most = rebuild(pos, radius, p, nbr, nnbr, pair_xi, nbr_new, nnbr_new, xi_new,
+                           rev_ptr, rev_i, rev_k, pos_build)
+            if most > nbr.shape[1]:
+                err[4] = most
+                return s + 1, STATUS_OVERFLOW
+    return nsteps, STATUS_OK

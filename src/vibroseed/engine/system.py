@@ -1,0 +1,192 @@
+"""The DEM engine: seed state arrays and the driver around the compiled loop.
+
+:class:`Engine` owns every array (structure of arrays, ``(N, 3)`` for
+vectors), builds the neighbour list, evaluates the start-up forces and
+advances the system with :meth:`Engine.run`. It turns kernel status codes
+into :class:`SimulationError` messages that say what to change, and grows
+the neighbour-list capacity when a row overflows (never dropping a contact).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import params as P
+from .forces import ERR_NAN, ERR_OVERLAP, ERR_RUNAWAY
+from .integrate import STATUS_OK, STATUS_OVERFLOW, advance, evaluate_forces, rebuild
+from .tray import StaticTray, SineTray
+
+#: Initial neighbour-list row capacity; grown on overflow.
+INITIAL_CAPACITY = 16
+
+
+class SimulationError(RuntimeError):
+    """Numerical trouble; the message says what to change."""
+
+
+class Engine:
+    """Seeds (spheres) on a tray, advanced by velocity Verlet at a fixed step.
+
+    Parameters are SI: positions [m], velocities [m/s], radii [m], masses
+    [kg]; ``params`` is the vector of :func:`vibroseed.engine.params.pack`.
+    Moments of inertia are those of solid spheres, ``2/5 m r^2``.
+    """
+
+    def __init__(self, pos, vel, radius, mass, params, omega=None, capacity: int = INITIAL_CAPACITY):
+        self.pos = np.ascontiguousarray(pos, dtype=np.float64).copy()
+        n = self.pos.shape[0]
+        self.vel = np.ascontiguousarray(vel, dtype=np.float64).copy()
+        self.omega = np.zeros((n, 3)) if omega is None else np.array(omega, dtype=np.float64)
+        self.radius = np.ascontiguousarray(radius, dtype=np.float64).copy()
+        self.mass = np.ascontiguousarray(mass, dtype=np.float64).copy()
+        if self.pos.shape != (n, 3) or self.vel.shape != (n, 3) or self.radius.shape != (n,):
+            raise ValueError("pos and vel must be (N, 3), radius and mass (N,)")
+        if np.any(self.radius <= 0) or np.any(self.mass <= 0):
+            raise ValueError("radii and masses must be > 0")
+        self.inv_mass = 1.0 / self.mass
+        self.inv_inertia = 1.0 / (0.4 * self.mass * self.radius**2)
+        self.params = np.asarray(params, dtype=np.float64).copy()
+        self.force = np.zeros((n, 3))
+        self._vel_pred = np.zeros((n, 3))
+        self._omega_pred = np.zeros((n, 3))
+        self.torque = np.zeros((n, 3))
+        self.floor_fz = np.zeros(n)
+        self.wall_xi = np.zeros((n, P.N_WALLS, 3))
+        self.pos_build = self.pos.copy()
+        self.err = np.zeros(5, dtype=np.int64)
+        self.step_count = 0
+        self.rebuilds = 0
+        self._allocate_list(capacity, keep=False)
+        self._rebuild()
+        evaluate_forces(self.pos, self.vel, self.omega, self.vel, self.omega, self.radius, self.inv_mass, self.inv_inertia,
+                        self.force, self.torque, self.floor_fz, self.nbr, self.nnbr, self.pair_xi,
+                        self.pair_f, self.pair_t, self.rev_ptr, self.rev_i, self.rev_k, self.wall_xi,
+                        self.pos_build, self.params, self.time, self.err)
+        self._check()
+
+    # -- properties ---------------------------------------------------------
+    @property
+    def n(self) -> int:
+        return self.pos.shape[0]
+
+    @property
+    def dt(self) -> float:
+        return float(self.params[P.DT])
+
+    @property
+    def time(self) -> float:
+        """Time [s] of the current state, counted from the last :meth:`set_tray`."""
+        return self.step_count * self.dt
+
+    @property
+    def capacity(self) -> int:
+        return self.nbr.shape[1]
+
+    @property
+    def tray(self):
+        mode = int(self.params[P.TRAY_MODE])
+        if mode == P.TRAY_SINE:
+            return SineTray(self.params[P.TRAY_AMP], self.params[P.TRAY_OMEGA] / (2 * math.pi))
+        return StaticTray()
+
+    def set_tray(self, tray) -> None:
+        """Switch the tray motion and restart the clock at t = 0."""
+        self.params[P.TRAY_MODE] = tray.mode
+        self.params[P.TRAY_AMP] = tray.amplitude
+        self.params[P.TRAY_OMEGA] = tray.omega
+        self.step_count = 0
+
+    def kinetic_energy(self) -> np.ndarray:
+        """Translational plus rotational kinetic energy of each seed [J]."""
+        inertia = 0.4 * self.mass * self.radius**2
+        return 0.5 * self.mass * np.einsum("ij,ij->i", self.vel, self.vel) + 0.5 * inertia * np.einsum(
+            "ij,ij->i", self.omega, self.omega
+        )
+
+    def contact_pairs(self) -> list[tuple[int, int]]:
+        """Seed pairs in contact now (overlap > 0)."""
+        out = []
+        for i in range(self.n):
+            for k in range(self.nnbr[i]):
+                if np.any(self.pair_f[i, k] != 0.0):
+                    out.append((i, int(self.nbr[i, k])))
+        return out
+
+    # -- stepping -----------------------------------------------------------
+    def run(self, nsteps: int) -> None:
+        """Advance ``nsteps`` steps (compiled loop; Python only between chunks)."""
+        left = int(nsteps)
+        while left > 0:
+            done, status = advance(
+                self.pos, self.vel, self.omega, self._vel_pred, self._omega_pred, self.radius,
+                self.inv_mass, self.inv_inertia, self.force, self.torque, self.floor_fz, self.nbr, self.nnbr, self.pair_xi,
+                self.pair_f, self.pair_t, self._nbr_new, self._nnbr_new, self._xi_new,
+                self.rev_ptr, self.rev_i, self.rev_k, self.wall_xi, self.pos_build, self.params,
+                self.step_count, left, self.err)
+            self.step_count += done
+            left -= done
+            if status == STATUS_OVERFLOW:
+                self._allocate_list(int(self.err[4]) + 8, keep=True)
+                self._rebuild()
+            elif status != STATUS_OK:
+                self._check()
+
+    def _allocate_list(self, capacity: int, keep: bool) -> None:
+        n = self.n
+        nbr = np.zeros((n, capacity), dtype=np.int32)
+        nnbr = np.zeros(n, dtype=np.int32)
+        xi = np.zeros((n, capacity, 3))
+        if keep:
+            old = self.nbr.shape[1]
+            nbr[:, :old] = self.nbr
+            nnbr[:] = self.nnbr
+            xi[:, :old] = self.pair_xi
+        self.nbr, self.nnbr, self.pair_xi = nbr, nnbr, xi
+        self.pair_f = np.zeros((n, capacity, 3))
+        self.pair_t = np.zeros((n, capacity, 3))
+        self._nbr_new = np.zeros_like(nbr)
+        self._nnbr_new = np.zeros_like(nnbr)
+        self._xi_new = np.zeros_like(xi)
+        self.rev_ptr = np.zeros(n + 1, dtype=np.int32)
+        self.rev_i = np.zeros(n * capacity, dtype=np.int32)
+        self.rev_k = np.zeros(n * capacity, dtype=np.int32)
+
+    def _rebuild(self) -> None:
+        while True:
+            most = rebuild(self.pos, self.radius, self.params, self.nbr, self.nnbr, self.pair_xi,
+                           self._nbr_new, self._nnbr_new, self._xi_new, self.rev_ptr, self.rev_i,
+                           self.rev_k, self.pos_build)
+            self.rebuilds += 1
+            if most <= self.capacity:
+                return
+            self._allocate_list(most + 8, keep=True)
+
+    def _check(self) -> None:
+        code, i, j = int(self.err[0]), int(self.err[1]), int(self.err[2])
+        if code == 0:
+            return
+        self.err[:] = 0
+        t = self.time
+        if code == ERR_OVERLAP:
+            who = f"seeds {i} and {j}" if j >= 0 else f"seed {i} and wall {-1 - j} (0 = floor)"
+            raise SimulationError(
+                f"t = {t:.6g} s: the overlap of {who} exceeds run.max_overlap = "
+                f"{self.params[P.MAX_OVERLAP]} x radius. The contacts are too soft for the impact "
+                "speeds or the step too large: increase kn, reduce run.timestep, or reduce the "
+                "vibration amplitude."
+            )
+        if code == ERR_NAN:
+            raise SimulationError(
+                f"t = {t:.6g} s: seed {i} has a non-finite position or velocity (NaN/inf). The "
+                f"step dt = {self.dt:g} s is probably unstable for these contacts: reduce "
+                "run.timestep (see 'vibroseed contact')."
+            )
+        if code == ERR_RUNAWAY:
+            raise SimulationError(
+                f"t = {t:.6g} s: seed {i} would move more than half the neighbour skin "
+                f"({0.5 * self.params[P.SKIN]:.3g} m) in one step; its speed is runaway. Reduce "
+                "run.timestep or increase run.skin."
+            )
+        raise SimulationError(f"engine stopped with unknown code {code}")

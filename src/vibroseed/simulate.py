@@ -1,0 +1,174 @@
+"""The bed under vibration: the paper's protocol, start to summary.
+
+Orchestration order (written once, here):
+
+1. validate the step against both pair types' stability limits;
+2. insert the seeds and settle them with the tray at rest (:mod:`vibroseed.bed`);
+3. measure ``h_s`` = ``h_v`` of the settled bed; restart the clock at t = 0;
+4. vibrate the tray ``z = A sin(2 pi f t)`` and sample G, h_v, H and the tray
+   height phase-locked (whole samples per period, positions interpolated
+   within the step by the Verlet drift) from t = 0;
+5. after the transient (fixed, or ``"auto"``: until the periodic state is
+   detected) sample a window of a whole, even number of periods;
+6. find the periodic-state onset period by period, and the mean and
+   harmonics of G and H over the window by FFT.
+
+Interruption (Ctrl-C) ends the run at the next sample with what was
+computed so far, marked ``status = "interrupted"``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import __version__
+from .bed import build_bed, settle
+from .engine import SineTray
+from .metrics import (bed_height, centre_of_gravity, harmonics, period_mismatch,
+                      periodic_onset, samples_per_period)
+from .scenario import GRAVITY, Scenario, n_seeds
+
+Progress = Callable[[float, str], None]
+
+
+@dataclass
+class SimulationResult:
+    """Time series and summary of one ``simulate`` run (SI units)."""
+
+    t: np.ndarray
+    G: np.ndarray
+    H: np.ndarray
+    h_v: np.ndarray
+    tray_z: np.ndarray
+    h_s: float
+    samples_per_period: int
+    window: tuple[int, int]  # sample indices [start, stop) of the analysed window
+    summary: dict = field(default_factory=dict)
+
+    @property
+    def status(self) -> str:
+        return self.summary.get("status", "unknown")
+
+
+def _window_plan(s: Scenario) -> tuple[int | None, int]:
+    """(first window period or None for 'auto', number of window periods: whole and even)."""
+    f = s.vibration.frequency
+    periods = 2 * max(1, math.ceil(s.run.sample * f / 2.0 - 1e-9))
+    if s.run.transient == "auto":
+        return None, periods
+    return math.ceil(float(s.run.transient) * f - 1e-9), periods
+
+
+def run_simulation(s: Scenario, progress: Progress | None = None) -> SimulationResult:
+    """Run the protocol above; returns the series and the summary."""
+    wall0 = time.perf_counter()
+    f = s.vibration.frequency
+    dt = s.run.timestep
+    spp = samples_per_period(s.run.sample_rate, f)
+    dts = 1.0 / (f * spp)
+    first, n_window = _window_plan(s)
+    max_periods = (first + n_window) if first is not None else math.ceil(s.run.transient_max * f) + n_window
+
+    eng = build_bed(s)
+    settle_time = settle(eng, s, (lambda fr, msg: progress(0.0, msg)) if progress else None)
+    settle_steps = eng.step_count
+    r = s.seed.radius
+    h_s = bed_height(eng.pos[:, 2], r)
+    tray = SineTray(s.vibration.amplitude, f)
+    eng.set_tray(tray)
+
+    n_max = max_periods * spp
+    t = np.arange(n_max) * dts
+    G = np.empty(n_max)
+    hv = np.empty(n_max)
+    status = "complete"
+    k = 0
+    onset = None
+    vib_steps0 = 0
+    try:
+        while k < n_max:
+            target = int(math.floor(t[k] / dt + 1e-9))
+            if target > eng.step_count:
+                eng.run(target - eng.step_count)
+            tau = t[k] - eng.step_count * dt
+            az = eng.force[:, 2] * eng.inv_mass - GRAVITY
+            z = eng.pos[:, 2] + eng.vel[:, 2] * tau + 0.5 * az * tau * tau
+            G[k] = centre_of_gravity(z)
+            hv[k] = bed_height(z, r)
+            k += 1
+            if k % spp == 0:
+                periods_done = k // spp
+                if first is None and onset is None:
+                    onset = periodic_onset(
+                        [period_mismatch(G[:k], spp, 1e-3 * r), period_mismatch(hv[:k] / h_s, spp, 1e-3)],
+                        s.run.periodic_tolerance, s.run.periodic_confirm)
+                    if onset is not None:
+                        first = periods_done
+                        n_max = (first + n_window) * spp
+                    elif periods_done >= max_periods - n_window:
+                        first = periods_done  # not detected within transient_max: sample anyway
+                        n_max = (first + n_window) * spp
+                if progress is not None:
+                    total = n_max // spp
+                    progress(periods_done / total, f"period {periods_done}/{total} (Kv {tray.vibration_intensity(GRAVITY):.2f})")
+    except KeyboardInterrupt:
+        status = "interrupted"
+    vib_steps = eng.step_count - vib_steps0
+    n = k
+    t, G, hv = t[:n], G[:n], hv[:n]
+    H = hv / h_s
+    tray_z = tray.position(t)
+    wall = time.perf_counter() - wall0
+
+    summary: dict = {
+        "status": status,
+        "vibroseed_version": __version__,
+        "n_seeds": n_seeds(s),
+        "frequency": f,
+        "amplitude": s.vibration.amplitude,
+        "kv": s.vibration.vibration_intensity,
+        "h_s": h_s,
+        "settle_time_s": settle_time,
+        "samples_per_period": spp,
+        "sample_rate_used": f * spp,
+        "random_seed": s.run.random_seed,
+        "timestep": dt,
+        "clamp_normal_force": s.contact.clamp_normal_force,
+        "wall_time_s": wall,
+        "particle_steps_per_second": (settle_steps + vib_steps) * n_seeds(s) / wall if wall > 0 else None,
+        "warnings": [w for rep in s.contact_reports() for w in rep.warnings],
+    }
+    mism = [period_mismatch(G, spp, 1e-3 * r), period_mismatch(hv / h_s, spp, 1e-3)]
+    detected = periodic_onset(mism, s.run.periodic_tolerance, s.run.periodic_confirm)
+    summary["transient_periods"] = detected
+    summary["periodic_state_reached"] = detected is not None
+    summary["period_mismatch"] = np.max(np.vstack(mism), axis=0).tolist()
+    window = (0, 0)
+    if first is not None and n >= (first + n_window) * spp:
+        window = (first * spp, (first + n_window) * spp)
+        G0, Gh = harmonics(G[window[0]:window[1]], spp, f)
+        H0, Hh = harmonics(H[window[0]:window[1]], spp, f)
+        summary.update({
+            "G0": G0, "H0": H0,
+            "G_harmonics": [h.as_dict() for h in Gh],
+            "H_harmonics": [h.as_dict() for h in Hh],
+            "window_start_s": float(t[window[0]]),
+            "window_periods": n_window,
+            "window_duration_s": n_window / f,
+        })
+        if detected is None:
+            summary["warnings"].append(
+                "no periodic state was detected (run.periodic_tolerance "
+                f"{s.run.periodic_tolerance}); the spectra describe a bed that still changes")
+        elif detected > first:
+            summary["warnings"].append(
+                f"the periodic state began after {detected} periods, but sampling began after "
+                f"{first}: increase run.transient or use transient = 'auto'")
+    else:
+        summary.update({"G0": None, "H0": None, "G_harmonics": None, "H_harmonics": None})
+    return SimulationResult(t, G, H, hv, tray_z, h_s, spp, window, summary)
