@@ -106,6 +106,13 @@ def damping_from_restitution(e: float, k: float, mass: float, clamped: bool = Fa
         ln_e = math.log(e)
         return 2.0 * (-ln_e) / math.sqrt(math.pi**2 + ln_e**2) * math.sqrt(k * mass)
     crit = 2.0 * math.sqrt(k * mass)
+    # clamped, an underdamped contact cannot lose more than e = exp(-2) (zeta -> 1: tc -> 2/gamma)
+    e_min = restitution(k, (1.0 - 1e-9) * crit, mass, clamped=True)
+    if e < e_min:
+        raise ContactError(
+            f"restitution {e} is below {e_min:.4f}, the least a clamped spring-dashpot gives "
+            "without being overdamped; allowed: e > exp(-2) with clamp_normal_force"
+        )
 
     def residual(zeta: float) -> float:
         return restitution(k, zeta * crit, mass, clamped=True) - e

@@ -71,6 +71,7 @@ def advance(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia
     Returns ``(steps_done, status)``: status 0 done, ``STATUS_OVERFLOW`` the
     list needs more capacity (``err[4]`` holds the row count needed), or a
     positive ``forces.ERR_*`` code with the seeds involved in ``err[1:3]``.
+    ``err[5]`` counts the rebuilds made.
     """
     dt = p[P.DT]
     g = p[P.GRAVITY]
@@ -94,4 +95,5 @@ def advance(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia
             if most > nbr.shape[1]:
                 err[4] = most
                 return s + 1, STATUS_OVERFLOW
+            err[5] += 1
     return nsteps, STATUS_OK

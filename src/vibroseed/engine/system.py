@@ -55,9 +55,9 @@ class Engine:
         self.floor_fz = np.zeros(n)
         self.wall_xi = np.zeros((n, P.N_WALLS, 3))
         self.pos_build = self.pos.copy()
-        self.err = np.zeros(5, dtype=np.int64)
+        self.err = np.zeros(6, dtype=np.int64)
         self.step_count = 0
-        self.rebuilds = 0
+        self._list_builds = 0
         self._allocate_list(capacity, keep=False)
         self._rebuild()
         evaluate_forces(self.pos, self.vel, self.omega, self.vel, self.omega, self.radius, self.inv_mass, self.inv_inertia,
@@ -79,6 +79,11 @@ class Engine:
     def time(self) -> float:
         """Time [s] of the current state, counted from the last :meth:`set_tray`."""
         return self.step_count * self.dt
+
+    @property
+    def rebuilds(self) -> int:
+        """Neighbour-list builds so far (start-up, growth and during stepping)."""
+        return self._list_builds + int(self.err[5])
 
     @property
     def capacity(self) -> int:
@@ -158,7 +163,7 @@ class Engine:
             most = rebuild(self.pos, self.radius, self.params, self.nbr, self.nnbr, self.pair_xi,
                            self._nbr_new, self._nnbr_new, self._xi_new, self.rev_ptr, self.rev_i,
                            self.rev_k, self.pos_build)
-            self.rebuilds += 1
+            self._list_builds += 1
             if most <= self.capacity:
                 return
             self._allocate_list(most + 8, keep=True)
@@ -167,7 +172,7 @@ class Engine:
         code, i, j = int(self.err[0]), int(self.err[1]), int(self.err[2])
         if code == 0:
             return
-        self.err[:] = 0
+        self.err[:4] = 0
         t = self.time
         if code == ERR_OVERLAP:
             who = f"seeds {i} and {j}" if j >= 0 else f"seed {i} and wall {-1 - j} (0 = floor)"

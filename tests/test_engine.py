@@ -1,0 +1,192 @@
+"""Engine: analytic cases and invariants (free flight, rolling, energy, momentum, neighbours)."""
+import numba
+import numpy as np
+import pytest
+
+from vibroseed.engine import Engine, SimulationError
+from vibroseed.engine import params as P
+from vibroseed.engine.neighbors import brute_force_pairs, build_neighbor_list, wrap_positions
+
+from .conftest import M, PAPER_SS, PAPER_SW, R, make_params
+
+
+def test_free_flight_is_exact_parabola():
+    dt, g = 1e-5, 9.81
+    x0, v0 = np.array([[0.01, 0.01, 0.05]]), np.array([[0.1, -0.05, 0.8]])
+    e = Engine(x0, v0, np.array([R]), np.array([M]), make_params(dt=dt, gravity=g))
+    n = 5000
+    e.run(n)
+    t = n * dt
+    expect = x0 + v0 * t - 0.5 * g * t * t * np.array([0, 0, 1])
+    # velocity Verlet integrates constant acceleration exactly: only rounding remains
+    assert np.allclose(e.pos, expect, rtol=0, atol=1e-12)
+    assert np.allclose(e.vel, v0 - g * t * np.array([0, 0, 1]), rtol=0, atol=1e-12)
+
+
+def test_sliding_sphere_ends_rolling_at_five_sevenths():
+    g, v0, dt = 9.81, 0.1, 1e-6
+    z0 = R - M * g / PAPER_SW[0]  # resting overlap
+    e = Engine(np.array([[0.01, 0.01, z0]]), np.array([[v0, 0.0, 0.0]]), np.array([R]), np.array([M]),
+               make_params(dt=dt, gravity=g, lx=0.5, ly=0.5))
+    t_roll = 2 * v0 / (7 * PAPER_SW[4] * g)  # closed form: sliding phase duration
+    e.run(int(2.0 * t_roll / dt))
+    # 5/7 for a solid sphere; 0.5 %: the tangential spring-dashpot's stick transient
+    # leaves an oscillation that damps within ~0.1 ms, far below this
+    assert e.vel[0, 0] == pytest.approx(5 / 7 * v0, rel=5e-3)
+    assert e.omega[0, 1] * R == pytest.approx(e.vel[0, 0], rel=5e-3)  # rolling: contact point at rest
+
+
+def _energy(e, kn_ss, kn_sw, g):
+    ke = e.kinetic_energy().sum()
+    pe = np.sum(e.mass * g * e.pos[:, 2])
+    d = e.pos[:, None, :] - e.pos[None, :, :]
+    lx, ly = e.params[P.LX], e.params[P.LY]
+    d[..., 0] -= lx * np.round(d[..., 0] / lx)
+    d[..., 1] -= ly * np.round(d[..., 1] / ly)
+    dist = np.sqrt((d**2).sum(-1))
+    ov = np.triu(np.clip(e.radius[:, None] + e.radius[None, :] - dist, 0, None), 1)
+    el = 0.5 * kn_ss * np.sum(ov**2) + 0.5 * kn_sw * np.sum(np.clip(e.radius - e.pos[:, 2], 0, None) ** 2)
+    return ke + pe + el
+
+
+def test_energy_conserved_without_damping_and_friction(rng):
+    ss = (15000.0, 0.0, 0.0, 0.0, 0.0)
+    sw = (30000.0, 0.0, 0.0, 0.0, 0.0)
+    n, lx = 60, 0.02
+    pos = np.column_stack([rng.uniform(0, lx, n), rng.uniform(0, lx, n), np.zeros(n)])
+    pos[:, 2] = R + 3.2 * R * np.arange(n) / 8  # a loose column, no initial overlap
+    pos[:, :2] = np.array([(i % 4, (i // 4) % 2) for i in range(n)]) * 3.5 * R + 2 * R
+    vel = rng.normal(0, 0.3, (n, 3))
+    e = Engine(pos, vel, np.full(n, R), np.full(n, M),
+               make_params(dt=5e-7, gravity=9.81, seed_seed=ss, seed_wall=sw, lx=lx, ly=lx))
+    e0 = _energy(e, ss[0], sw[0], 9.81)
+    for _ in range(20):
+        e.run(1000)
+        # symplectic integrator: energy error bounded, ~ (omega dt)^2 of the contact energy;
+        # 1e-3 of the total is far above that and far below any damping (e = 0.5 would lose ~75 %)
+        assert _energy(e, ss[0], sw[0], 9.81) == pytest.approx(e0, rel=1e-3)
+
+
+def test_momentum_conserved_in_seed_collisions(rng):
+    # a cloud of seeds in a periodic box, no gravity, far above the floor: only seed-seed forces
+    n, lx = 40, 0.02
+    grid = np.array([(i % 4, (i // 4) % 4, i // 16) for i in range(n)], float) * 2.9 * R
+    pos = grid + np.array([R, R, 0.05])
+    vel = rng.normal(0, 0.5, (n, 3))
+    omega = rng.normal(0, 200, (n, 3))
+    e = Engine(pos, vel, np.full(n, R), np.full(n, M), make_params(dt=1e-6, lx=lx, ly=lx), omega=omega)
+    p0 = (e.mass[:, None] * e.vel).sum(0)
+    collided = 0
+    for _ in range(20):
+        e.run(200)
+        collided += len(e.contact_pairs())
+        assert np.allclose((e.mass[:, None] * e.vel).sum(0), p0, rtol=0, atol=1e-15)
+    assert collided > 0
+
+
+def _random_packing(rng, n, lx, ly, height):
+    return np.column_stack([rng.uniform(0, lx, n), rng.uniform(0, ly, n), rng.uniform(R, height, n)])
+
+
+@pytest.mark.parametrize("periodic", [True, False])
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_cell_list_equals_brute_force(periodic, seed):
+    rng = np.random.default_rng(seed)
+    n, lx, ly, skin = 600, 0.03, 0.025, 0.3 * R
+    pos = _random_packing(rng, n, lx, ly, 0.02)
+    radius = rng.uniform(0.8 * R, 1.2 * R, n)
+    cap = 64
+    nbr = np.zeros((n, cap), np.int32)
+    nnbr = np.zeros(n, np.int32)
+    most = build_neighbor_list(pos, radius, lx, ly, periodic, skin, nbr, nnbr)
+    assert most <= cap
+    got = {(i, int(nbr[i, k])) for i in range(n) for k in range(nnbr[i])}
+    assert got == brute_force_pairs(pos, radius, lx, ly, periodic, skin)
+
+
+def test_cell_list_overflow_is_reported():
+    rng = np.random.default_rng(5)
+    n = 300
+    pos = _random_packing(rng, n, 0.02, 0.02, 0.006)
+    nbr = np.zeros((n, 2), np.int32)
+    nnbr = np.zeros(n, np.int32)
+    most = build_neighbor_list(pos, np.full(n, R), 0.02, 0.02, True, 0.3 * R, nbr, nnbr)
+    assert most > 2  # never silently truncated
+
+
+def test_wrap_positions():
+    pos = np.array([[-0.001, 0.031, 0.0], [0.0305, -0.0301, 1.0]])
+    wrap_positions(pos, 0.03, 0.03)
+    assert np.all((pos[:, :2] >= 0) & (pos[:, :2] < 0.03))
+    assert pos[0, 0] == pytest.approx(0.029) and pos[1, 1] == pytest.approx(0.0299)
+
+
+def _dense_bed(capacity=16, n=400, steps=3000):
+    from vibroseed.bed import engine_params, insert_seeds
+    from vibroseed.scenario import load_scenario
+
+    s = load_scenario(None, [f"bed.seeds={n}", "tray.length=0.02", "tray.width=0.02"])
+    radius = np.full(n, R)
+    pos, vel = insert_seeds(s, radius, np.random.default_rng(3))
+    e = Engine(pos, vel, radius, np.full(n, M), engine_params(s), capacity=capacity)
+    e.run(steps)
+    return e
+
+
+def test_capacity_overflow_grows_and_changes_nothing():
+    a = _dense_bed(capacity=1)
+    b = _dense_bed(capacity=32)
+    assert a.capacity > 1
+    assert np.array_equal(a.pos, b.pos) and np.array_equal(a.vel, b.vel)
+
+
+def test_thread_count_changes_nothing():
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("needs 2 threads")
+    numba.set_num_threads(1)
+    a = _dense_bed()
+    numba.set_num_threads(2)
+    b = _dense_bed()
+    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    # forces are gathered per seed in a fixed order: bitwise identical, not merely close
+    assert np.array_equal(a.pos, b.pos) and np.array_equal(a.omega, b.omega)
+
+
+def test_history_survives_rebuilds():
+    # a seed pressed onto another and sheared: a tiny skin forces many rebuilds, a big one none
+    def run(skin):
+        pos = np.array([[0.01, 0.01, 0.01], [0.01, 0.01, 0.01 + 2 * R - 1e-6]])
+        vel = np.array([[0.0, 0.0, 0.0], [0.02, 0.0, 0.0]])
+        e = Engine(pos, vel, np.full(2, R), np.full(2, M), make_params(dt=1e-6, skin=skin))
+        e.run(400)
+        return e
+
+    a, b = run(6e-8), run(0.5 * R)  # 6e-8: a rebuild about every step
+    assert a.rebuilds > 200 and b.rebuilds == 1
+    assert np.allclose(a.vel, b.vel, rtol=1e-9, atol=1e-12)
+    assert np.allclose(a.omega, b.omega, rtol=1e-9, atol=1e-9)
+    assert np.any(a.omega != 0)  # the tangential spring acted
+
+
+def test_runaway_overlap_stops_with_advice():
+    pos = np.array([[0.01 - 1.2 * R, 0.01, 0.01], [0.01 + 1.2 * R, 0.01, 0.01]])
+    vel = np.array([[30.0, 0, 0], [-30.0, 0, 0]])
+    e = Engine(pos, vel, np.full(2, R), np.full(2, M), make_params(dt=1e-6, skin=R))
+    with pytest.raises(SimulationError, match="increase kn|reduce run.timestep"):
+        e.run(2000)
+
+
+def test_unstable_step_gives_nan_or_overlap_message():
+    # a step 5x the stability limit: the guard stops it with a message, never silently
+    pos = np.array([[0.01, 0.01, R * 0.999]])
+    e = Engine(pos, np.zeros((1, 3)), np.array([R]), np.array([M]),
+               make_params(dt=2e-4, gravity=9.81, max_overlap=0.5))
+    with pytest.raises(SimulationError, match="timestep"):
+        e.run(2000)
+
+
+def test_pack_refuses_bad_parameters():
+    with pytest.raises(ValueError, match="kn must be > 0"):
+        make_params(seed_seed=(0.0, 0.1, 1.0, 0.1, 0.2))
+    with pytest.raises(ValueError, match="dt"):
+        make_params(dt=0.0)
