@@ -182,7 +182,7 @@ class Bed(_Section):
 
 #: Default seed count: chosen so that the settled bed has the paper's measured
 #: initial thickness h_s ~ 3.8 on the default 56 mm x 56 mm patch (README).
-DEFAULT_SEEDS = 1800
+DEFAULT_SEEDS = 1600
 
 
 class Vibration(_Section):

@@ -18,8 +18,10 @@ from .forces import ERR_NAN, ERR_OVERLAP, ERR_RUNAWAY
 from .integrate import STATUS_OK, STATUS_OVERFLOW, advance, evaluate_forces, rebuild
 from .tray import StaticTray, SineTray
 
-#: Initial neighbour-list row capacity; grown on overflow.
-INITIAL_CAPACITY = 16
+#: Initial neighbour-list row capacity; on overflow it grows to the row count needed
+#: plus CAPACITY_MARGIN. Rows are kept short: every slot costs memory traffic.
+INITIAL_CAPACITY = 4
+CAPACITY_MARGIN = 2
 
 
 class SimulationError(RuntimeError):
@@ -133,7 +135,7 @@ class Engine:
             self.step_count += done
             left -= done
             if status == STATUS_OVERFLOW:
-                self._allocate_list(int(self.err[4]) + 8, keep=True)
+                self._allocate_list(int(self.err[4]) + CAPACITY_MARGIN, keep=True)
                 self._rebuild()
             elif status != STATUS_OK:
                 self._check()
@@ -166,7 +168,7 @@ class Engine:
             self._list_builds += 1
             if most <= self.capacity:
                 return
-            self._allocate_list(most + 8, keep=True)
+            self._allocate_list(most + CAPACITY_MARGIN, keep=True)
 
     def _check(self) -> None:
         code, i, j = int(self.err[0]), int(self.err[1]), int(self.err[2])
