@@ -18,7 +18,7 @@ from .scenario import ScenarioError, Scenario, dump_scenario, load_scenario
 
 app = typer.Typer(add_completion=False, no_args_is_help=True,
                   help="Simulate and design vibrating air-suction seed-metering devices.")
-console = Console(stderr=True)
+console = Console(stderr=True, soft_wrap=True)
 
 ScenarioArg = Annotated[Optional[Path], typer.Argument(help="scenario TOML (default: the paper's)")]
 SetOpt = Annotated[Optional[list[str]], typer.Option("--set", help="override section.key=value")]

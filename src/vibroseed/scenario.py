@@ -213,7 +213,8 @@ class Run(_Section):
     sample_rate: float = Field(1000.0, gt=0.0, description="[Hz], rounded to whole samples per period")
     random_seed: int = Field(1, ge=0)
     periodic_tolerance: float = Field(
-        0.15, gt=0.0, description="a period matches an earlier one when rms difference < this x rms fluctuation"
+        0.05, gt=0.0,
+        description="a period of G matches an earlier one when the rms difference < this x G's rms fluctuation",
     )
     periodic_confirm: int = Field(3, ge=1, description="consecutive matching periods that mark the periodic state")
     skin: float = Field(0.3, gt=0.0, description="neighbour-list skin as a fraction of the largest radius")

@@ -10,6 +10,9 @@ Orchestration order (written once, here):
    within the step by the Verlet drift) from t = 0;
 5. after the transient (fixed, or ``"auto"``: until the periodic state is
    detected) sample a window of a whole, even number of periods;
+   the periodic state is judged on G's waveform, period against period
+   (H depends on the single lowest seed through min z, so its waveform
+   keeps a seed-scale noise; its mismatch is reported, not used);
 6. find the periodic-state onset period by period, and the mean and
    harmonics of G and H over the window by FFT.
 
@@ -104,9 +107,8 @@ def run_simulation(s: Scenario, progress: Progress | None = None) -> SimulationR
             if k % spp == 0:
                 periods_done = k // spp
                 if first is None and onset is None:
-                    onset = periodic_onset(
-                        [period_mismatch(G[:k], spp, 1e-3 * r), period_mismatch(hv[:k] / h_s, spp, 1e-3)],
-                        s.run.periodic_tolerance, s.run.periodic_confirm)
+                    onset = periodic_onset([period_mismatch(G[:k], spp, 1e-3 * r)],
+                                           s.run.periodic_tolerance, s.run.periodic_confirm)
                     if onset is not None:
                         first = periods_done
                         n_max = (first + n_window) * spp
@@ -143,11 +145,12 @@ def run_simulation(s: Scenario, progress: Progress | None = None) -> SimulationR
         "particle_steps_per_second": (settle_steps + vib_steps) * n_seeds(s) / wall if wall > 0 else None,
         "warnings": [w for rep in s.contact_reports() for w in rep.warnings],
     }
-    mism = [period_mismatch(G, spp, 1e-3 * r), period_mismatch(hv / h_s, spp, 1e-3)]
-    detected = periodic_onset(mism, s.run.periodic_tolerance, s.run.periodic_confirm)
+    mis_G = period_mismatch(G, spp, 1e-3 * r)
+    detected = periodic_onset([mis_G], s.run.periodic_tolerance, s.run.periodic_confirm)
     summary["transient_periods"] = detected
     summary["periodic_state_reached"] = detected is not None
-    summary["period_mismatch"] = np.max(np.vstack(mism), axis=0).tolist()
+    summary["period_mismatch_G"] = mis_G.tolist()
+    summary["period_mismatch_H"] = period_mismatch(H, spp, 1e-3).tolist()
     window = (0, 0)
     if first is not None and n >= (first + n_window) * spp:
         window = (first * spp, (first + n_window) * spp)

@@ -1,0 +1,126 @@
+"""The simulate protocol end to end on a small bed, and the command line."""
+import json
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from vibroseed.cli import app
+from vibroseed.scenario import load_scenario
+from vibroseed.simulate import run_simulation
+
+SMALL = ["bed.seeds=150", "tray.length=0.02", "tray.width=0.02", "run.transient=0.2", "run.sample=0.2",
+         "run.sample_rate=500"]
+
+REQUIRED = ("kv", "h_s", "G0", "H0", "G_harmonics", "H_harmonics", "transient_periods", "n_seeds",
+            "wall_time_s", "particle_steps_per_second")
+
+
+@pytest.fixture(scope="module")
+def small_result():
+    return run_simulation(load_scenario(None, SMALL))
+
+
+def test_summary_has_contract_keys(small_result):
+    sm = small_result.summary
+    for k in REQUIRED:
+        assert k in sm
+    assert sm["status"] == "complete" and sm["n_seeds"] == 150
+    assert sm["kv"] == pytest.approx(1.7747, rel=1e-4)
+    assert {h["label"] for h in sm["G_harmonics"]} == {"f/2", "f", "2f", "3f"}
+
+
+def test_series_and_window(small_result):
+    r = small_result
+    spp = r.samples_per_period
+    assert spp == round(500 / 10.5)
+    s0, s1 = r.window
+    assert s0 % spp == 0 and (s1 - s0) % (2 * spp) == 0  # whole, even number of periods
+    assert (s1 - s0) / spp >= 0.2 * 10.5  # at least the requested duration
+    assert np.allclose(np.diff(r.t), 1 / (10.5 * spp))
+    assert np.allclose(r.tray_z, 4e-3 * np.sin(2 * np.pi * 10.5 * r.t))
+    assert r.h_s >= 1.0
+    # G0 is the window mean of G; H = h_v / h_s
+    assert r.summary["G0"] == pytest.approx(np.mean(r.G[s0:s1]))
+    assert np.allclose(r.H, r.h_v / r.h_s)
+
+
+def test_same_seed_same_result(small_result):
+    again = run_simulation(load_scenario(None, SMALL))
+    assert np.array_equal(again.G, small_result.G)
+    other = run_simulation(load_scenario(None, SMALL + ["run.random_seed=2"]))
+    assert not np.array_equal(other.G, small_result.G)
+
+
+def test_unstable_step_refused():
+    from vibroseed.engine import SimulationError
+
+    with pytest.raises(SimulationError, match="unstable"):
+        run_simulation(load_scenario(None, SMALL + ["run.timestep=5e-5"]))
+
+
+runner = CliRunner()
+
+
+def test_cli_simulate_writes_outputs_and_protects_them(tmp_path):
+    out = tmp_path / "run"
+    args = ["simulate", "--out", str(out), "--no-plots", *sum((["--set", s] for s in SMALL), [])]
+    res = runner.invoke(app, args)
+    assert res.exit_code == 0, res.output
+    assert (out / "series.csv").is_file() and (out / "scenario.toml").is_file()
+    header = (out / "series.csv").read_text().splitlines()[0]
+    assert header.startswith("t,G,H,tray_z")
+    sm = json.loads((out / "summary.json").read_text())
+    assert sm["status"] == "complete"
+    # the resolved scenario reproduces the run
+    assert load_scenario(out / "scenario.toml").bed.seeds == 150
+    again = runner.invoke(app, args)
+    assert again.exit_code != 0 and "already holds a finished run" in again.output
+
+
+def test_cli_simulate_writes_figures(tmp_path):
+    out = tmp_path / "fig"
+    res = runner.invoke(app, ["simulate", "--out", str(out), *sum((["--set", s] for s in SMALL), [])])
+    assert res.exit_code == 0, res.output
+    assert (out / "series.png").stat().st_size > 1000 and (out / "spectra.png").stat().st_size > 1000
+
+
+def test_cli_bad_key_is_a_clear_error(tmp_path):
+    res = runner.invoke(app, ["simulate", "--out", str(tmp_path), "--set", "vibration.frequncy=3"])
+    assert res.exit_code == 2
+    assert "vibration.frequncy" in res.output and "allowed here" in res.output
+    assert "Traceback" not in res.output
+
+
+def test_cli_contact_json(tmp_path):
+    res = runner.invoke(app, ["contact", "--out", str(tmp_path)])
+    assert res.exit_code == 0, res.output
+    data = json.loads((tmp_path / "contact.json").read_text())
+    pairs = {p["pair"]: p for p in data["pairs"]}
+    assert pairs["seed_seed"]["restitution"] == pytest.approx(0.366, abs=1e-3)
+    assert pairs["seed_seed"]["restitution_whole_seed_mass"] == pytest.approx(0.5, abs=1e-3)
+    assert pairs["seed_wall"]["steps_per_contact"] == pytest.approx(8.3, abs=0.05)
+
+
+def test_cli_contact_measure(tmp_path):
+    res = runner.invoke(app, ["contact", "--measure", "--phases", "4", "--out", str(tmp_path),
+                              "--set", "run.timestep=1e-6"])
+    assert res.exit_code == 0, res.output
+    pairs = {p["pair"]: p for p in json.loads((tmp_path / "contact.json").read_text())["pairs"]}
+    for p in pairs.values():
+        # ~85 steps per contact: measured within 1 % of theory (see test_collisions for 0.5 %)
+        assert p["measured"]["restitution_mean"] == pytest.approx(p["restitution"], rel=1e-2)
+
+
+def test_cli_bench_json():
+    res = runner.invoke(app, ["bench", "--cases", "tray-1k", "--threads", "1", "--steps", "50", "--json"])
+    assert res.exit_code == 0, res.output
+    data = json.loads(res.stdout[res.stdout.index("{"):])
+    case = data["cases"][0]
+    assert case["seeds"] == 1000 and case["threads"] == 1 and case["steps"] == 50
+    assert case["particle_steps_per_second"] > 0
+
+
+def test_cli_scenario_prints_resolved_toml():
+    res = runner.invoke(app, ["scenario", "--set", "bed.seeds=77"])
+    assert res.exit_code == 0 and "seeds = 77" in res.stdout and "kn = 15000.0" in res.stdout

@@ -1,0 +1,43 @@
+"""Slow validation (not in CI): one seed on the vibrating floor settles into the period-1 orbit."""
+import math
+
+import numpy as np
+import pytest
+
+from vibroseed.contact import damping_from_restitution
+from vibroseed.engine import Engine, SineTray
+
+from .conftest import M, R, make_params
+
+
+@pytest.mark.slow
+def test_single_seed_period_one_orbit_at_kv_1_3():
+    g, A, kv, e = 9.81, 4e-3, 1.3, 0.5
+    omega = math.sqrt(kv * g / A)
+    f = omega / (2 * math.pi)
+    T = 1 / f
+    kn = 30000.0
+    cn = damping_from_restitution(e, kn, M)
+    dt = 1e-6  # ~83 steps per contact: e within 0.1 % (test_collisions)
+    eng = Engine(np.array([[0.01, 0.01, R + 1e-4]]), np.zeros((1, 3)), np.array([R]), np.array([M]),
+                 make_params(dt=dt, gravity=g, seed_wall=(kn, cn, 0.0, 0.0, 0.0)))
+    eng.set_tray(SineTray(A, f))
+    chunk = 20
+    impacts, takeoff_v = [], []
+    in_contact = False
+    for _ in range(int(40 * T / (chunk * dt))):
+        eng.run(chunk)
+        touching = eng.floor_fz[0] != 0.0
+        if touching and not in_contact:
+            impacts.append(eng.time)
+        if in_contact and not touching:
+            takeoff_v.append(eng.vel[0, 2])
+        in_contact = touching
+    # closed form (DESIGN §1.5, mu = 0): cos(delta) = pi (1 - e) / (Kv (1 + e)), v = g T / 2
+    delta = math.degrees(math.acos(math.pi * (1 - e) / (kv * (1 + e))))
+    last = np.array(impacts[-10:])
+    phases = np.degrees((2 * math.pi * f * last) % (2 * math.pi))
+    assert np.allclose(np.diff(last), T, rtol=2e-3)  # one impact per period
+    # tolerances: contact lasts 83 us = 0.27 deg of phase and the 20-step sampling 0.14 deg
+    assert phases == pytest.approx(delta, abs=1.0)
+    assert np.array(takeoff_v[-10:]) == pytest.approx(g * T / 2, rel=1e-2)
