@@ -15,13 +15,19 @@ def test_single_seed_period_one_orbit_at_kv_1_3():
     g, A, kv, e = 9.81, 4e-3, 1.3, 0.5
     omega = math.sqrt(kv * g / A)
     f = omega / (2 * math.pi)
-    T = 1 / f
+    T = 1 / f  # the period-1 orbit is stable for 1.047 < Kv < 1.527 at e = 0.5
     kn = 30000.0
     cn = damping_from_restitution(e, kn, M)
     dt = 1e-6  # ~83 steps per contact: e within 0.1 % (test_collisions)
-    eng = Engine(np.array([[0.01, 0.01, R + 1e-4]]), np.zeros((1, 3)), np.array([R]), np.array([M]),
-                 make_params(dt=dt, gravity=g, seed_wall=(kn, cn, 0.0, 0.0, 0.0)))
+    delta = math.degrees(math.acos(math.pi * (1 - e) / (kv * (1 + e))))
+    # from rest the seed falls into the coexisting chattering/sticking motion; start it
+    # instead off the orbit (10 deg late, 10 % too fast) and check that it settles onto it
+    t0 = math.radians(delta + 10.0) / omega
+    z0 = A * math.sin(omega * t0) + R + 1e-7
+    eng = Engine(np.array([[0.01, 0.01, z0]]), np.array([[0.0, 0.0, 1.1 * g * T / 2]]), np.array([R]),
+                 np.array([M]), make_params(dt=dt, gravity=g, seed_wall=(kn, cn, 0.0, 0.0, 0.0)))
     eng.set_tray(SineTray(A, f))
+    eng.step_count = round(t0 / dt)
     chunk = 20
     impacts, takeoff_v = [], []
     in_contact = False
@@ -34,7 +40,6 @@ def test_single_seed_period_one_orbit_at_kv_1_3():
             takeoff_v.append(eng.vel[0, 2])
         in_contact = touching
     # closed form (DESIGN §1.5, mu = 0): cos(delta) = pi (1 - e) / (Kv (1 + e)), v = g T / 2
-    delta = math.degrees(math.acos(math.pi * (1 - e) / (kv * (1 + e))))
     last = np.array(impacts[-10:])
     phases = np.degrees((2 * math.pi * f * last) % (2 * math.pi))
     assert np.allclose(np.diff(last), T, rtol=2e-3)  # one impact per period
