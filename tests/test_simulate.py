@@ -124,3 +124,16 @@ def test_cli_bench_json():
 def test_cli_scenario_prints_resolved_toml():
     res = runner.invoke(app, ["scenario", "--set", "bed.seeds=77"])
     assert res.exit_code == 0 and "seeds = 77" in res.stdout and "kn = 15000.0" in res.stdout
+
+
+def test_auto_transient_starts_window_after_detected_periodic_state():
+    s = load_scenario(None, [*SMALL[:3], "run.transient=\"auto\"", "run.sample=0.2", "run.sample_rate=500"])
+    r = run_simulation(s)
+    sm = r.summary
+    assert sm["periodic_state_reached"]
+    k = sm["transient_periods"]
+    spp = r.samples_per_period
+    # detection needs run.periodic_confirm matching periods after the onset; the window
+    # then starts at the next whole period
+    assert r.window[0] == (k + s.run.periodic_confirm) * spp
+    assert not any("sampling began" in w for w in sm["warnings"])
