@@ -9,11 +9,15 @@ from .conftest import M, PAPER_SS, PAPER_SW, R
 CASES = [("seed_wall", PAPER_SW, M), ("seed_seed", PAPER_SS, M / 2)]
 
 
+def _theory(pp, m_eff, clamp):
+    """Closed-form (restitution, contact time) of a pair."""
+    return restitution(pp[0], pp[1], m_eff, clamp), contact_time(pp[0], pp[1], m_eff, clamp)
+
+
 @pytest.mark.parametrize("clamp", [False, True])
 @pytest.mark.parametrize("pair,pp,m_eff", CASES)
 def test_restitution_and_contact_time_at_100_steps(pair, pp, m_eff, clamp):
-    e0 = restitution(pp[0], pp[1], m_eff, clamp)
-    t0 = contact_time(pp[0], pp[1], m_eff, clamp)
+    e0, t0 = _theory(pp, m_eff, clamp)
     d = measure_spread(pair, pp, R, M, t0 / 100, clamp, phases=16)
     # 0.5 %: the issue's requirement; averaged over where in a step the contact begins,
     # the remaining error is second order (measured ~0.2 % at 100 steps)
@@ -27,8 +31,7 @@ def test_every_contact_start_within_half_percent_at_400_steps(pair, pp, m_eff, c
     # each single collision (not only the average) converges: the dashpot force jumps at
     # the start (and, unclamped, at the end) of a contact, so one collision's error is
     # first order in dt, ~ zeta*omega0*dt; at 400 steps that is below 0.5 %
-    e0 = restitution(pp[0], pp[1], m_eff, clamp)
-    t0 = contact_time(pp[0], pp[1], m_eff, clamp)
+    e0, t0 = _theory(pp, m_eff, clamp)
     d = measure_spread(pair, pp, R, M, t0 / 400, clamp, phases=8)
     assert d["restitution_min"] == pytest.approx(e0, rel=5e-3)
     assert d["restitution_max"] == pytest.approx(e0, rel=5e-3)

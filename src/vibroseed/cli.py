@@ -105,8 +105,10 @@ def simulate(scenario: ScenarioArg = None, set_: SetOpt = None, out: OutOpt = Pa
             f"Kv {sm['kv']:.3f}  h_s {sm['h_s']:.3f}  G0 {G0 * 1e3:.3f} mm  H0 {sm['H0']:.3f}  "
             f"periodic after {sm['transient_periods']} periods  "
             f"{sm['particle_steps_per_second']:.3g} particle-steps/s", highlight=False)
-    for w in sm["warnings"][len([w for r in s.contact_reports() for w in r.warnings]):]:
-        console.print(f"[yellow]warning:[/] {w}", highlight=False)
+    printed = {w for r in s.contact_reports() for w in r.warnings}  # shown before the run
+    for w in sm["warnings"]:
+        if w not in printed:
+            console.print(f"[yellow]warning:[/] {w}", highlight=False)
     print(f"wrote {out_dir}")
     if res.status == "interrupted":
         raise typer.Exit(130)

@@ -92,7 +92,6 @@ def run_simulation(s: Scenario, progress: Progress | None = None) -> SimulationR
     status = "complete"
     k = 0
     onset = None
-    vib_steps0 = 0
     try:
         while k < n_max:
             target = int(math.floor(t[k] / dt + 1e-9))
@@ -120,7 +119,7 @@ def run_simulation(s: Scenario, progress: Progress | None = None) -> SimulationR
                     progress(periods_done / total, f"period {periods_done}/{total} (Kv {tray.vibration_intensity(GRAVITY):.2f})")
     except KeyboardInterrupt:
         status = "interrupted"
-    vib_steps = eng.step_count - vib_steps0
+    vib_steps = eng.step_count  # the clock restarted at the start of vibration
     n = k
     t, G, hv = t[:n], G[:n], hv[:n]
     H = hv / h_s

@@ -20,18 +20,13 @@ from numba import njit, prange
 
 from . import params as P
 
-#: Floating-point licences for the force kernels: fused multiply-add, reciprocal
-#: and sign-of-zero freedom. No reassociation, so sums keep their fixed order
-#: (thread-count independence) and NaN/inf checks keep working.
-FASTMATH = {"contract", "arcp", "nsz"}
-
 ERR_NONE = 0
 ERR_OVERLAP = 1
 ERR_NAN = 2
 ERR_RUNAWAY = 3
 
 
-@njit(cache=True, inline="always", fastmath=FASTMATH)
+@njit(cache=True, inline="always")
 def linear_viscoelastic(nx, ny, nz, delta, vx, vy, vz, xi0, xi1, xi2,
                         kn, cn, kt, ct, mu, clamp, dt_hist):
     """Force on seed i of one contact, and the updated tangential spring.
@@ -55,15 +50,13 @@ def linear_viscoelastic(nx, ny, nz, delta, vx, vy, vz, xi0, xi1, xi2,
     # rotate the stored spring into the tangent plane, keeping its length
     xin = xi0 * nx + xi1 * ny + xi2 * nz
     if xin != 0.0:
+        old2 = xi0 * xi0 + xi1 * xi1 + xi2 * xi2
         xi0 -= xin * nx
         xi1 -= xin * ny
         xi2 -= xin * nz
         new2 = xi0 * xi0 + xi1 * xi1 + xi2 * xi2
         if new2 > 0.0:
-            # length kept: s = sqrt(1 + q), q = xin^2/new2 ~ (turn angle per step)^2, about
-            # 1e-5 at the paper's step; the series' relative error q^3/16 is then ~1e-16
-            q = xin * xin / new2
-            s = 1.0 + q * (0.5 - 0.125 * q) if q < 1e-4 else math.sqrt(1.0 + q)
+            s = math.sqrt(old2 / new2)
             xi0 *= s
             xi1 *= s
             xi2 *= s
@@ -90,7 +83,7 @@ def linear_viscoelastic(nx, ny, nz, delta, vx, vy, vz, xi0, xi1, xi2,
     return fn * nx + ftx, fn * ny + fty, fn * nz + ftz, xi0, xi1, xi2
 
 
-@njit(cache=True, parallel=True, fastmath=FASTMATH)
+@njit(cache=True, parallel=True)
 def pair_forces(pos, vel, omega, radius, nbr, nnbr, pair_xi, pair_f, pair_t, p, dt_hist, err):
     """Seed–seed contact forces for every listed pair.
 
@@ -169,7 +162,7 @@ def pair_forces(pos, vel, omega, radius, nbr, nnbr, pair_xi, pair_f, pair_t, p, 
             pair_t[i, k, 2] = -(ux * fy - uy * fx)
 
 
-@njit(cache=True, inline="always", fastmath=FASTMATH)
+@njit(cache=True, inline="always")
 def _wall(i, w, ux, uy, uz, delta, vel, omega, r, wall_vz, wall_xi, p, clamp, dt_hist):
     """One seed–wall contact (wall velocity (0, 0, wall_vz)); returns force and torque on i."""
     wx = r * omega[i, 0]
@@ -191,7 +184,7 @@ def _wall(i, w, ux, uy, uz, delta, vel, omega, r, wall_vz, wall_xi, p, clamp, dt
     return fx, fy, fz, tx, ty, tz
 
 
-@njit(cache=True, parallel=True, fastmath=FASTMATH)
+@njit(cache=True, parallel=True)
 def gather_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, nnbr, pair_f, pair_t,
                     rev_ptr, rev_i, rev_k, wall_xi, force, torque, floor_fz, p,
                     floor_z, floor_vz, kick, dt_hist, pos_build, err):
