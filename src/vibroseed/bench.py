@@ -3,9 +3,11 @@
 Cases (DESIGN; engine issue): "tray-1k" is 1000 seeds on the periodic
 56 mm x 56 mm patch with the paper's parameters at 10.5 Hz, 4 mm and a
 10 us step; "tray-8k" and "tray-32k" are the same layer with the side
-scaled by sqrt(N/1000). Each bed is settled first and vibrated for a
-warm-up (compilation and the first neighbour lists are not timed), then a
-fixed number of steps is timed for each thread count.
+scaled by sqrt(N/1000). Each bed is settled, then vibrated for one
+period as warm-up (compilation and the launch from rest are not timed);
+then one whole vibration period is timed for each thread count, so every
+case averages over the same flight and impact phases and cases of
+different size are comparable.
 """
 
 from __future__ import annotations
@@ -22,8 +24,6 @@ from .scenario import load_scenario
 
 CASES = {"tray-1k": 1000, "tray-8k": 8000, "tray-32k": 32000}
 BASE_SIDE = 0.056  # m
-#: about this many particle-steps are timed per case and thread count
-TIMED_PARTICLE_STEPS = 4.0e7
 
 
 def bench_scenario(n: int, overrides: list[str] | None = None):
@@ -46,21 +46,23 @@ def run_bench(cases: list[str], threads: list[int], steps: int | None = None,
         eng = build_bed(s)
         settle(eng, s)
         eng.set_tray(SineTray(s.vibration.amplitude, s.vibration.frequency))
-        eng.run(500)  # warm-up: the bed starts moving, kernels are compiled
-        nsteps = steps or max(200, int(TIMED_PARTICLE_STEPS / n))
+        period = int(round(1.0 / (s.vibration.frequency * s.run.timestep)))
+        eng.run(period)  # warm-up: kernels compiled, the bed in its vibrating state
+        nsteps = steps or period
         for th in threads:
             if th > max_threads:
                 log(f"{case}: {th} threads requested, only {max_threads} available; skipped")
                 continue
             numba.set_num_threads(th)
             eng.run(20)
+            b0 = eng.rebuilds
             t0 = time.perf_counter()
             eng.run(nsteps)
             wall = time.perf_counter() - t0
             rec = {"case": case, "seeds": n, "threads": th, "steps": nsteps, "wall_s": wall,
                    "particle_steps_per_second": n * nsteps / wall,
                    "ns_per_particle_step": wall / (n * nsteps) * 1e9,
-                   "neighbour_capacity": eng.capacity}
+                   "neighbour_capacity": eng.capacity, "rebuilds": eng.rebuilds - b0}
             log(f"{case}: {th} thread(s): {rec['particle_steps_per_second']:.3e} particle-steps/s "
                 f"({rec['ns_per_particle_step']:.1f} ns per particle-step, {nsteps} steps)")
             out.append(rec)

@@ -145,7 +145,7 @@ def contact(scenario: ScenarioArg = None, set_: SetOpt = None, out: OutOpt = Pat
 @app.command()
 def bench(cases: Annotated[str, typer.Option(help="comma-separated: tray-1k,tray-8k,tray-32k")] = "tray-1k,tray-8k,tray-32k",
           threads: Annotated[str, typer.Option(help="comma-separated thread counts")] = "1,2",
-          steps: Annotated[Optional[int], typer.Option(help="timed steps per case (default: ~4e7 particle-steps)")] = None,
+          steps: Annotated[Optional[int], typer.Option(help="timed steps per case (default: one vibration period)")] = None,
           as_json: Annotated[bool, typer.Option("--json", help="print one JSON object")] = False) -> None:
     """Engine throughput in particle-steps per second."""
     from .bench import run_bench
