@@ -101,7 +101,8 @@ def test_cell_list_equals_brute_force(periodic, seed):
     most = build_neighbor_list(pos, radius, lx, ly, periodic, skin, nbr, nnbr)
     assert most <= cap
     got = {(i, int(nbr[i, k])) for i in range(n) for k in range(nnbr[i])}
-    assert got == brute_force_pairs(pos, radius, lx, ly, periodic, skin)
+    half = brute_force_pairs(pos, radius, lx, ly, periodic, skin)
+    assert got == half | {(j, i) for i, j in half}  # full list: every pair both ways
 
 
 def test_cell_list_overflow_is_reported():

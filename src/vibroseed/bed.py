@@ -62,7 +62,10 @@ def insert_seeds(s: Scenario, radius: np.ndarray, rng: np.random.Generator) -> t
     layers = math.ceil(n / per_layer)
     gx, gy, gz = np.meshgrid(xs, ys, rmax * 1.1 + a * np.arange(layers), indexing="xy")
     grid = np.column_stack([gx.ravel(), gy.ravel(), gz.ravel()])
-    grid = grid[np.lexsort((grid[:, 0], grid[:, 1], grid[:, 2]))][:n]
+    grid = grid[np.lexsort((grid[:, 0], grid[:, 1], grid[:, 2]))][:n]  # fill from the bottom
+    # number the seeds slab by slab along x: each thread's contiguous share of seeds is then
+    # a full-height slab of the bed (balanced work) whose neighbours are near in memory
+    grid = grid[np.lexsort((grid[:, 2], grid[:, 1], grid[:, 0]))]
     jitter = 0.1 * (a - 2 * rmax)
     pos = grid + rng.uniform(-jitter, jitter, size=(n, 3))
     pos[:, 2] = np.maximum(pos[:, 2], radius * 1.01)

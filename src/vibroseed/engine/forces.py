@@ -1,11 +1,15 @@
 """Contact force kernels: the linear viscoelastic law (paper eq. 1).
 
-:func:`linear_viscoelastic` is the law for one contact; :func:`pair_forces`
-applies it to every listed seed pair and stores the pair's force in its
-list slot; :func:`gather_and_kick` sums each seed's slots (forward and
-reverse), adds the tray walls and gravity, and kicks the velocities. No two
-threads ever write the same memory, and every sum runs in a fixed order, so
-results are identical for any thread count.
+:func:`linear_viscoelastic` is the law for one contact. :func:`forces_and_kick`
+walks each seed's *full* neighbour row (every partner, both ways round),
+sums the contact forces and torques in registers, adds the tray walls and
+gravity, and kicks the velocities. Each pair is thus evaluated twice, once
+from each side, each side keeping its own copy of the tangential spring;
+the two evaluations are exact mirror images in IEEE arithmetic (every
+operation is negated or commuted, never reordered), so ``f_ji = -f_ij`` to
+the last bit and momentum is conserved. No thread writes another seed's
+memory and every sum runs in a fixed order, so results are identical for
+any thread count.
 
 Sign conventions: ``n`` points from the partner (seed j or the wall) to seed
 i; ``v`` is the velocity of i's surface relative to the partner's at the
@@ -83,85 +87,6 @@ def linear_viscoelastic(nx, ny, nz, delta, vx, vy, vz, xi0, xi1, xi2,
     return fn * nx + ftx, fn * ny + fty, fn * nz + ftz, xi0, xi1, xi2
 
 
-@njit(cache=True, parallel=True)
-def pair_forces(pos, vel, omega, radius, nbr, nnbr, pair_xi, pair_f, pair_t, p, dt_hist, err):
-    """Seed–seed contact forces for every listed pair.
-
-    Slot ``(i, k)`` receives the force on i (``pair_f``) and the torque per
-    unit lever ``-(n x f)`` (``pair_t``; torque on i is ``r_i`` times it, on
-    j ``r_j`` times it). Slots out of contact are zeroed and their history
-    cleared (the contact opened).
-    """
-    n = pos.shape[0]
-    lx = p[P.LX]
-    ly = p[P.LY]
-    hx = 0.5 * lx
-    hy = 0.5 * ly
-    periodic = p[P.PERIODIC] > 0.0
-    clamp = p[P.CLAMP] > 0.0
-    maxov = p[P.MAX_OVERLAP]
-    kn = p[P.SS_KN]
-    cn = p[P.SS_CN]
-    kt = p[P.SS_KT]
-    ct = p[P.SS_CT]
-    mu = p[P.SS_MU]
-    for i in prange(n):
-        ri = radius[i]
-        for k in range(nnbr[i]):
-            j = nbr[i, k]
-            dx = pos[i, 0] - pos[j, 0]
-            dy = pos[i, 1] - pos[j, 1]
-            dz = pos[i, 2] - pos[j, 2]
-            if periodic:
-                if dx > hx:
-                    dx -= lx
-                elif dx < -hx:
-                    dx += lx
-                if dy > hy:
-                    dy -= ly
-                elif dy < -hy:
-                    dy += ly
-            rj = radius[j]
-            rs = ri + rj
-            r2 = dx * dx + dy * dy + dz * dz
-            if r2 >= rs * rs:
-                for c in range(3):
-                    pair_f[i, k, c] = 0.0
-                    pair_t[i, k, c] = 0.0
-                    pair_xi[i, k, c] = 0.0
-                continue
-            d = math.sqrt(r2)
-            inv = 1.0 / d
-            ux = dx * inv
-            uy = dy * inv
-            uz = dz * inv
-            delta = rs - d
-            if delta > maxov * min(ri, rj):
-                err[0] = ERR_OVERLAP
-                err[1] = i
-                err[2] = j
-            # contact-point velocity of i relative to j: v_i - v_j - (r_i w_i + r_j w_j) x n
-            wx = ri * omega[i, 0] + rj * omega[j, 0]
-            wy = ri * omega[i, 1] + rj * omega[j, 1]
-            wz = ri * omega[i, 2] + rj * omega[j, 2]
-            vx = vel[i, 0] - vel[j, 0] - (wy * uz - wz * uy)
-            vy = vel[i, 1] - vel[j, 1] - (wz * ux - wx * uz)
-            vz = vel[i, 2] - vel[j, 2] - (wx * uy - wy * ux)
-            fx, fy, fz, x0, x1, x2 = linear_viscoelastic(
-                ux, uy, uz, delta, vx, vy, vz,
-                pair_xi[i, k, 0], pair_xi[i, k, 1], pair_xi[i, k, 2],
-                kn, cn, kt, ct, mu, clamp, dt_hist)
-            pair_xi[i, k, 0] = x0
-            pair_xi[i, k, 1] = x1
-            pair_xi[i, k, 2] = x2
-            pair_f[i, k, 0] = fx
-            pair_f[i, k, 1] = fy
-            pair_f[i, k, 2] = fz
-            pair_t[i, k, 0] = -(uy * fz - uz * fy)
-            pair_t[i, k, 1] = -(uz * fx - ux * fz)
-            pair_t[i, k, 2] = -(ux * fy - uy * fx)
-
-
 @njit(cache=True, inline="always")
 def _wall(i, w, ux, uy, uz, delta, vel, omega, r, wall_vz, wall_xi, p, clamp, dt_hist):
     """One seed–wall contact (wall velocity (0, 0, wall_vz)); returns force and torque on i."""
@@ -185,10 +110,14 @@ def _wall(i, w, ux, uy, uz, delta, vel, omega, r, wall_vz, wall_xi, p, clamp, dt
 
 
 @njit(cache=True, parallel=True)
-def gather_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, nnbr, pair_f, pair_t,
-                    rev_ptr, rev_i, rev_k, wall_xi, force, torque, floor_fz, p,
+def forces_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, nbr, nnbr,
+                    pair_xi, wall_xi, force, torque, floor_fz, p,
                     floor_z, floor_vz, kick, dt_hist, pos_build, err):
-    """Sum each seed's contact forces, add walls and gravity, then kick.
+    """Each seed's contact forces (partners, then walls) and gravity, then a kick.
+
+    Seed–seed contacts: slot ``(i, k)`` of the full list holds partner
+    ``nbr[i, k]`` and i's copy of the pair's tangential spring, cleared when
+    the contact opens.
 
     ``force``/``torque`` receive the total contact force and torque on each
     seed; ``floor_fz`` the floor's normal force on it (the tray's reaction);
@@ -207,6 +136,14 @@ def gather_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv
     dt = p[P.DT]
     maxov = p[P.MAX_OVERLAP]
     half_skin2 = (0.5 * p[P.SKIN]) ** 2
+    periodic = not walls
+    hx = 0.5 * lx
+    hy = 0.5 * ly
+    kn = p[P.SS_KN]
+    cn = p[P.SS_CN]
+    kt = p[P.SS_KT]
+    ct = p[P.SS_CT]
+    mu = p[P.SS_MU]
     for i in prange(n):
         fx = 0.0
         fy = 0.0
@@ -214,22 +151,60 @@ def gather_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv
         tx = 0.0
         ty = 0.0
         tz = 0.0
+        ri = radius[i]
         for k in range(nnbr[i]):
-            fx += pair_f[i, k, 0]
-            fy += pair_f[i, k, 1]
-            fz += pair_f[i, k, 2]
-            tx += pair_t[i, k, 0]
-            ty += pair_t[i, k, 1]
-            tz += pair_t[i, k, 2]
-        for s in range(rev_ptr[i], rev_ptr[i + 1]):
-            a = rev_i[s]
-            b = rev_k[s]
-            fx -= pair_f[a, b, 0]
-            fy -= pair_f[a, b, 1]
-            fz -= pair_f[a, b, 2]
-            tx += pair_t[a, b, 0]
-            ty += pair_t[a, b, 1]
-            tz += pair_t[a, b, 2]
+            j = nbr[i, k]
+            dx = pos[i, 0] - pos[j, 0]
+            dy = pos[i, 1] - pos[j, 1]
+            dz = pos[i, 2] - pos[j, 2]
+            if periodic:
+                if dx > hx:
+                    dx -= lx
+                elif dx < -hx:
+                    dx += lx
+                if dy > hy:
+                    dy -= ly
+                elif dy < -hy:
+                    dy += ly
+            rj = radius[j]
+            rs = ri + rj
+            r2 = dx * dx + dy * dy + dz * dz
+            if r2 >= rs * rs:
+                pair_xi[i, k, 0] = 0.0
+                pair_xi[i, k, 1] = 0.0
+                pair_xi[i, k, 2] = 0.0
+                continue
+            d = math.sqrt(r2)
+            inv = 1.0 / d
+            ux = dx * inv
+            uy = dy * inv
+            uz = dz * inv
+            delta = rs - d
+            if delta > maxov * min(ri, rj):
+                err[0] = ERR_OVERLAP
+                err[1] = i
+                err[2] = j
+            # contact-point velocity of i relative to j: v_i - v_j - (r_i w_i + r_j w_j) x n
+            wx = ri * omega_pred[i, 0] + rj * omega_pred[j, 0]
+            wy = ri * omega_pred[i, 1] + rj * omega_pred[j, 1]
+            wz = ri * omega_pred[i, 2] + rj * omega_pred[j, 2]
+            vx = vel_pred[i, 0] - vel_pred[j, 0] - (wy * uz - wz * uy)
+            vy = vel_pred[i, 1] - vel_pred[j, 1] - (wz * ux - wx * uz)
+            vz = vel_pred[i, 2] - vel_pred[j, 2] - (wx * uy - wy * ux)
+            cfx, cfy, cfz, x0, x1, x2 = linear_viscoelastic(
+                ux, uy, uz, delta, vx, vy, vz,
+                pair_xi[i, k, 0], pair_xi[i, k, 1], pair_xi[i, k, 2],
+                kn, cn, kt, ct, mu, clamp, dt_hist)
+            pair_xi[i, k, 0] = x0
+            pair_xi[i, k, 1] = x1
+            pair_xi[i, k, 2] = x2
+            fx += cfx
+            fy += cfy
+            fz += cfz
+            # torque on i: (-r_i n) x f
+            tx -= uy * cfz - uz * cfy
+            ty -= uz * cfx - ux * cfz
+            tz -= ux * cfy - uy * cfx
         r = radius[i]
         tx *= r
         ty *= r

@@ -5,8 +5,8 @@ One step (DESIGN §1.3, the paper's explicit central difference)::
     v += a dt/2;  w += alpha dt/2;  x += v dt        kick_drift
       (and the predicted v + a dt/2 for the dashpots)
     t += dt; tray height and velocity at t             tray_kinematics
-    seed-seed forces at x, with the predicted v, w     pair_forces
-    sum per seed + walls + gravity; v += a dt/2 ...    gather_and_kick
+    per seed: partners + walls + gravity at x, with    forces_and_kick
+      the predicted v, w; then v += a dt/2 ...
     if a seed's next drift leaves skin/2: rebuild      rebuild
 
 Rebuilds happen at step boundaries, so a capacity overflow can hand control
@@ -19,8 +19,8 @@ from __future__ import annotations
 from numba import njit
 
 from . import params as P
-from .forces import gather_and_kick, kick_drift, pair_forces
-from .neighbors import build_neighbor_list, build_reverse, transfer_history, wrap_positions
+from .forces import forces_and_kick, kick_drift
+from .neighbors import build_neighbor_list, transfer_history, wrap_positions
 from .tray import tray_kinematics
 
 STATUS_OK = 0
@@ -28,8 +28,7 @@ STATUS_OVERFLOW = -1
 
 
 @njit(cache=True)
-def rebuild(pos, radius, p, nbr, nnbr, pair_xi, nbr_new, nnbr_new, xi_new,
-            rev_ptr, rev_i, rev_k, pos_build):
+def rebuild(pos, radius, p, nbr, nnbr, pair_xi, nbr_new, nnbr_new, xi_new, pos_build):
     """Rebuild the list at the current positions, carrying contact histories.
 
     Returns the largest row count; above the capacity nothing was changed
@@ -45,27 +44,22 @@ def rebuild(pos, radius, p, nbr, nnbr, pair_xi, nbr_new, nnbr_new, xi_new,
     nbr[:] = nbr_new
     nnbr[:] = nnbr_new
     pair_xi[:] = xi_new
-    build_reverse(nbr, nnbr, rev_ptr, rev_i, rev_k)
     pos_build[:] = pos
     return most
 
 
 @njit(cache=True)
-def evaluate_forces(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, force, torque, floor_fz,
-                    nbr, nnbr, pair_xi, pair_f, pair_t, rev_ptr, rev_i, rev_k, wall_xi,
-                    pos_build, p, t, err):
+def evaluate_forces(pos, vel, omega, radius, inv_mass, inv_inertia, force, torque, floor_fz,
+                    nbr, nnbr, pair_xi, wall_xi, pos_build, p, t, err):
     """Forces at the current state without moving or growing contact springs (start-up)."""
     zw, vw = tray_kinematics(int(p[P.TRAY_MODE]), p[P.TRAY_AMP], p[P.TRAY_OMEGA], t)
-    pair_forces(pos, vel_pred, omega_pred, radius, nbr, nnbr, pair_xi, pair_f, pair_t, p, 0.0, err)
-    gather_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, nnbr, pair_f, pair_t,
-                    rev_ptr, rev_i, rev_k, wall_xi, force, torque, floor_fz, p,
-                    zw, vw, 0.0, 0.0, pos_build, err)
+    forces_and_kick(pos, vel, omega, vel, omega, radius, inv_mass, inv_inertia, nbr, nnbr,
+                    pair_xi, wall_xi, force, torque, floor_fz, p, zw, vw, 0.0, 0.0, pos_build, err)
 
 
 @njit(cache=True)
 def advance(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, force, torque, floor_fz,
-            nbr, nnbr, pair_xi, pair_f, pair_t, nbr_new, nnbr_new, xi_new,
-            rev_ptr, rev_i, rev_k, wall_xi, pos_build, p, step0, nsteps, err):
+            nbr, nnbr, pair_xi, nbr_new, nnbr_new, xi_new, wall_xi, pos_build, p, step0, nsteps, err):
     """Advance ``nsteps`` steps from step number ``step0`` (time ``step0 * dt``).
 
     Returns ``(steps_done, status)``: status 0 done, ``STATUS_OVERFLOW`` the
@@ -82,16 +76,13 @@ def advance(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia
         kick_drift(pos, vel, omega, vel_pred, omega_pred, force, torque, inv_mass, inv_inertia, g, dt)
         t = (step0 + s + 1) * dt
         zw, vw = tray_kinematics(mode, amp, om, t)
-        pair_forces(pos, vel_pred, omega_pred, radius, nbr, nnbr, pair_xi, pair_f, pair_t, p, dt, err)
-        gather_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, nnbr, pair_f, pair_t,
-                        rev_ptr, rev_i, rev_k, wall_xi, force, torque, floor_fz, p,
-                        zw, vw, 0.5 * dt, dt, pos_build, err)
+        forces_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, nbr, nnbr,
+                        pair_xi, wall_xi, force, torque, floor_fz, p, zw, vw, 0.5 * dt, dt, pos_build, err)
         if err[0] != 0:
             return s + 1, err[0]
         if err[3] != 0:
             err[3] = 0
-            most = rebuild(pos, radius, p, nbr, nnbr, pair_xi, nbr_new, nnbr_new, xi_new,
-                           rev_ptr, rev_i, rev_k, pos_build)
+            most = rebuild(pos, radius, p, nbr, nnbr, pair_xi, nbr_new, nnbr_new, xi_new, pos_build)
             if most > nbr.shape[1]:
                 err[4] = most
                 return s + 1, STATUS_OVERFLOW

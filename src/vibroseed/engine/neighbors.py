@@ -1,13 +1,12 @@
 """Verlet neighbour lists with a skin, built from a cell list in O(N).
 
-The list is a *half* list in fixed-capacity rows (ELL layout): row ``i``
-holds the seeds ``j > i`` whose surfaces were closer than ``skin`` when the
-list was built, ``nbr[i, :nnbr[i]]``. A row that needs more than the
-capacity sets ``nnbr[i]`` to the true count and the build reports overflow;
-the caller grows the capacity and builds again, so no contact is ever
-dropped. A reverse index (``rev_ptr``, ``rev_i``, ``rev_k``) lists for every
-seed the slots where it is the partner, so forces can be *gathered* per seed
-without write races.
+The list is a *full* list in fixed-capacity rows (ELL layout): row ``i``
+holds every seed ``j != i`` whose surface was closer than ``skin`` when the
+list was built, ``nbr[i, :nnbr[i]]`` (each pair appears in both rows, so
+each seed's forces are summed by its own thread without write races). A
+row that needs more than the capacity sets ``nnbr[i]`` to the true count
+and the build reports overflow; the caller grows the capacity and builds
+again, so no contact is ever dropped.
 
 Cells are at least ``2 r_max + skin`` wide; in z the grid spans the bed's
 current extent. Periodic sides need three cells per side (validated by the
@@ -49,7 +48,7 @@ def wrap_positions(pos, lx, ly):
 
 @njit(cache=True, parallel=True)
 def build_neighbor_list(pos, radius, lx, ly, periodic, skin, nbr, nnbr):
-    """Fill ``nbr``/``nnbr`` (half list, pairs within ``r_i + r_j + skin``).
+    """Fill ``nbr``/``nnbr`` (full list, pairs within ``r_i + r_j + skin``).
 
     Returns the largest row count: above ``nbr.shape[1]`` means overflow
     (rows were truncated and must be rebuilt with a larger capacity).
@@ -117,7 +116,7 @@ def build_neighbor_list(pos, radius, lx, ly, periodic, skin, nbr, nnbr):
                     c2 = (z2 * ny + y2) * nx + x2
                     for s in range(start[c2], start[c2 + 1]):
                         j = order[s]
-                        if j <= i:
+                        if j == i:
                             continue
                         ddx = xi - pos[j, 0]
                         ddy = yi - pos[j, 1]
@@ -163,28 +162,6 @@ def transfer_history(old_nbr, old_nnbr, old_xi, nbr, nnbr, xi):
                     xi[i, k, 1] = old_xi[i, m, 1]
                     xi[i, k, 2] = old_xi[i, m, 2]
                     break
-
-
-@njit(cache=True)
-def build_reverse(nbr, nnbr, rev_ptr, rev_i, rev_k):
-    """Reverse index: the slots ``(rev_i[s], rev_k[s])`` for ``s`` in
-    ``rev_ptr[j]:rev_ptr[j+1]`` are those whose partner is ``j``, in
-    increasing ``i`` (a fixed order, so sums do not depend on threads)."""
-    n = nbr.shape[0]
-    rev_ptr[:] = 0
-    for i in range(n):
-        for k in range(nnbr[i]):
-            rev_ptr[nbr[i, k] + 1] += 1
-    for j in range(n):
-        rev_ptr[j + 1] += rev_ptr[j]
-    fill = rev_ptr[:-1].copy()
-    for i in range(n):
-        for k in range(nnbr[i]):
-            j = nbr[i, k]
-            s = fill[j]
-            rev_i[s] = i
-            rev_k[s] = k
-            fill[j] += 1
 
 
 def brute_force_pairs(pos: np.ndarray, radius: np.ndarray, lx: float, ly: float,

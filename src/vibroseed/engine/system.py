@@ -18,9 +18,10 @@ from .forces import ERR_NAN, ERR_OVERLAP, ERR_RUNAWAY
 from .integrate import STATUS_OK, STATUS_OVERFLOW, advance, evaluate_forces, rebuild
 from .tray import StaticTray, SineTray
 
-#: Initial neighbour-list row capacity; on overflow it grows to the row count needed
-#: plus CAPACITY_MARGIN. Rows are kept short: every slot costs memory traffic.
-INITIAL_CAPACITY = 4
+#: Initial neighbour-list row capacity (full list: all partners); on overflow it grows
+#: to the row count needed plus CAPACITY_MARGIN. Rows are kept short: every slot costs
+#: memory traffic.
+INITIAL_CAPACITY = 8
 CAPACITY_MARGIN = 2
 
 
@@ -62,10 +63,9 @@ class Engine:
         self._list_builds = 0
         self._allocate_list(capacity, keep=False)
         self._rebuild()
-        evaluate_forces(self.pos, self.vel, self.omega, self.vel, self.omega, self.radius, self.inv_mass, self.inv_inertia,
+        evaluate_forces(self.pos, self.vel, self.omega, self.radius, self.inv_mass, self.inv_inertia,
                         self.force, self.torque, self.floor_fz, self.nbr, self.nnbr, self.pair_xi,
-                        self.pair_f, self.pair_t, self.rev_ptr, self.rev_i, self.rev_k, self.wall_xi,
-                        self.pos_build, self.params, self.time, self.err)
+                        self.wall_xi, self.pos_build, self.params, self.time, self.err)
         self._check()
 
     # -- properties ---------------------------------------------------------
@@ -113,12 +113,19 @@ class Engine:
         )
 
     def contact_pairs(self) -> list[tuple[int, int]]:
-        """Seed pairs in contact now (overlap > 0)."""
+        """Seed pairs ``i < j`` in contact now (overlap > 0), from the neighbour list."""
         out = []
+        lx, ly, periodic = self.params[P.LX], self.params[P.LY], self.params[P.PERIODIC] > 0
         for i in range(self.n):
-            for k in range(self.nnbr[i]):
-                if np.any(self.pair_f[i, k] != 0.0):
-                    out.append((i, int(self.nbr[i, k])))
+            for j in self.nbr[i, : self.nnbr[i]]:
+                if j <= i:
+                    continue
+                d = self.pos[i] - self.pos[j]
+                if periodic:
+                    d[0] -= lx * np.round(d[0] / lx)
+                    d[1] -= ly * np.round(d[1] / ly)
+                if np.dot(d, d) < (self.radius[i] + self.radius[j]) ** 2:
+                    out.append((i, int(j)))
         return out
 
     # -- stepping -----------------------------------------------------------
@@ -128,10 +135,9 @@ class Engine:
         while left > 0:
             done, status = advance(
                 self.pos, self.vel, self.omega, self._vel_pred, self._omega_pred, self.radius,
-                self.inv_mass, self.inv_inertia, self.force, self.torque, self.floor_fz, self.nbr, self.nnbr, self.pair_xi,
-                self.pair_f, self.pair_t, self._nbr_new, self._nnbr_new, self._xi_new,
-                self.rev_ptr, self.rev_i, self.rev_k, self.wall_xi, self.pos_build, self.params,
-                self.step_count, left, self.err)
+                self.inv_mass, self.inv_inertia, self.force, self.torque, self.floor_fz, self.nbr,
+                self.nnbr, self.pair_xi, self._nbr_new, self._nnbr_new, self._xi_new, self.wall_xi,
+                self.pos_build, self.params, self.step_count, left, self.err)
             self.step_count += done
             left -= done
             if status == STATUS_OVERFLOW:
@@ -151,20 +157,14 @@ class Engine:
             nnbr[:] = self.nnbr
             xi[:, :old] = self.pair_xi
         self.nbr, self.nnbr, self.pair_xi = nbr, nnbr, xi
-        self.pair_f = np.zeros((n, capacity, 3))
-        self.pair_t = np.zeros((n, capacity, 3))
         self._nbr_new = np.zeros_like(nbr)
         self._nnbr_new = np.zeros_like(nnbr)
         self._xi_new = np.zeros_like(xi)
-        self.rev_ptr = np.zeros(n + 1, dtype=np.int32)
-        self.rev_i = np.zeros(n * capacity, dtype=np.int32)
-        self.rev_k = np.zeros(n * capacity, dtype=np.int32)
 
     def _rebuild(self) -> None:
         while True:
             most = rebuild(self.pos, self.radius, self.params, self.nbr, self.nnbr, self.pair_xi,
-                           self._nbr_new, self._nnbr_new, self._xi_new, self.rev_ptr, self.rev_i,
-                           self.rev_k, self.pos_build)
+                           self._nbr_new, self._nnbr_new, self._xi_new, self.pos_build)
             self._list_builds += 1
             if most <= self.capacity:
                 return
