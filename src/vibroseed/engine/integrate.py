@@ -20,7 +20,7 @@ from numba import njit
 
 from . import params as P
 from .forces import forces_and_kick, kick_drift
-from .neighbors import build_neighbor_list, transfer_history, wrap_positions
+from .neighbors import adopt_list, build_neighbor_list, wrap_positions
 from .tray import tray_kinematics
 
 STATUS_OK = 0
@@ -40,10 +40,7 @@ def rebuild(pos, radius, p, nbr, nnbr, pair_xi, nbr_new, nnbr_new, xi_new, pos_b
                                nbr_new, nnbr_new)
     if most > nbr.shape[1]:
         return most
-    transfer_history(nbr, nnbr, pair_xi, nbr_new, nnbr_new, xi_new)
-    nbr[:] = nbr_new
-    nnbr[:] = nnbr_new
-    pair_xi[:] = xi_new
+    adopt_list(nbr, nnbr, pair_xi, nbr_new, nnbr_new, xi_new)
     pos_build[:] = pos
     return most
 

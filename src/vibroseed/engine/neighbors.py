@@ -143,25 +143,34 @@ def build_neighbor_list(pos, radius, lx, ly, periodic, skin, nbr, nnbr):
 
 
 @njit(cache=True, parallel=True)
-def transfer_history(old_nbr, old_nnbr, old_xi, nbr, nnbr, xi):
-    """Carry each pair's tangential history from the old list into the new one.
+def adopt_list(nbr, nnbr, pair_xi, nbr_new, nnbr_new, xi_new):
+    """Replace the list by the freshly built one, carrying each pair's tangential history.
 
     A pair keeps its accumulated elongation across rebuilds; new pairs start
-    at zero. Rows are short, so a linear search of the old row is fastest.
+    at zero. Row i of the old list is read only while row i is replaced, so
+    one parallel pass does it in place (``xi_new`` is scratch), copying only
+    the used slots. Rows are short, so a linear search of the old row is
+    fastest.
     """
     n = nbr.shape[0]
     for i in prange(n):
-        for k in range(nnbr[i]):
-            j = nbr[i, k]
-            xi[i, k, 0] = 0.0
-            xi[i, k, 1] = 0.0
-            xi[i, k, 2] = 0.0
-            for m in range(old_nnbr[i]):
-                if old_nbr[i, m] == j:
-                    xi[i, k, 0] = old_xi[i, m, 0]
-                    xi[i, k, 1] = old_xi[i, m, 1]
-                    xi[i, k, 2] = old_xi[i, m, 2]
+        for k in range(nnbr_new[i]):
+            j = nbr_new[i, k]
+            xi_new[i, k, 0] = 0.0
+            xi_new[i, k, 1] = 0.0
+            xi_new[i, k, 2] = 0.0
+            for m in range(nnbr[i]):
+                if nbr[i, m] == j:
+                    xi_new[i, k, 0] = pair_xi[i, m, 0]
+                    xi_new[i, k, 1] = pair_xi[i, m, 1]
+                    xi_new[i, k, 2] = pair_xi[i, m, 2]
                     break
+        for k in range(nnbr_new[i]):
+            nbr[i, k] = nbr_new[i, k]
+            pair_xi[i, k, 0] = xi_new[i, k, 0]
+            pair_xi[i, k, 1] = xi_new[i, k, 1]
+            pair_xi[i, k, 2] = xi_new[i, k, 2]
+        nnbr[i] = nnbr_new[i]
 
 
 def brute_force_pairs(pos: np.ndarray, radius: np.ndarray, lx: float, ly: float,
