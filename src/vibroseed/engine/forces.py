@@ -111,13 +111,16 @@ def _wall(i, w, ux, uy, uz, delta, vel, omega, r, wall_vz, wall_xi, p, clamp, dt
 
 @njit(cache=True, parallel=True)
 def forces_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, nbr, nnbr,
-                    pair_xi, wall_xi, force, torque, floor_fz, p,
+                    pair_xi, pair_on, wall_xi, force, torque, floor_fz, p,
                     floor_z, floor_vz, kick, dt_hist, pos_build, err):
     """Each seed's contact forces (partners, then walls) and gravity, then a kick.
 
     Seed–seed contacts: slot ``(i, k)`` of the full list holds partner
-    ``nbr[i, k]`` and i's copy of the pair's tangential spring, cleared when
-    the contact opens.
+    ``nbr[i, k]``, i's copy of the pair's tangential spring ``pair_xi`` and
+    ``pair_on`` (1 while in contact). The spring is meaningful only while
+    ``pair_on`` is set: a contact that opens just clears the flag and one
+    that (re)starts zeroes the spring, so idle slots touch one byte, not 24
+    (the bed is memory-bound at large N).
 
     ``force``/``torque`` receive the total contact force and torque on each
     seed; ``floor_fz`` the floor's normal force on it (the tray's reaction);
@@ -170,10 +173,14 @@ def forces_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv
             rs = ri + rj
             r2 = dx * dx + dy * dy + dz * dz
             if r2 >= rs * rs:
+                if pair_on[i, k]:
+                    pair_on[i, k] = 0  # the contact opened: its spring is forgotten
+                continue
+            if not pair_on[i, k]:  # a new contact starts with a relaxed spring
+                pair_on[i, k] = 1
                 pair_xi[i, k, 0] = 0.0
                 pair_xi[i, k, 1] = 0.0
                 pair_xi[i, k, 2] = 0.0
-                continue
             d = math.sqrt(r2)
             inv = 1.0 / d
             ux = dx * inv
@@ -226,7 +233,7 @@ def forces_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv
             ty += wty
             tz += wtz
             ffz = wfz
-        else:
+        elif wall_xi[i, 0, 0] != 0.0 or wall_xi[i, 0, 1] != 0.0 or wall_xi[i, 0, 2] != 0.0:
             wall_xi[i, 0, 0] = 0.0
             wall_xi[i, 0, 1] = 0.0
             wall_xi[i, 0, 2] = 0.0

@@ -28,7 +28,7 @@ STATUS_OVERFLOW = -1
 
 
 @njit(cache=True)
-def rebuild(pos, radius, p, nbr, nnbr, pair_xi, nbr_new, nnbr_new, xi_new, pos_build):
+def rebuild(pos, radius, p, nbr, nnbr, pair_xi, pair_on, nbr_new, nnbr_new, xi_new, on_new, pos_build):
     """Rebuild the list at the current positions, carrying contact histories.
 
     Returns the largest row count; above the capacity nothing was changed
@@ -40,23 +40,24 @@ def rebuild(pos, radius, p, nbr, nnbr, pair_xi, nbr_new, nnbr_new, xi_new, pos_b
                                nbr_new, nnbr_new)
     if most > nbr.shape[1]:
         return most
-    adopt_list(nbr, nnbr, pair_xi, nbr_new, nnbr_new, xi_new)
+    adopt_list(nbr, nnbr, pair_xi, pair_on, nbr_new, nnbr_new, xi_new, on_new)
     pos_build[:] = pos
     return most
 
 
 @njit(cache=True)
 def evaluate_forces(pos, vel, omega, radius, inv_mass, inv_inertia, force, torque, floor_fz,
-                    nbr, nnbr, pair_xi, wall_xi, pos_build, p, t, err):
+                    nbr, nnbr, pair_xi, pair_on, wall_xi, pos_build, p, t, err):
     """Forces at the current state without moving or growing contact springs (start-up)."""
     zw, vw = tray_kinematics(int(p[P.TRAY_MODE]), p[P.TRAY_AMP], p[P.TRAY_OMEGA], t)
     forces_and_kick(pos, vel, omega, vel, omega, radius, inv_mass, inv_inertia, nbr, nnbr,
-                    pair_xi, wall_xi, force, torque, floor_fz, p, zw, vw, 0.0, 0.0, pos_build, err)
+                    pair_xi, pair_on, wall_xi, force, torque, floor_fz, p, zw, vw, 0.0, 0.0, pos_build, err)
 
 
 @njit(cache=True)
 def advance(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, force, torque, floor_fz,
-            nbr, nnbr, pair_xi, nbr_new, nnbr_new, xi_new, wall_xi, pos_build, p, step0, nsteps, err):
+            nbr, nnbr, pair_xi, pair_on, nbr_new, nnbr_new, xi_new, on_new, wall_xi, pos_build, p,
+            step0, nsteps, err):
     """Advance ``nsteps`` steps from step number ``step0`` (time ``step0 * dt``).
 
     Returns ``(steps_done, status)``: status 0 done, ``STATUS_OVERFLOW`` the
@@ -74,12 +75,13 @@ def advance(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia
         t = (step0 + s + 1) * dt
         zw, vw = tray_kinematics(mode, amp, om, t)
         forces_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, nbr, nnbr,
-                        pair_xi, wall_xi, force, torque, floor_fz, p, zw, vw, 0.5 * dt, dt, pos_build, err)
+                        pair_xi, pair_on, wall_xi, force, torque, floor_fz, p, zw, vw, 0.5 * dt, dt, pos_build, err)
         if err[0] != 0:
             return s + 1, err[0]
         if err[3] != 0:
             err[3] = 0
-            most = rebuild(pos, radius, p, nbr, nnbr, pair_xi, nbr_new, nnbr_new, xi_new, pos_build)
+            most = rebuild(pos, radius, p, nbr, nnbr, pair_xi, pair_on, nbr_new, nnbr_new, xi_new, on_new,
+                           pos_build)
             if most > nbr.shape[1]:
                 err[4] = most
                 return s + 1, STATUS_OVERFLOW

@@ -143,33 +143,35 @@ def build_neighbor_list(pos, radius, lx, ly, periodic, skin, nbr, nnbr):
 
 
 @njit(cache=True, parallel=True)
-def adopt_list(nbr, nnbr, pair_xi, nbr_new, nnbr_new, xi_new):
-    """Replace the list by the freshly built one, carrying each pair's tangential history.
+def adopt_list(nbr, nnbr, pair_xi, pair_on, nbr_new, nnbr_new, xi_new, on_new):
+    """Replace the list by the freshly built one, carrying each pair's contact state.
 
-    A pair keeps its accumulated elongation across rebuilds; new pairs start
-    at zero. Row i of the old list is read only while row i is replaced, so
+    A pair keeps its contact flag and accumulated elongation across
+    rebuilds; new pairs start out of contact. Row i of the old list is read only while row i is replaced, so
     one parallel pass does it in place (``xi_new`` is scratch), copying only
-    the used slots. Rows are short, so a linear search of the old row is
-    fastest.
+    the used slots (``xi_new``, ``on_new`` are scratch). Rows are short, so a
+    linear search of the old row is fastest.
     """
     n = nbr.shape[0]
     for i in prange(n):
         for k in range(nnbr_new[i]):
             j = nbr_new[i, k]
-            xi_new[i, k, 0] = 0.0
-            xi_new[i, k, 1] = 0.0
-            xi_new[i, k, 2] = 0.0
+            on_new[i, k] = 0
             for m in range(nnbr[i]):
                 if nbr[i, m] == j:
-                    xi_new[i, k, 0] = pair_xi[i, m, 0]
-                    xi_new[i, k, 1] = pair_xi[i, m, 1]
-                    xi_new[i, k, 2] = pair_xi[i, m, 2]
+                    if pair_on[i, m]:
+                        on_new[i, k] = 1
+                        xi_new[i, k, 0] = pair_xi[i, m, 0]
+                        xi_new[i, k, 1] = pair_xi[i, m, 1]
+                        xi_new[i, k, 2] = pair_xi[i, m, 2]
                     break
         for k in range(nnbr_new[i]):
             nbr[i, k] = nbr_new[i, k]
-            pair_xi[i, k, 0] = xi_new[i, k, 0]
-            pair_xi[i, k, 1] = xi_new[i, k, 1]
-            pair_xi[i, k, 2] = xi_new[i, k, 2]
+            pair_on[i, k] = on_new[i, k]
+            if on_new[i, k]:
+                pair_xi[i, k, 0] = xi_new[i, k, 0]
+                pair_xi[i, k, 1] = xi_new[i, k, 1]
+                pair_xi[i, k, 2] = xi_new[i, k, 2]
         nnbr[i] = nnbr_new[i]
 
 

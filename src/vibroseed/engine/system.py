@@ -65,7 +65,7 @@ class Engine:
         self._rebuild()
         evaluate_forces(self.pos, self.vel, self.omega, self.radius, self.inv_mass, self.inv_inertia,
                         self.force, self.torque, self.floor_fz, self.nbr, self.nnbr, self.pair_xi,
-                        self.wall_xi, self.pos_build, self.params, self.time, self.err)
+                        self.pair_on, self.wall_xi, self.pos_build, self.params, self.time, self.err)
         self._check()
 
     # -- properties ---------------------------------------------------------
@@ -136,8 +136,8 @@ class Engine:
             done, status = advance(
                 self.pos, self.vel, self.omega, self._vel_pred, self._omega_pred, self.radius,
                 self.inv_mass, self.inv_inertia, self.force, self.torque, self.floor_fz, self.nbr,
-                self.nnbr, self.pair_xi, self._nbr_new, self._nnbr_new, self._xi_new, self.wall_xi,
-                self.pos_build, self.params, self.step_count, left, self.err)
+                self.nnbr, self.pair_xi, self.pair_on, self._nbr_new, self._nnbr_new, self._xi_new,
+                self._on_new, self.wall_xi, self.pos_build, self.params, self.step_count, left, self.err)
             self.step_count += done
             left -= done
             if status == STATUS_OVERFLOW:
@@ -151,12 +151,15 @@ class Engine:
         nbr = np.zeros((n, capacity), dtype=np.int32)
         nnbr = np.zeros(n, dtype=np.int32)
         xi = np.zeros((n, capacity, 3))
+        on = np.zeros((n, capacity), dtype=np.uint8)
         if keep:
             old = self.nbr.shape[1]
             nbr[:, :old] = self.nbr
             nnbr[:] = self.nnbr
             xi[:, :old] = self.pair_xi
-        self.nbr, self.nnbr, self.pair_xi = nbr, nnbr, xi
+            on[:, :old] = self.pair_on
+        self.nbr, self.nnbr, self.pair_xi, self.pair_on = nbr, nnbr, xi, on
+        self._on_new = np.zeros_like(on)
         self._nbr_new = np.zeros_like(nbr)
         self._nnbr_new = np.zeros_like(nnbr)
         self._xi_new = np.zeros_like(xi)
@@ -164,7 +167,8 @@ class Engine:
     def _rebuild(self) -> None:
         while True:
             most = rebuild(self.pos, self.radius, self.params, self.nbr, self.nnbr, self.pair_xi,
-                           self._nbr_new, self._nnbr_new, self._xi_new, self.pos_build)
+                           self.pair_on, self._nbr_new, self._nnbr_new, self._xi_new, self._on_new,
+                           self.pos_build)
             self._list_builds += 1
             if most <= self.capacity:
                 return
