@@ -191,3 +191,19 @@ def test_pack_refuses_bad_parameters():
         make_params(seed_seed=(0.0, 0.1, 1.0, 0.1, 0.2))
     with pytest.raises(ValueError, match="dt"):
         make_params(dt=0.0)
+
+
+def test_pair_forces_are_exact_mirror_images(rng):
+    # each pair is evaluated from both sides; the two must cancel to the last bit
+    for _ in range(5):
+        d = rng.normal(size=3)
+        d *= (2 * R - 1e-5) / np.linalg.norm(d)
+        pos = np.array([[0.01, 0.01, 0.01], [0.01, 0.01, 0.01]]) + np.vstack([np.zeros(3), d])
+        vel = rng.normal(0, 0.01, (2, 3))
+        omega = rng.normal(0, 10, (2, 3))
+        e = Engine(pos, vel, np.full(2, R), np.full(2, M), make_params(dt=1e-6), omega=omega)
+        for _ in range(5):
+            e.run(1)
+            assert np.any(e.force[0] != 0)
+            assert np.array_equal(e.force[0], -e.force[1])
+            assert np.array_equal(e.torque[0], e.torque[1])  # equal radii: equal torques
