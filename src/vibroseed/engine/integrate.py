@@ -16,8 +16,6 @@ it made and why it stopped.
 
 from __future__ import annotations
 
-import types
-
 from numba import njit
 
 from . import params as P
@@ -89,23 +87,3 @@ def advance(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia
                 return s + 1, STATUS_OVERFLOW
             err[5] += 1
     return nsteps, STATUS_OK
-
-
-def _serial_variant(func, name: str, replace: dict):
-    """The same Python function compiled without ``parallel`` (its own cache entry),
-    with the kernels it calls swapped for their serial variants."""
-    glb = dict(func.__globals__)
-    glb.update(replace)
-    f = types.FunctionType(func.__code__, glb, name, func.__defaults__, func.__closure__)
-    f.__qualname__ = name
-    f.__doc__ = func.__doc__
-    return njit(cache=True)(f)
-
-
-# One thread: the same kernels without parallel regions (a region's fork/join costs
-# about a microsecond, a few per cent of a step on a 1000-seed bed). Same arithmetic,
-# so results are bitwise equal to the parallel build.
-_kick_drift_serial = _serial_variant(kick_drift.py_func, "kick_drift_serial", {})
-_forces_and_kick_serial = _serial_variant(forces_and_kick.py_func, "forces_and_kick_serial", {})
-advance_serial = _serial_variant(advance.py_func, "advance_serial", {
-    "kick_drift": _kick_drift_serial, "forces_and_kick": _forces_and_kick_serial})

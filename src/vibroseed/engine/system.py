@@ -11,12 +11,11 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
 from . import params as P
 from .forces import ERR_NAN, ERR_OVERLAP, ERR_RUNAWAY
-from .integrate import STATUS_OK, STATUS_OVERFLOW, advance, advance_serial, evaluate_forces, rebuild
+from .integrate import STATUS_OK, STATUS_OVERFLOW, advance, evaluate_forces, rebuild
 from .tray import StaticTray, SineTray
 
 #: Initial neighbour-list row capacity (full list: all partners); on overflow it grows
@@ -133,9 +132,8 @@ class Engine:
     def run(self, nsteps: int) -> None:
         """Advance ``nsteps`` steps (compiled loop; Python only between chunks)."""
         left = int(nsteps)
-        step = advance_serial if numba.get_num_threads() == 1 else advance
         while left > 0:
-            done, status = step(
+            done, status = advance(
                 self.pos, self.vel, self.omega, self._vel_pred, self._omega_pred, self.radius,
                 self.inv_mass, self.inv_inertia, self.force, self.torque, self.floor_fz, self.nbr,
                 self.nnbr, self.pair_xi, self.pair_on, self._nbr_new, self._nnbr_new, self._xi_new,
