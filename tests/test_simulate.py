@@ -113,11 +113,11 @@ def test_cli_contact_measure(tmp_path):
 
 
 def test_cli_bench_json():
-    res = runner.invoke(app, ["bench", "--cases", "tray-1k", "--threads", "1", "--steps", "50", "--json"])
+    res = runner.invoke(app, ["bench", "--cases", "tray-1k", "--threads", "1", "--steps", "50", "--repeats", "2", "--json"])
     assert res.exit_code == 0, res.output
     data = json.loads(res.stdout[res.stdout.index("{"):])
     case = data["cases"][0]
-    assert case["seeds"] == 1000 and case["threads"] == 1 and case["steps"] == 50
+    assert case["seeds"] == 1000 and case["threads"] == 1 and case["steps"] == 50 and case["repeats"] == 2
     assert case["particle_steps_per_second"] > 0
 
 

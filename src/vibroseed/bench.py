@@ -5,14 +5,17 @@ Cases (DESIGN; engine issue): "tray-1k" is 1000 seeds on the periodic
 10 us step; "tray-8k" and "tray-32k" are the same layer with the side
 scaled by sqrt(N/1000). Each bed is settled, then vibrated for one
 period as warm-up (compilation and the launch from rest are not timed);
-then one whole vibration period is timed for each thread count, so every
+then whole vibration periods are timed for each thread count, so every
 case averages over the same flight and impact phases and cases of
-different size are comparable.
+different size are comparable. Each period is timed separately
+(``repeats`` of them) and the median is reported: this shared virtual
+machine's speed wanders by tens of per cent from one second to the next.
 """
 
 from __future__ import annotations
 
 import math
+import statistics
 import time
 from collections.abc import Callable
 
@@ -33,7 +36,7 @@ def bench_scenario(n: int, overrides: list[str] | None = None):
 
 
 def run_bench(cases: list[str], threads: list[int], steps: int | None = None,
-              log: Callable[[str], None] = print) -> list[dict]:
+              log: Callable[[str], None] = print, repeats: int = 3) -> list[dict]:
     """Time each case at each thread count; returns one record per (case, threads)."""
     out = []
     max_threads = numba.config.NUMBA_NUM_THREADS
@@ -56,15 +59,20 @@ def run_bench(cases: list[str], threads: list[int], steps: int | None = None,
             numba.set_num_threads(th)
             eng.run(20)
             b0 = eng.rebuilds
-            t0 = time.perf_counter()
-            eng.run(nsteps)
-            wall = time.perf_counter() - t0
-            rec = {"case": case, "seeds": n, "threads": th, "steps": nsteps, "wall_s": wall,
-                   "particle_steps_per_second": n * nsteps / wall,
+            walls = []
+            for _ in range(repeats):
+                t0 = time.perf_counter()
+                eng.run(nsteps)
+                walls.append(time.perf_counter() - t0)
+            wall = statistics.median(walls)
+            rec = {"case": case, "seeds": n, "threads": th, "steps": nsteps, "repeats": repeats,
+                   "wall_s": wall, "particle_steps_per_second": n * nsteps / wall,
+                   "best_particle_steps_per_second": n * nsteps / min(walls),
                    "ns_per_particle_step": wall / (n * nsteps) * 1e9,
-                   "neighbour_capacity": eng.capacity, "rebuilds": eng.rebuilds - b0}
+                   "neighbour_capacity": eng.capacity, "rebuilds": (eng.rebuilds - b0) / repeats}
             log(f"{case}: {th} thread(s): {rec['particle_steps_per_second']:.3e} particle-steps/s "
-                f"({rec['ns_per_particle_step']:.1f} ns per particle-step, {nsteps} steps)")
+                f"(median of {repeats} x {nsteps} steps; best {rec['best_particle_steps_per_second']:.3e}; "
+                f"{rec['ns_per_particle_step']:.1f} ns per particle-step)")
             out.append(rec)
         numba.set_num_threads(max_threads)
     return out

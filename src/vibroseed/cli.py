@@ -145,7 +145,8 @@ def contact(scenario: ScenarioArg = None, set_: SetOpt = None, out: OutOpt = Pat
 @app.command()
 def bench(cases: Annotated[str, typer.Option(help="comma-separated: tray-1k,tray-8k,tray-32k")] = "tray-1k,tray-8k,tray-32k",
           threads: Annotated[str, typer.Option(help="comma-separated thread counts")] = "1,2",
-          steps: Annotated[Optional[int], typer.Option(help="timed steps per case (default: one vibration period)")] = None,
+          steps: Annotated[Optional[int], typer.Option(help="timed steps per repeat (default: one vibration period)")] = None,
+          repeats: Annotated[int, typer.Option(help="timed repeats per case; the median is reported")] = 3,
           as_json: Annotated[bool, typer.Option("--json", help="print one JSON object")] = False) -> None:
     """Engine throughput in particle-steps per second."""
     from .bench import run_bench
@@ -153,7 +154,7 @@ def bench(cases: Annotated[str, typer.Option(help="comma-separated: tray-1k,tray
     try:
         recs = run_bench([c.strip() for c in cases.split(",") if c.strip()],
                          [int(t) for t in threads.split(",") if t.strip()], steps,
-                         log=(lambda m: console.print(m, highlight=False)))
+                         log=(lambda m: console.print(m, highlight=False)), repeats=repeats)
     except ValueError as err:
         _fail(str(err))
     if as_json:
