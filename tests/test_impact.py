@@ -73,3 +73,28 @@ def test_chattering_accumulates_then_sticks():
     # the flights between impacts shrink (by about e each in the flat-tray limit): chattering
     d = np.diff(seq.t[:6])
     assert np.all(d[1:] < d[:-1])
+
+
+def test_cli_impact_writes_tables_and_figures(tmp_path):
+    import csv
+
+    from typer.testing import CliRunner
+
+    from vibroseed.cli import app
+
+    res = CliRunner().invoke(app, ["impact", "--out", str(tmp_path), "--kv", "1.2:1.6:0.2",
+                                   "--restitution", "0.5,0.7", "--bifurcation-points", "4"])
+    assert res.exit_code == 0, res.output
+    rows = list(csv.DictReader(open(tmp_path / "impact.csv")))
+    assert len(rows) == 3 * 2
+    r = next(r for r in rows if float(r["kv"]) == 1.2 and float(r["restitution"]) == 0.5)
+    assert r["period_theory"] == "1" and r["period_event"] == "1"
+    assert float(r["phase_event_deg"]) == pytest.approx(float(r["phase_theory_deg"]), rel=1e-3)
+    # fixed amplitude: Kv is varied by frequency
+    assert float(r["amplitude"]) == 4e-3
+    assert float(r["frequency"]) == pytest.approx(math.sqrt(1.2 * 9.81 / 4e-3) / (2 * math.pi))
+    for name in ("threshold_vs_restitution.csv", "threshold_vs_mass_ratio.csv", "fig3_velocity_vs_kv.png",
+                 "fig4_phase_vs_kv.png", "fig5_6_thresholds.png", "bifurcation.png"):
+        assert (tmp_path / name).stat().st_size > 0
+    bad = CliRunner().invoke(app, ["impact", "--out", str(tmp_path), "--methods", "dem"])
+    assert bad.exit_code == 2 and "not implemented" in bad.output

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import sys
 from pathlib import Path
 from typing import Annotated, Optional
@@ -163,6 +164,67 @@ def bench(cases: Annotated[str, typer.Option(help="comma-separated: tray-1k,tray
         for r in recs:
             print(f"{r['case']:9s} seeds {r['seeds']:6d} threads {r['threads']} "
                   f"{r['particle_steps_per_second']:.3e} particle-steps/s")
+
+
+def _range(text: str, name: str) -> list[float]:
+    """``START:STOP:STEP`` (inclusive) or a comma-separated list."""
+    try:
+        if ":" in text:
+            a, b, c = (float(x) for x in text.split(":"))
+            if c <= 0 or b < a:
+                raise ValueError
+            return [round(a + k * c, 12) for k in range(int(math.floor((b - a) / c + 1e-9)) + 1)]
+        return [float(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        _fail(f"{name} {text!r}: expected START:STOP:STEP with STEP > 0 and STOP >= START, or a list a,b,c")
+        raise
+
+
+@app.command()
+def impact(out: OutOpt = Path("out/impact"),
+           kv: Annotated[str, typer.Option(help="Kv values: START:STOP:STEP or a,b,c")] = "1.0:4.0:0.05",
+           amplitude: Annotated[Optional[float], typer.Option(help="fixed amplitude [m]; Kv varied by frequency")] = None,
+           frequency: Annotated[Optional[float], typer.Option(help="fixed frequency [Hz]; Kv varied by amplitude")] = None,
+           restitution: Annotated[str, typer.Option(help="one or several e")] = "0.5",
+           mass_ratio: Annotated[str, typer.Option(help="one or several mu = m/M")] = "0",
+           methods: Annotated[str, typer.Option(help="theory,event (the DEM column is not implemented yet)")] = "theory,event",
+           bifurcation_points: Annotated[int, typer.Option(help="Kv values in the bifurcation diagram (0: none)")] = 150) -> None:
+    """One seed on the vibrating tray: takeoff velocity and impact phase against Kv, thresholds
+    against e and mu, bifurcation diagram (closed form and exact event-driven map)."""
+    from .impact_study import bifurcation, impact_table, plot_impact, threshold_tables, write_rows
+
+    if amplitude is not None and frequency is not None:
+        _fail("give --amplitude or --frequency, not both")
+    if amplitude is None and frequency is None:
+        amplitude = 4e-3
+    meth = [m.strip() for m in methods.split(",") if m.strip()]
+    bad = [m for m in meth if m not in ("theory", "event")]
+    if bad or not meth:
+        _fail(f"--methods {methods!r}: allowed theory, event (dem is not implemented yet)")
+    kvs = _range(kv, "--kv")
+    if not kvs or min(kvs) <= 0:
+        _fail(f"--kv {kv!r}: values must be > 0")
+    es = _range(restitution, "--restitution")
+    mus = _range(mass_ratio, "--mass-ratio")
+    if any(not 0 <= e <= 1 for e in es) or any(m < 0 for m in mus):
+        _fail("--restitution values must be in [0, 1] and --mass-ratio values >= 0")
+    out_dir = Path(out)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    rows = impact_table(kvs, es, mus, amplitude, frequency, meth)
+    write_rows(out_dir / "impact.csv", rows)
+    by_e, by_mu = threshold_tables(e_for_mu=es[0])
+    write_rows(out_dir / "threshold_vs_restitution.csv", by_e)
+    write_rows(out_dir / "threshold_vs_mass_ratio.csv", by_mu)
+    import numpy as np
+
+    bif = np.empty((0, 2))
+    if bifurcation_points > 0 and "event" in meth:
+        f_bif = frequency if frequency is not None else 10.5
+        grid = np.linspace(min(kvs), max(kvs), bifurcation_points)
+        bif = bifurcation(grid, es[0], f_bif, mus[0])
+        write_rows(out_dir / "bifurcation.csv", [{"kv": a, "phase_deg": b} for a, b in bif])
+    plot_impact(rows, by_e, by_mu, bif, out_dir)
+    print(f"wrote {out_dir}")
 
 
 @app.command("scenario")

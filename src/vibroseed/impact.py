@@ -99,8 +99,9 @@ class ImpactSequence:
 
     @property
     def phase(self) -> np.ndarray:
-        """Impact phases [rad] in [0, 2 pi)."""
-        return np.mod(2.0 * math.pi * self.frequency * self.t, 2.0 * math.pi)
+        """Impact phases [rad] in [0, 2 pi) (NaN for the 'never again' marker of a stuck seed)."""
+        t = np.where(np.isfinite(self.t), self.t, np.nan)
+        return np.mod(2.0 * math.pi * self.frequency * t, 2.0 * math.pi)
 
 
 class BouncingSeed:
