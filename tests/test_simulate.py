@@ -6,6 +6,7 @@ import pytest
 from typer.testing import CliRunner
 
 from vibroseed.cli import app
+from vibroseed.engine import SimulationError
 from vibroseed.scenario import load_scenario
 from vibroseed.simulate import run_simulation
 
@@ -137,3 +138,26 @@ def test_auto_transient_starts_window_after_detected_periodic_state():
     # then starts at the next whole period
     assert r.window[0] == (k + s.run.periodic_confirm) * spp
     assert not any("sampling began" in w for w in sm["warnings"])
+
+
+def test_whole_bed_on_a_dynamic_tray():
+    # A tray 100x heavier than the bed moves almost as the prescribed one: the
+    # seeds' mean force (their weight ~ 3 % of M g here) and their impacts perturb the
+    # fundamental by about the mass ratio (1 %), so 3 % bounds it. A tray as light as
+    # the bed, driven above its suspension's resonance (mass-controlled), is slowed:
+    # were the bed riding it rigidly, the amplitude would halve; the bed is tossed, so
+    # less, but at least 10 %.
+    heavy = run_simulation(load_scenario(None, SMALL + ["tray.mass=0.3"]))
+    sm = heavy.summary
+    assert sm["mass_ratio"] == pytest.approx(150 * 2e-5 / 0.3)
+    assert sm["tray_amplitude"] == pytest.approx(4e-3, rel=0.03)
+    assert sm["G0"] is not None
+    light = run_simulation(load_scenario(None, SMALL + ["tray.mass=0.003", "tray.suspension_frequency=3"]))
+    assert light.summary["tray_amplitude"] < 0.9 * 4e-3
+    # the series' tray height is the engine's, not the prescribed sine
+    assert not np.allclose(light.tray_z, 4e-3 * np.sin(2 * np.pi * 10.5 * light.t), atol=1e-4)
+
+
+def test_dynamic_tray_step_check():
+    with pytest.raises(SimulationError, match="suspension"):
+        run_simulation(load_scenario(None, SMALL + ["tray.mass=0.3", "tray.suspension_frequency=5000"]))

@@ -15,7 +15,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from .engine import Engine, SimulationError, StaticTray
+from .engine import DynamicTray, Engine, SimulationError, SineTray, StaticTray
 from .engine import params as P
 from .scenario import GRAVITY, Scenario, max_radius, n_seeds
 
@@ -89,6 +89,15 @@ def engine_params(s: Scenario) -> np.ndarray:
     )
 
 
+def vibrating_tray(s: Scenario) -> SineTray | DynamicTray:
+    """The tray motion of a scenario: prescribed, or dynamic when ``tray.mass`` is given."""
+    f, a = s.vibration.frequency, s.vibration.amplitude
+    if s.tray.mass is None:
+        return SineTray(a, f)
+    return DynamicTray.from_suspension(a, f, s.tray.mass, s.tray.suspension_frequency,
+                                       s.tray.suspension_damping_ratio)
+
+
 def check_timestep(s: Scenario) -> None:
     """Refuse a step at or above the stability limit of either pair type."""
     for rep in s.contact_reports():
@@ -98,6 +107,13 @@ def check_timestep(s: Scenario) -> None:
                 f"limit is {rep.critical_timestep:.3g} s; use at most {rep.advised_timestep:.3g} s "
                 "(advised) or stiffen less"
             )
+    if s.tray.mass is not None:
+        period = 1.0 / s.tray.suspension_frequency
+        if s.run.timestep > period / 50.0:
+            raise SimulationError(
+                f"run.timestep = {s.run.timestep:g} s resolves the suspension's period "
+                f"(tray.suspension_frequency = {s.tray.suspension_frequency:g} Hz) in fewer than 50 "
+                "steps: lower tray.suspension_frequency or run.timestep")
 
 
 def build_bed(s: Scenario) -> Engine:

@@ -163,6 +163,15 @@ class Tray(_Section):
     width: float = Field(0.056, gt=0.0, description="y extent [m]")
     sides: Literal["walls", "periodic"] = "periodic"
     wall_height: float = Field(0.02, gt=0.0, description="side wall height [m]; a bed must fit under it")
+    mass: float | None = Field(
+        None, gt=0.0,
+        description="tray mass M [kg] for a dynamic tray on a suspension; none = prescribed motion "
+                    "z = A sin(2 pi f t) (an infinitely heavy tray, mass ratio 0)")
+    suspension_frequency: float = Field(
+        50.0, gt=0.0,
+        description="natural frequency of the empty tray on its suspension [Hz] (dynamic tray)")
+    suspension_damping_ratio: float = Field(
+        0.5, ge=0.0, description="damping ratio of the suspension, c / (2 sqrt(k M)) (dynamic tray)")
 
 
 class Bed(_Section):

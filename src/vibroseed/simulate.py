@@ -5,8 +5,9 @@ Orchestration order (written once, here):
 1. validate the step against both pair types' stability limits;
 2. insert the seeds and settle them with the tray at rest (:mod:`vibroseed.bed`);
 3. measure ``h_s`` = ``h_v`` of the settled bed; restart the clock at t = 0;
-4. vibrate the tray ``z = A sin(2 pi f t)`` and sample G, h_v, H and the tray
-   height phase-locked (whole samples per period, positions interpolated
+4. vibrate the tray (``z = A sin(2 pi f t)``, or the dynamic tray of
+   ``tray.mass`` driven so that its empty steady state is that motion)
+   and sample G, h_v, H and the tray height phase-locked (whole samples per period, positions interpolated
    within the step by the Verlet drift) from t = 0;
 5. after the transient (fixed, or ``"auto"``: until the periodic state is
    detected) sample a window of a whole, even number of periods;
@@ -30,8 +31,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import __version__
-from .bed import build_bed, settle
-from .engine import SineTray
+from .bed import build_bed, settle, vibrating_tray
 from .metrics import (bed_height, centre_of_gravity, harmonics, period_mismatch,
                       periodic_onset, samples_per_period)
 from .scenario import GRAVITY, Scenario, n_seeds
@@ -82,13 +82,14 @@ def run_simulation(s: Scenario, progress: Progress | None = None) -> SimulationR
     settle_steps = eng.step_count
     r = s.seed.radius
     h_s = bed_height(eng.pos[:, 2], r)
-    tray = SineTray(s.vibration.amplitude, f)
+    tray = vibrating_tray(s)
     eng.set_tray(tray)
 
     n_max = max_periods * spp
     t = np.arange(n_max) * dts
     G = np.empty(n_max)
     hv = np.empty(n_max)
+    tz = np.empty(n_max)
     status = "complete"
     k = 0
     onset = None
@@ -102,6 +103,8 @@ def run_simulation(s: Scenario, progress: Progress | None = None) -> SimulationR
             z = eng.pos[:, 2] + eng.vel[:, 2] * tau + 0.5 * az * tau * tau
             G[k] = centre_of_gravity(z)
             hv[k] = bed_height(z, r)
+            ts = eng.tray_state
+            tz[k] = ts[0] + ts[1] * tau + 0.5 * ts[2] * tau * tau
             k += 1
             if k % spp == 0:
                 periods_done = k // spp
@@ -121,9 +124,8 @@ def run_simulation(s: Scenario, progress: Progress | None = None) -> SimulationR
         status = "interrupted"
     vib_steps = eng.step_count  # the clock restarted at the start of vibration
     n = k
-    t, G, hv = t[:n], G[:n], hv[:n]
+    t, G, hv, tray_z = t[:n], G[:n], hv[:n], tz[:n]
     H = hv / h_s
-    tray_z = tray.position(t)
     wall = time.perf_counter() - wall0
 
     summary: dict = {
@@ -163,6 +165,16 @@ def run_simulation(s: Scenario, progress: Progress | None = None) -> SimulationR
             "window_periods": n_window,
             "window_duration_s": n_window / f,
         })
+        if s.tray.mass is not None:
+            _, Th = harmonics(tray_z[window[0]:window[1]], spp, f)
+            fund = next(h for h in Th if abs(h.frequency - f) < 1e-9 * f)
+            summary.update({
+                "tray_mass": s.tray.mass,
+                "mass_ratio": float(np.sum(eng.mass)) / s.tray.mass,
+                "tray_amplitude": fund.amplitude,
+                "tray_kv": fund.amplitude * (2 * math.pi * f) ** 2 / GRAVITY,
+                "tray_mean_z": float(np.mean(tray_z[window[0]:window[1]])),
+            })
         if detected is None:
             summary["warnings"].append(
                 "no periodic state was detected (run.periodic_tolerance "

@@ -32,6 +32,7 @@ _isolate_kernel_cache()
 
 from . import params  # noqa: E402
 from .system import Engine, SimulationError  # noqa: E402
-from .tray import SineTray, StaticTray, tray_kinematics  # noqa: E402
+from .tray import DynamicTray, SineTray, StaticTray, tray_kinematics  # noqa: E402
 
-__all__ = ["Engine", "SimulationError", "SineTray", "StaticTray", "params", "tray_kinematics"]
+__all__ = ["DynamicTray", "Engine", "SimulationError", "SineTray", "StaticTray", "params",
+           "tray_kinematics"]

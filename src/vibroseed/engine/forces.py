@@ -123,7 +123,8 @@ def forces_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv
     (the bed is memory-bound at large N).
 
     ``force``/``torque`` receive the total contact force and torque on each
-    seed; ``floor_fz`` the floor's normal force on it (the tray's reaction);
+    seed; ``floor_fz`` the vertical force of the tray (floor and side walls)
+    on it, whose sum with opposite sign drives a dynamic tray;
     velocities get ``v += (F/m - g e_z) * kick`` (``kick = dt/2``; 0 only
     evaluates forces). Dashpots use the predicted velocities ``vel_pred``,
     ``omega_pred``. Also checks for NaN and flags (``err[3] = 1``) when
@@ -261,6 +262,7 @@ def forces_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv
                     tx += wtx
                     ty += wty
                     tz += wtz
+                    ffz += wfz
                 else:
                     wall_xi[i, w, 0] = 0.0
                     wall_xi[i, w, 1] = 0.0

@@ -28,16 +28,22 @@ SW_CN = 14
 SW_KT = 15
 SW_CT = 16
 SW_MU = 17
-TRAY_MODE = 18    # 0 tray at rest, 1 prescribed z = A sin(omega t)
-TRAY_AMP = 19     # A [m]
+TRAY_MODE = 18    # 0 tray at rest, 1 prescribed z = A sin(omega t), 2 dynamic (mass on a suspension)
+TRAY_AMP = 19     # A [m]: the prescribed amplitude, or the empty dynamic tray's steady amplitude
 TRAY_OMEGA = 20   # omega = 2 pi f [rad/s]
-SIZE = 21
+TRAY_MASS = 21    # dynamic tray: mass M [kg]
+TRAY_K = 22       # dynamic tray: suspension stiffness [N/m]
+TRAY_C = 23       # dynamic tray: suspension damping [N s/m]
+TRAY_FORCE = 24   # dynamic tray: drive force amplitude F0 [N], F(t) = F0 sin(omega t + phase)
+TRAY_PHASE = 25   # dynamic tray: drive phase [rad]
+SIZE = 26
 
 #: Wall slots of the per-seed wall-contact history: floor, x=0, x=Lx, y=0, y=Ly.
 N_WALLS = 5
 
 TRAY_STATIC = 0
 TRAY_SINE = 1
+TRAY_DYNAMIC = 2
 
 
 def pack(
@@ -55,6 +61,11 @@ def pack(
     tray_mode: int = TRAY_STATIC,
     amplitude: float = 0.0,
     omega: float = 0.0,
+    tray_mass: float = 0.0,
+    stiffness: float = 0.0,
+    damping: float = 0.0,
+    drive_force: float = 0.0,
+    drive_phase: float = 0.0,
 ) -> np.ndarray:
     """Validated parameter vector for the kernels (SI units)."""
     checks = {"dt": dt, "lx": lx, "ly": ly, "max_overlap": max_overlap, "skin": skin}
@@ -67,8 +78,12 @@ def pack(
             raise ValueError(
                 f"{label} contact (kn, cn, kt, ct, mu) = {pair}: kn must be > 0 and the rest >= 0"
             )
-    if tray_mode not in (TRAY_STATIC, TRAY_SINE):
-        raise ValueError(f"tray_mode = {tray_mode}: allowed {TRAY_STATIC} (static), {TRAY_SINE} (sine)")
+    if tray_mode not in (TRAY_STATIC, TRAY_SINE, TRAY_DYNAMIC):
+        raise ValueError(f"tray_mode = {tray_mode}: allowed {TRAY_STATIC} (static), {TRAY_SINE} (sine), "
+                         f"{TRAY_DYNAMIC} (dynamic)")
+    if tray_mode == TRAY_DYNAMIC and (not tray_mass > 0.0 or not stiffness > 0.0 or damping < 0.0):
+        raise ValueError(f"dynamic tray (mass, stiffness, damping) = ({tray_mass}, {stiffness}, {damping}): "
+                         "mass and stiffness must be > 0, damping >= 0")
     p = np.zeros(SIZE)
     p[DT], p[GRAVITY], p[LX], p[LY] = dt, gravity, lx, ly
     p[PERIODIC], p[CLAMP] = float(periodic), float(clamp)
@@ -76,4 +91,6 @@ def pack(
     p[SS_KN:SS_MU + 1] = seed_seed
     p[SW_KN:SW_MU + 1] = seed_wall
     p[TRAY_MODE], p[TRAY_AMP], p[TRAY_OMEGA] = tray_mode, amplitude, omega
+    p[TRAY_MASS], p[TRAY_K], p[TRAY_C] = tray_mass, stiffness, damping
+    p[TRAY_FORCE], p[TRAY_PHASE] = drive_force, drive_phase
     return p

@@ -16,7 +16,7 @@ import numpy as np
 from . import params as P
 from .forces import ERR_NAN, ERR_OVERLAP, ERR_RUNAWAY
 from .integrate import STATUS_OK, STATUS_OVERFLOW, advance, evaluate_forces, rebuild
-from .tray import StaticTray, SineTray
+from .tray import DynamicTray, SineTray, StaticTray, tray_acceleration
 
 #: Initial neighbour-list row capacity (full list: all partners); on overflow it grows
 #: to the row count needed plus CAPACITY_MARGIN. Rows are kept short: every slot costs
@@ -59,13 +59,16 @@ class Engine:
         self.wall_xi = np.zeros((n, P.N_WALLS, 3))
         self.pos_build = self.pos.copy()
         self.err = np.zeros(6, dtype=np.int64)
+        #: tray height [m], velocity [m/s], acceleration [m/s^2] at the current step
+        self.tray_state = np.zeros(3)
         self.step_count = 0
         self._list_builds = 0
         self._allocate_list(capacity, keep=False)
         self._rebuild()
         evaluate_forces(self.pos, self.vel, self.omega, self.radius, self.inv_mass, self.inv_inertia,
                         self.force, self.torque, self.floor_fz, self.nbr, self.nnbr, self.pair_xi,
-                        self.pair_on, self.wall_xi, self.pos_build, self.params, self.time, self.err)
+                        self.pair_on, self.wall_xi, self.pos_build, self.params, self.time, self.tray_state,
+                        self.err)
         self._check()
 
     # -- properties ---------------------------------------------------------
@@ -94,16 +97,42 @@ class Engine:
     @property
     def tray(self):
         mode = int(self.params[P.TRAY_MODE])
+        f = self.params[P.TRAY_OMEGA] / (2 * math.pi)
         if mode == P.TRAY_SINE:
-            return SineTray(self.params[P.TRAY_AMP], self.params[P.TRAY_OMEGA] / (2 * math.pi))
+            return SineTray(self.params[P.TRAY_AMP], f)
+        if mode == P.TRAY_DYNAMIC:
+            return DynamicTray(self.params[P.TRAY_AMP], f, self.params[P.TRAY_MASS],
+                               self.params[P.TRAY_K], self.params[P.TRAY_C])
         return StaticTray()
 
+    @property
+    def tray_z(self) -> float:
+        """The floor's height [m] now (prescribed or dynamic)."""
+        return float(self.tray_state[0])
+
     def set_tray(self, tray) -> None:
-        """Switch the tray motion and restart the clock at t = 0."""
+        """Switch the tray motion and restart the clock at t = 0.
+
+        A :class:`DynamicTray` starts in the empty tray's steady state at
+        t = 0 (``z = 0``, ``v = A omega``) and takes the seeds' current load.
+        """
         self.params[P.TRAY_MODE] = tray.mode
         self.params[P.TRAY_AMP] = tray.amplitude
         self.params[P.TRAY_OMEGA] = tray.omega
         self.step_count = 0
+        if tray.mode == P.TRAY_DYNAMIC:
+            self.params[P.TRAY_MASS] = tray.mass
+            self.params[P.TRAY_K] = tray.stiffness
+            self.params[P.TRAY_C] = tray.damping
+            self.params[P.TRAY_FORCE] = tray.drive_force
+            self.params[P.TRAY_PHASE] = tray.drive_phase
+            self.tray_state[0] = 0.0
+            self.tray_state[1] = tray.amplitude * tray.omega
+            self.tray_state[2] = tray_acceleration(self.params, 0.0, 0.0, self.tray_state[1],
+                                                   float(np.sum(self.floor_fz)))
+        else:
+            z, v = tray.position(0.0), tray.velocity(0.0)
+            self.tray_state[:] = (float(z), float(v), -tray.omega**2 * float(z))
 
     def kinetic_energy(self) -> np.ndarray:
         """Translational plus rotational kinetic energy of each seed [J]."""
@@ -137,7 +166,8 @@ class Engine:
                 self.pos, self.vel, self.omega, self._vel_pred, self._omega_pred, self.radius,
                 self.inv_mass, self.inv_inertia, self.force, self.torque, self.floor_fz, self.nbr,
                 self.nnbr, self.pair_xi, self.pair_on, self._nbr_new, self._nnbr_new, self._xi_new,
-                self._on_new, self.wall_xi, self.pos_build, self.params, self.step_count, left, self.err)
+                self._on_new, self.wall_xi, self.pos_build, self.params, self.step_count, left,
+                self.tray_state, self.err)
             self.step_count += done
             left -= done
             if status == STATUS_OVERFLOW:
@@ -145,6 +175,40 @@ class Engine:
                 self._rebuild()
             elif status != STATUS_OK:
                 self._check()
+
+    def run_logging_tray_contacts(self, nsteps: int, seed: int = 0) -> np.ndarray:
+        """Advance ``nsteps`` steps and return seed ``seed``'s contacts with the tray.
+
+        One row per completed contact (columns :mod:`vibroseed.engine.events`
+        ``EV_*``: start and end step, seed and tray velocity before and after);
+        a contact still under way at the end is not returned. Steps one at a
+        time in compiled code, so every contact is caught, however short.
+        """
+        from .events import EV_COLUMNS, EV_END, tray_contact_events
+
+        if not 0 <= seed < self.n:
+            raise ValueError(f"seed {seed}: must be in [0, {self.n})")
+        log = np.full((64, EV_COLUMNS), np.nan)
+        nlog = 0
+        left = int(nsteps)
+        while left > 0:
+            done, nlog, status = tray_contact_events(
+                seed, log, self.pos, self.vel, self.omega, self._vel_pred, self._omega_pred, self.radius,
+                self.inv_mass, self.inv_inertia, self.force, self.torque, self.floor_fz, self.nbr,
+                self.nnbr, self.pair_xi, self.pair_on, self._nbr_new, self._nnbr_new, self._xi_new,
+                self._on_new, self.wall_xi, self.pos_build, self.params, self.step_count, left, nlog,
+                self.tray_state, self.err)
+            self.step_count += done
+            left -= done
+            if nlog == log.shape[0]:
+                log = np.vstack([log, np.full_like(log, np.nan)])
+            if status == STATUS_OVERFLOW:
+                self._allocate_list(int(self.err[4]) + CAPACITY_MARGIN, keep=True)
+                self._rebuild()
+            elif status != STATUS_OK:
+                self._check()
+        complete = log[:nlog]
+        return complete[complete[:, EV_END] >= 0]
 
     def _allocate_list(self, capacity: int, keep: bool) -> None:
         n = self.n
