@@ -1,11 +1,14 @@
 """Single seed on the vibrating tray: closed forms and the exact event-driven map."""
+import csv
 import math
 import time
 
 import numpy as np
 import pytest
+from typer.testing import CliRunner
 
 from vibroseed import impact as I
+from vibroseed.cli import app
 
 F = 10.5
 
@@ -76,11 +79,6 @@ def test_chattering_accumulates_then_sticks():
 
 
 def test_cli_impact_writes_tables_and_figures(tmp_path):
-    import csv
-
-    from typer.testing import CliRunner
-
-    from vibroseed.cli import app
 
     res = CliRunner().invoke(app, ["impact", "--out", str(tmp_path), "--kv", "1.2:1.6:0.2",
                                    "--restitution", "0.5,0.7", "--bifurcation-points", "4"])
@@ -96,5 +94,20 @@ def test_cli_impact_writes_tables_and_figures(tmp_path):
     for name in ("threshold_vs_restitution.csv", "threshold_vs_mass_ratio.csv", "fig3_velocity_vs_kv.png",
                  "fig4_phase_vs_kv.png", "fig5_6_thresholds.png", "bifurcation.png"):
         assert (tmp_path / name).stat().st_size > 0
-    bad = CliRunner().invoke(app, ["impact", "--out", str(tmp_path), "--methods", "dem"])
-    assert bad.exit_code == 2 and "not implemented" in bad.output
+    bad = CliRunner().invoke(app, ["impact", "--out", str(tmp_path), "--methods", "theory,lammps"])
+    assert bad.exit_code == 2 and "allowed any of theory, event, dem" in bad.output
+
+
+def test_cli_impact_dem_column(tmp_path):
+    res = CliRunner().invoke(app, ["impact", "--out", str(tmp_path), "--kv", "0.8,1.3", "--methods",
+                                   "theory,dem", "--dem-periods", "25", "--no-sim-thresholds",
+                                   "--bifurcation-points", "0"])
+    assert res.exit_code == 0, res.output
+    with open(tmp_path / "impact.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [r["period_dem"] for r in rows][0] == "sticking"  # below the threshold 1.047
+    # at the paper's 10 us the orbit is a noisy period 1: the median takeoff speed is
+    # still within the spread (step noise up to 17 %) of g T / 2
+    r = rows[1]
+    assert float(r["v_after_dem"]) == pytest.approx(float(r["v_after_theory"]), rel=0.17)
+    assert float(r["timestep_dem"]) == 1e-5

@@ -180,27 +180,33 @@ def _range(text: str, name: str) -> list[float]:
         raise
 
 
-@app.command()
-def impact(out: OutOpt = Path("out/impact"),
+@app.command("impact")
+def impact(scenario: ScenarioArg = None, set_: SetOpt = None,
+           out: OutOpt = Path("out/impact"),
            kv: Annotated[str, typer.Option(help="Kv values: START:STOP:STEP or a,b,c")] = "1.0:4.0:0.05",
            amplitude: Annotated[Optional[float], typer.Option(help="fixed amplitude [m]; Kv varied by frequency")] = None,
            frequency: Annotated[Optional[float], typer.Option(help="fixed frequency [Hz]; Kv varied by amplitude")] = None,
            restitution: Annotated[str, typer.Option(help="one or several e")] = "0.5",
            mass_ratio: Annotated[str, typer.Option(help="one or several mu = m/M")] = "0",
-           methods: Annotated[str, typer.Option(help="theory,event (the DEM column is not implemented yet)")] = "theory,event",
+           methods: Annotated[str, typer.Option(help="any of theory,event,dem (dem: the engine at the "
+                                                     "scenario's run.timestep; slower)")] = "theory,event",
+           dem_periods: Annotated[int, typer.Option(help="vibration periods per DEM run")] = 60,
+           sim_thresholds: Annotated[bool, typer.Option(help="also find the thresholds by simulation with the "
+                                                             "event/dem methods (closed form always)")] = True,
            bifurcation_points: Annotated[int, typer.Option(help="Kv values in the bifurcation diagram (0: none)")] = 150) -> None:
     """One seed on the vibrating tray: takeoff velocity and impact phase against Kv, thresholds
-    against e and mu, bifurcation diagram (closed form and exact event-driven map)."""
+    against e and mu, bifurcation diagram (closed form, exact event-driven map, DEM)."""
     from .impact_study import bifurcation, impact_table, plot_impact, threshold_tables, write_rows
 
+    s = _load(scenario, set_)
     if amplitude is not None and frequency is not None:
         _fail("give --amplitude or --frequency, not both")
     if amplitude is None and frequency is None:
-        amplitude = 4e-3
+        amplitude = s.vibration.amplitude
     meth = [m.strip() for m in methods.split(",") if m.strip()]
-    bad = [m for m in meth if m not in ("theory", "event")]
+    bad = [m for m in meth if m not in ("theory", "event", "dem")]
     if bad or not meth:
-        _fail(f"--methods {methods!r}: allowed theory, event (dem is not implemented yet)")
+        _fail(f"--methods {methods!r}: allowed any of theory, event, dem")
     kvs = _range(kv, "--kv")
     if not kvs or min(kvs) <= 0:
         _fail(f"--kv {kv!r}: values must be > 0")
@@ -208,18 +214,37 @@ def impact(out: OutOpt = Path("out/impact"),
     mus = _range(mass_ratio, "--mass-ratio")
     if any(not 0 <= e <= 1 for e in es) or any(m < 0 for m in mus):
         _fail("--restitution values must be in [0, 1] and --mass-ratio values >= 0")
+    if "dem" in meth and any(not 0 < e < 1 for e in es):
+        _fail("--restitution: the DEM needs 0 < e < 1")
+    if dem_periods < 20:
+        _fail(f"--dem-periods {dem_periods}: at least 20 (a transient, then the impacts analysed)")
     out_dir = Path(out)
     out_dir.mkdir(parents=True, exist_ok=True)
-    rows = impact_table(kvs, es, mus, amplitude, frequency, meth)
-    write_rows(out_dir / "impact.csv", rows)
-    by_e, by_mu = threshold_tables(e_for_mu=es[0])
+    if "dem" in meth:
+        _print_reports(s)
+    with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.percentage:>5.1f}%"),
+                  TimeElapsedColumn(), TimeRemainingColumn(), console=console) as bar:
+        task = bar.add_task("impact", total=1.0)
+
+        def progress(frac: float, msg: str) -> None:
+            bar.update(task, completed=frac, description=msg)
+
+        try:
+            rows = impact_table(kvs, es, mus, amplitude, frequency, meth, scenario=s, dem_periods=dem_periods,
+                                progress=progress)
+            write_rows(out_dir / "impact.csv", rows)
+            f_thr = frequency if frequency is not None else s.vibration.frequency
+            by_e, by_mu = threshold_tables(e_for_mu=es[0], methods=meth if sim_thresholds else ("theory",),
+                                           frequency=f_thr, scenario=s, progress=progress)
+        except SimulationError as err:
+            _fail(str(err), 3)
     write_rows(out_dir / "threshold_vs_restitution.csv", by_e)
     write_rows(out_dir / "threshold_vs_mass_ratio.csv", by_mu)
     import numpy as np
 
     bif = np.empty((0, 2))
     if bifurcation_points > 0 and "event" in meth:
-        f_bif = frequency if frequency is not None else 10.5
+        f_bif = frequency if frequency is not None else s.vibration.frequency
         grid = np.linspace(min(kvs), max(kvs), bifurcation_points)
         bif = bifurcation(grid, es[0], f_bif, mus[0])
         write_rows(out_dir / "bifurcation.csv", [{"kv": a, "phase_deg": b} for a, b in bif])

@@ -221,6 +221,8 @@ def classify(seq: ImpactSequence, max_period: int = 16, tol: float = 1e-6) -> tu
         if np.all(np.abs(dph) < tol * 2 * math.pi) and np.all(np.abs(dv) < tol):
             span = (seq.t[-1] - seq.t[-1 - p]) * seq.frequency
             periods = int(round(span))
+            if periods < 1:  # p impacts within less than a period: chattering, not an orbit
+                break
             return str(periods), float(np.mean(v[-p:])), float(np.degrees(ph[-p]))
     return "chaotic", float(np.mean(v[-max_period:])), float(np.degrees(ph[-1]))
 

@@ -4,8 +4,10 @@
 amplitude at a fixed frequency) for each restitution and mass ratio;
 :func:`threshold_tables` gives the Kv needed for period-1 motion and the
 period-doubling limit against e and mu; :func:`bifurcation` collects impact
-phases over many impacts against Kv. The DEM column and the dynamic tray are
-not part of this module yet.
+phases over many impacts against Kv. The DEM column runs the same seed in
+the engine (:mod:`vibroseed.impact_dem`) at the scenario's step; its
+thresholds are found by bisection on whether the seed keeps bouncing once
+per period, the same criterion applied to the event-driven map.
 """
 
 from __future__ import annotations
@@ -37,13 +39,20 @@ def _theory_row(kv, f, e, mu):
 
 
 def impact_table(kvs, restitutions, mass_ratios, amplitude=None, frequency=None,
-                 methods=("theory", "event")) -> list[dict]:
+                 methods=("theory", "event"), scenario=None, dem_periods: int = 60,
+                 progress=None) -> list[dict]:
     """One row per (Kv, e, mu): operating point and, per method, takeoff velocity,
-    impact phase and orbit label."""
+    impact phase and orbit label (DEM: medians of the last impacts and their spread)."""
+    from .scenario import Scenario
+
+    s = scenario if scenario is not None else Scenario()
     rows = []
+    total = len(restitutions) * len(mass_ratios) * len(kvs)
     for e in restitutions:
         for mu in mass_ratios:
             for kv in kvs:
+                if progress is not None:
+                    progress(len(rows) / total, f"Kv {kv:.3g}, e {e:g}, mu {mu:g}")
                 f, a = kv_to_operating_point(kv, amplitude, frequency)
                 row = {"kv": kv, "frequency": f, "amplitude": a, "restitution": e, "mass_ratio": mu}
                 if "theory" in methods:
@@ -52,18 +61,85 @@ def impact_table(kvs, restitutions, mass_ratios, amplitude=None, frequency=None,
                 if "event" in methods:
                     lab, v, ph, _ = I.event_orbit(kv, f, e, mu)
                     row.update(v_after_event=v, phase_event_deg=ph, period_event=lab)
+                if "dem" in methods:
+                    from .impact_dem import dem_orbit
+
+                    o = dem_orbit(s, kv, f, e, mu, periods=dem_periods)
+                    row.update(v_after_dem=o.v_after, phase_dem_deg=o.phase_deg, period_dem=o.label,
+                               v_after_dem_spread=o.v_spread, phase_dem_spread_deg=o.phase_spread_deg,
+                               timestep_dem=s.run.timestep)
                 rows.append(row)
     return rows
 
 
-def threshold_tables(restitutions=None, mass_ratios=None, e_for_mu: float = 0.5):
+def keeps_bouncing(impact_times, frequency: float, keep: int = 8) -> bool:
+    """Whether the last ``keep`` impacts come about once per period or slower (not
+    chattering or stuck): the criterion for 'periodic collision' in the thresholds."""
+    t = np.asarray(impact_times)
+    if len(t) < keep + 1 or not np.all(np.isfinite(t[-keep - 1:])):
+        return False
+    return bool(np.min(np.diff(t[-keep - 1:])) * frequency > 0.75)
+
+
+def _bounces(method: str, kv: float, frequency: float, e: float, mu: float, s, dem_periods: int) -> bool:
+    if method == "event":
+        _, _, _, tail = I.event_orbit(kv, frequency, e, mu)
+        return keeps_bouncing(tail.t, frequency) and not np.any(tail.stuck)
+    from .engine.events import EV_START
+    from .impact_dem import dem_orbit
+
+    o = dem_orbit(s, kv, frequency, e, mu, periods=dem_periods)
+    return o.label != "sticking" and keeps_bouncing(o.impacts[:, EV_START] * s.run.timestep, frequency)
+
+
+def threshold_by_simulation(method: str, e: float, mu: float = 0.0, frequency: float = 10.5,
+                            scenario=None, iterations: int = 7, dem_periods: int = 40) -> float:
+    """The Kv above which the seed keeps bouncing once per period, by bisection between
+    0.6 times the closed-form threshold and the lesser of 1.4 times it and the midpoint to
+    the period-doubling limit (resolution below 0.8 x 2^-iterations of the threshold);
+    NaN when the bracket does not hold."""
+    from .scenario import Scenario
+
+    s = scenario if scenario is not None else Scenario()
+    th = I.threshold_kv(e, mu)
+    lo, hi = 0.6 * th, min(1.4 * th, 0.5 * (th + I.flip_kv(e, mu)))
+    if _bounces(method, lo, frequency, e, mu, s, dem_periods) or not _bounces(method, hi, frequency, e, mu, s,
+                                                                              dem_periods):
+        return math.nan
+    for _ in range(iterations):
+        mid = 0.5 * (lo + hi)
+        if _bounces(method, mid, frequency, e, mu, s, dem_periods):
+            hi = mid
+        else:
+            lo = mid
+    return 0.5 * (lo + hi)
+
+
+def threshold_tables(restitutions=None, mass_ratios=None, e_for_mu: float = 0.5,
+                     methods=("theory",), frequency: float = 10.5, scenario=None, progress=None):
     """Kv for period-1 motion (existence) and its period-doubling limit, against e (mu = 0)
-    and against mu (at ``e_for_mu``)."""
-    es = np.linspace(0.05, 0.95, 19) if restitutions is None else np.asarray(restitutions)
-    mus = np.linspace(0.0, 0.5, 11) if mass_ratios is None else np.asarray(mass_ratios)
-    by_e = [{"restitution": float(e), "kv_threshold": I.threshold_kv(e), "kv_flip": I.flip_kv(e)} for e in es]
-    by_mu = [{"mass_ratio": float(m), "restitution": e_for_mu, "kv_threshold": I.threshold_kv(e_for_mu, m),
-              "kv_flip": I.flip_kv(e_for_mu, m)} for m in mus]
+    and against mu (at ``e_for_mu``); with ``event``/``dem`` in ``methods`` also the
+    threshold found by simulation (:func:`threshold_by_simulation`). The DEM uses a
+    coarser default grid (each threshold is about ten DEM runs)."""
+    dem = "dem" in methods
+    if restitutions is None:
+        restitutions = np.linspace(0.2, 0.8, 5) if dem else np.linspace(0.05, 0.95, 19)
+    if mass_ratios is None:
+        mass_ratios = np.linspace(0.0, 0.4, 5) if dem else np.linspace(0.0, 0.5, 11)
+    sims = [m for m in ("event", "dem") if m in methods]
+    jobs = len(restitutions) + len(mass_ratios)
+
+    def row(e, mu, k):
+        if progress is not None:
+            progress(k / jobs, f"thresholds: e {e:g}, mu {mu:g}")
+        out = {"kv_threshold": I.threshold_kv(e, mu), "kv_flip": I.flip_kv(e, mu)}
+        for m in sims:
+            out[f"kv_threshold_{m}"] = threshold_by_simulation(m, e, mu, frequency, scenario)
+        return out
+
+    by_e = [{"restitution": float(e), **row(float(e), 0.0, k)} for k, e in enumerate(restitutions)]
+    by_mu = [{"mass_ratio": float(m), "restitution": e_for_mu, **row(e_for_mu, float(m), len(by_e) + k)}
+             for k, m in enumerate(mass_ratios)]
     return by_e, by_mu
 
 
@@ -110,6 +186,14 @@ def plot_impact(rows, by_e, by_mu, bif, out: Path) -> list[Path]:
                 k = "v_after_event" if key == "v_after" else "phase_event_deg"
                 ax.plot(kv, [r[k] if r["period_event"] == "1" else np.nan for r in sel], "o", ms=3,
                         color=col, label=f"event map (period 1) e={e:g} mu={mu:g}")
+            if "period_dem" in sel[0]:
+                k = "v_after_dem" if key == "v_after" else "phase_dem_deg"
+                ks = "v_after_dem_spread" if key == "v_after" else "phase_dem_spread_deg"
+                bouncing = [r["period_dem"] not in ("sticking", "chaotic") or r[ks] < 0.1 * abs(r[k] or 1)
+                            for r in sel]
+                ax.errorbar([x for x, b in zip(kv, bouncing) if b], [r[k] for r, b in zip(sel, bouncing) if b],
+                            yerr=[r[ks] for r, b in zip(sel, bouncing) if b], fmt="x", ms=4, color=col,
+                            elinewidth=0.6, label=f"DEM (median, spread) e={e:g} mu={mu:g}")
         ax.set_xlabel("vibration intensity Kv")
         ax.set_ylabel(ylabel)
         ax.grid(alpha=0.3)
@@ -126,6 +210,11 @@ def plot_impact(rows, by_e, by_mu, bif, out: Path) -> list[Path]:
     a1.set_title("Fig. 5: Kv for periodic collision vs e (mu = 0)")
     a2.plot([r["mass_ratio"] for r in by_mu], [r["kv_threshold"] for r in by_mu], "-", label="period 1 exists")
     a2.plot([r["mass_ratio"] for r in by_mu], [r["kv_flip"] for r in by_mu], "--", label="period doubling")
+    for m, mark in (("event", "o"), ("dem", "x")):
+        key = f"kv_threshold_{m}"
+        if key in by_e[0]:
+            a1.plot([r["restitution"] for r in by_e], [r[key] for r in by_e], mark, label=f"{m}: keeps bouncing")
+            a2.plot([r["mass_ratio"] for r in by_mu], [r[key] for r in by_mu], mark, label=f"{m}: keeps bouncing")
     a2.set_xlabel("mass ratio mu = m/M")
     a2.set_title(f"Fig. 6: vs mu (e = {by_mu[0]['restitution']:g})")
     for ax in (a1, a2):

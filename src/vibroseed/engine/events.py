@@ -1,0 +1,66 @@
+"""Contact events of one seed with the tray, recorded inside the compiled loop.
+
+The single-seed analysis (paper Figs. 3–6) needs every impact: when a seed's
+contact with the tray starts and ends and how fast it leaves. Contacts of the
+paper's parameters last about eight steps, so they cannot be caught by
+sampling from Python; :func:`tray_contact_events` steps the engine one step
+at a time in compiled code and logs each transition.
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+from .integrate import STATUS_OK, advance
+
+#: Columns of the event log.
+EV_START = 0   # step number at which the contact began (first step with a tray force)
+EV_END = 1     # step number of the first step without it (-1: still in contact)
+EV_V_IN = 2    # seed's vertical velocity [m/s] at the last step before the contact
+EV_TRAY_V_IN = 3  # tray velocity [m/s] then
+EV_V_OUT = 4   # seed's vertical velocity [m/s] at the first step after the contact
+EV_TRAY_V_OUT = 5  # tray velocity [m/s] then
+EV_COLUMNS = 6
+
+
+@njit(cache=True)
+def tray_contact_events(seed, log, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia,
+                        force, torque, floor_fz, nbr, nnbr, pair_xi, pair_on, nbr_new, nnbr_new, xi_new,
+                        on_new, wall_xi, pos_build, p, step0, nsteps, nlog, tray_state, err):
+    """Advance up to ``nsteps`` steps, logging seed ``seed``'s contacts with the tray in ``log``
+    from row ``nlog`` on (rows start as NaN; a contact under way at the start is row ``nlog``,
+    begun at ``step0`` with an unknown incoming velocity unless that row was begun before).
+
+    Returns ``(steps_done, rows_complete, status)``; stops early when the log
+    is full (after a contact ends) or the engine reports a status other than
+    0 (the caller handles it as :meth:`Engine.run` does, then calls again).
+    """
+    in_contact = floor_fz[seed] != 0.0
+    if in_contact and log[nlog, EV_START] != log[nlog, EV_START]:  # NaN: not begun yet
+        log[nlog, EV_START] = step0
+        log[nlog, EV_END] = -1
+    v_prev = vel[seed, 2]
+    tv_prev = tray_state[1]
+    for s in range(nsteps):
+        done, status = advance(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, force,
+                               torque, floor_fz, nbr, nnbr, pair_xi, pair_on, nbr_new, nnbr_new, xi_new,
+                               on_new, wall_xi, pos_build, p, step0 + s, 1, tray_state, err)
+        if status != STATUS_OK:
+            return s + done, nlog, status
+        touching = floor_fz[seed] != 0.0
+        if touching and not in_contact:
+            log[nlog, EV_START] = step0 + s + 1
+            log[nlog, EV_END] = -1
+            log[nlog, EV_V_IN] = v_prev
+            log[nlog, EV_TRAY_V_IN] = tv_prev
+        elif in_contact and not touching:
+            log[nlog, EV_END] = step0 + s + 1
+            log[nlog, EV_V_OUT] = vel[seed, 2]
+            log[nlog, EV_TRAY_V_OUT] = tray_state[1]
+            nlog += 1
+            if nlog == log.shape[0]:
+                return s + 1, nlog, STATUS_OK
+        in_contact = touching
+        v_prev = vel[seed, 2]
+        tv_prev = tray_state[1]
+    return nsteps, nlog, STATUS_OK
