@@ -68,8 +68,7 @@ def simulate(scenario: ScenarioArg = None, set_: SetOpt = None, out: OutOpt = Pa
              force: ForceOpt = False, threads: ThreadsOpt = None,
              plots: Annotated[bool, typer.Option(help="write figures")] = True) -> None:
     """The bed under vibration: G(t), H(t), their means and harmonics."""
-    from .plots import plot_series, plot_spectra
-    from .simulate import run_simulation
+    from .simulate import run_simulation, save_simulation
 
     s = _load(scenario, set_)
     _threads(threads)
@@ -92,11 +91,7 @@ def simulate(scenario: ScenarioArg = None, set_: SetOpt = None, out: OutOpt = Pa
             _fail(str(err), 3)
         except KeyboardInterrupt:
             _fail("interrupted before vibration started (while settling): nothing to write", 130)
-    write_csv(out_dir / "series.csv", {"t": res.t, "G": res.G, "H": res.H, "tray_z": res.tray_z, "h_v": res.h_v})
-    write_json(out_dir / "summary.json", res.summary)
-    if plots and len(res.t) > 1:
-        plot_series(res, out_dir / "series.png")
-        plot_spectra(res, out_dir / "spectra.png")
+    save_simulation(res, s, out_dir, plots)
     sm = res.summary
     if res.status == "interrupted":
         console.print(f"[yellow]interrupted:[/] wrote the {len(res.t)} samples computed so far to {out_dir}")
@@ -250,6 +245,48 @@ def impact(scenario: ScenarioArg = None, set_: SetOpt = None,
         write_rows(out_dir / "bifurcation.csv", [{"kv": a, "phase_deg": b} for a, b in bif])
     plot_impact(rows, by_e, by_mu, bif, out_dir)
     print(f"wrote {out_dir}")
+
+
+@app.command()
+def sweep(scenario: ScenarioArg = None, set_: SetOpt = None, out: OutOpt = Path("out/sweep"),
+          vary: Annotated[Optional[list[str]], typer.Option("--vary", help="KEY=START:STOP:STEP or KEY=a,b,c; "
+                                                           "repeat for a grid")] = None,
+          command: Annotated[str, typer.Option(help="what each case runs")] = "simulate",
+          seeds: Annotated[int, typer.Option(help="random seeds per point (run.random_seed = 1..N)")] = 1,
+          scheduler: Annotated[Optional[str], typer.Option(help="address of a running Dask scheduler "
+                                                                "(default: a local cluster)")] = None,
+          workers: Annotated[Optional[int], typer.Option(help="local cluster: cases run at once "
+                                                              "(default: one per core)")] = None,
+          threads_per_case: Annotated[Optional[int], typer.Option(help="numba threads per case")] = None) -> None:
+    """Many cases of one command on a Dask cluster; resumable (finished cases are skipped)."""
+    from .sweep import SweepError, plot_results, run_sweep
+
+    if not vary:
+        _fail("--vary KEY=START:STOP:STEP (or KEY=a,b,c) is required")
+    with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
+                  TimeElapsedColumn(), console=console) as bar:
+        task = bar.add_task("starting the cluster", total=None)
+
+        def progress(done: int, running: int, left: int, eta: float | None) -> None:
+            eta_text = f", ETA {eta:.0f} s" if eta is not None else ""
+            bar.update(task, completed=done, total=done + left,
+                       description=f"cases: {done} done, {running} running, {left - running} waiting{eta_text}")
+
+        try:
+            rep = run_sweep(command, vary, out, str(scenario) if scenario else None, set_ or [], seeds, scheduler,
+                            workers, threads_per_case, progress)
+        except SweepError as err:
+            _fail(str(err))
+    files = plot_results(out)
+    console.print(f"{len(rep.cases)} cases: {rep.skipped} finished before, {rep.ran} run now, "
+                  f"{len(rep.failed)} failed", highlight=False)
+    for f in rep.failed:
+        console.print(f"[red]failed:[/] {f}", highlight=False)
+    if rep.interrupted:
+        console.print("[yellow]interrupted:[/] the finished cases are saved; run the same command to resume")
+    print(f"wrote {rep.results}" + (f" and {len(files)} figures" if files else ""))
+    if rep.interrupted:
+        raise typer.Exit(130)
 
 
 @app.command("scenario")

@@ -186,3 +186,22 @@ def run_simulation(s: Scenario, progress: Progress | None = None) -> SimulationR
     else:
         summary.update({"G0": None, "H0": None, "G_harmonics": None, "H_harmonics": None})
     return SimulationResult(t, G, H, hv, tray_z, h_s, spp, window, summary)
+
+
+def save_simulation(res: SimulationResult, s: Scenario, out_dir, plots: bool = True) -> None:
+    """Write a run's files into ``out_dir``: ``series.csv``, ``summary.json`` (last, atomically:
+    its presence with status complete marks the run finished), ``scenario.toml`` and figures."""
+    from pathlib import Path
+
+    from .output import write_csv, write_json
+    from .scenario import dump_scenario
+
+    out = Path(out_dir)
+    (out / "scenario.toml").write_text(dump_scenario(s))
+    write_csv(out / "series.csv", {"t": res.t, "G": res.G, "H": res.H, "tray_z": res.tray_z, "h_v": res.h_v})
+    if plots and len(res.t) > 1:
+        from .plots import plot_series, plot_spectra
+
+        plot_series(res, out / "series.png")
+        plot_spectra(res, out / "spectra.png")
+    write_json(out / "summary.json", res.summary)

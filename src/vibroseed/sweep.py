@@ -1,0 +1,348 @@
+"""Sweeps: many cases of one command on a dask.distributed cluster, resumable.
+
+Orchestration order (written once, here):
+
+1. expand the ``--vary`` specifications into a grid of cases (cartesian
+   product, in the order given; ``seeds`` > 1 adds ``run.random_seed``
+   1..seeds as the innermost axis) and validate every case's scenario
+   before anything runs, so a typo fails at once, not after an hour;
+2. give each case a folder named by its index and a hash of its overrides;
+   a folder whose ``summary.json`` says ``complete`` is finished and skipped
+   (this is what makes a sweep resumable);
+3. submit the remaining cases to the Dask cluster (a local one of
+   ``workers`` processes with ``threads_per_case`` numba threads each, or
+   the scheduler at ``scheduler``); each case writes its own outputs in its
+   folder on the worker (the folder must be on a shared file system for a
+   remote cluster);
+4. as each case finishes, record it: its folder holds the result or an
+   ``error.txt``; ``results.csv`` is rewritten atomically from all case
+   folders, one row per case with the varied values and the summary metrics;
+5. Ctrl-C cancels the cases still running; every finished case is on disk.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import itertools
+import json
+import math
+import os
+import time
+import traceback
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .scenario import ScenarioError, load_scenario, parse_override
+
+#: Commands a sweep can run (``meter`` joins when it exists).
+COMMANDS = ("simulate",)
+
+#: Scalar summary metrics copied into results.csv (when present).
+SUMMARY_COLUMNS = ("status", "kv", "n_seeds", "h_s", "G0", "H0", "transient_periods", "periodic_state_reached",
+                   "tray_amplitude", "mass_ratio", "wall_time_s", "particle_steps_per_second")
+HARMONIC_LABELS = ("f/2", "f", "2f", "3f")
+
+
+class SweepError(ValueError):
+    """A bad sweep specification; the message names the option, the value and what is allowed."""
+
+
+@dataclass(frozen=True)
+class Case:
+    index: int
+    values: dict[str, Any]  # varied key -> value
+
+    @property
+    def overrides(self) -> list[str]:
+        return [f"{k}={_toml_value(v)}" for k, v in self.values.items()]
+
+    base: str = ""  # fingerprint of the base scenario and overrides the case applies to
+
+    @property
+    def name(self) -> str:
+        """Folder name: the varied values, readable, and a hash of everything that defines the
+        case (so a grown grid or a new base scenario never reuses a folder that is not its own)."""
+        digest = hashlib.sha1("\n".join([self.base, *self.overrides]).encode()).hexdigest()[:10]
+        slug = "_".join(f"{k.split('.')[-1]}-{_toml_value(v)}" for k, v in self.values.items())
+        slug = "".join(ch if ch.isalnum() or ch in "-._" else "" for ch in slug)[:80]
+        return f"{slug}_{digest}" if slug else f"case_{digest}"
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, str):
+        return json.dumps(v)
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    return repr(v)
+
+
+def parse_vary(text: str) -> tuple[str, list[Any]]:
+    """``KEY=START:STOP:STEP`` (STOP included when on the grid) or ``KEY=a,b,c`` -> (key, values)."""
+    if "=" not in text:
+        raise SweepError(f"--vary {text!r}: expected KEY=START:STOP:STEP or KEY=a,b,c")
+    key, raw = (x.strip() for x in text.split("=", 1))
+    if len(key.split(".")) < 2:
+        raise SweepError(f"--vary {text!r}: key {key!r} must be section.key (e.g. vibration.frequency)")
+    if ":" in raw:
+        parts = raw.split(":")
+        try:
+            a, b, c = (float(p) for p in parts)
+        except ValueError:
+            raise SweepError(f"--vary {text!r}: START:STOP:STEP must be three numbers") from None
+        if not c > 0 or b < a:
+            raise SweepError(f"--vary {text!r}: need STEP > 0 and STOP >= START")
+        n = int(math.floor((b - a) / c + 1e-9)) + 1
+        values = [round(a + k * c, 12) for k in range(n)]
+        if all(float(v).is_integer() for v in (a, b, c)) and all("." not in p and "e" not in p.lower() for p in parts):
+            values = [int(v) for v in values]
+        return key, values
+    values = [parse_override(f"{key}={item.strip()}")[1] for item in raw.split(",") if item.strip()]
+    if not values:
+        raise SweepError(f"--vary {text!r}: no values")
+    return key, values
+
+
+def expand(varies: list[str], seeds: int = 1, base: str = "") -> list[Case]:
+    """The grid of cases: cartesian product of the ``--vary`` axes (first varies slowest)."""
+    axes = [parse_vary(v) for v in varies]
+    keys = [k for k, _ in axes]
+    if len(set(keys)) != len(keys):
+        raise SweepError(f"--vary: a key is given twice ({keys})")
+    if seeds < 1:
+        raise SweepError(f"--seeds {seeds}: must be >= 1")
+    if seeds > 1:
+        if "run.random_seed" in keys:
+            raise SweepError("--seeds and --vary run.random_seed=...: give one of them")
+        axes.append(("run.random_seed", list(range(1, seeds + 1))))
+    keys = [k for k, _ in axes]
+    return [Case(i, dict(zip(keys, combo)), base)
+            for i, combo in enumerate(itertools.product(*(v for _, v in axes)))]
+
+
+def base_fingerprint(command: str, scenario_path: str | None, base_overrides: list[str]) -> str:
+    """What every case shares: the command, the scenario file's content and the fixed overrides."""
+    text = Path(scenario_path).read_text() if scenario_path else ""
+    return "\n".join([command, text, *base_overrides])
+
+
+def case_finished(folder: Path) -> bool:
+    f = folder / "summary.json"
+    if not f.is_file():
+        return False
+    try:
+        return json.loads(f.read_text()).get("status") == "complete"
+    except (OSError, json.JSONDecodeError):
+        return False
+
+
+def run_case(command: str, scenario_path: str | None, base_overrides: list[str], case_overrides: list[str],
+             folder: str, threads: int) -> dict:
+    """Run one case in ``folder`` (on a worker); returns its summary, or an error record.
+
+    Never raises: a failing case is recorded in ``error.txt`` and the others go on.
+    """
+    out = Path(folder)
+    out.mkdir(parents=True, exist_ok=True)
+    try:
+        import numba
+
+        numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
+        s = load_scenario(scenario_path, [*base_overrides, *case_overrides])
+        if command == "simulate":
+            from .simulate import run_simulation, save_simulation
+
+            res = run_simulation(s)
+            save_simulation(res, s, out, plots=True)
+            (out / "error.txt").unlink(missing_ok=True)
+            return res.summary
+        raise ValueError(f"command {command!r}: allowed {COMMANDS}")
+    except Exception as err:  # noqa: BLE001 - recorded, the sweep goes on
+        text = f"{type(err).__name__}: {err}"
+        (out / "error.txt").write_text(text + "\n\n" + traceback.format_exc())
+        return {"status": "failed", "error": text}
+
+
+def case_row(case: Case, folder: Path) -> dict:
+    """One results.csv row from a case folder: varied values, then summary metrics or the error."""
+    row: dict[str, Any] = {"index": case.index, "case": case.name, **case.values}
+    summary: dict = {}
+    f = folder / "summary.json"
+    if f.is_file():
+        try:
+            summary = json.loads(f.read_text())
+        except (OSError, json.JSONDecodeError):
+            summary = {"status": "unreadable"}
+    err = folder / "error.txt"
+    if err.is_file() and summary.get("status") != "complete":
+        summary = {"status": "failed", "error": err.read_text().splitlines()[0]}
+    if not summary:
+        summary = {"status": "pending"}
+    for k in SUMMARY_COLUMNS:
+        row[k] = summary.get(k)
+    for sig in ("G", "H"):
+        harm = {h["label"]: h["amplitude"] for h in (summary.get(f"{sig}_harmonics") or [])}
+        for lab in HARMONIC_LABELS:
+            row[f"{sig}_{lab}"] = harm.get(lab)
+    row["error"] = summary.get("error", "")
+    return row
+
+
+def write_results(out: Path, cases: list[Case]) -> Path:
+    """Rewrite ``results.csv`` (atomically) from every case folder."""
+    rows = [case_row(c, out / c.name) for c in cases]
+    path = out / "results.csv"
+    tmp = path.with_suffix(".csv.tmp")
+    with open(tmp, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    os.replace(tmp, path)
+    return path
+
+
+@dataclass
+class SweepReport:
+    cases: list[Case]
+    ran: int = 0
+    skipped: int = 0
+    failed: list[str] = field(default_factory=list)
+    interrupted: bool = False
+    results: Path | None = None
+
+
+Progress = Callable[[int, int, int, float | None], None]  # done, running, left, eta [s]
+
+
+def default_layout(n_cases: int, cores: int | None = None) -> tuple[int, int]:
+    """(workers, numba threads per case): one single-threaded case per core while there
+    are at least as many cases as cores (cases are independent, so this scales best),
+    otherwise the cores shared out among the cases."""
+    cores = cores or os.cpu_count() or 1
+    if n_cases >= cores:
+        return cores, 1
+    workers = max(1, n_cases)
+    return workers, max(1, cores // workers)
+
+
+def run_sweep(command: str, varies: list[str], out: str | Path, scenario_path: str | None = None,
+              base_overrides: list[str] | None = None, seeds: int = 1, scheduler: str | None = None,
+              workers: int | None = None, threads_per_case: int | None = None,
+              progress: Progress | None = None) -> SweepReport:
+    """Run the sweep described above; returns what ran, what was skipped and what failed."""
+    if command not in COMMANDS:
+        raise SweepError(f"command {command!r}: allowed {', '.join(COMMANDS)}")
+    base = list(base_overrides or [])
+    if scenario_path is not None and not Path(scenario_path).is_file():
+        raise SweepError(f"scenario file {str(scenario_path)!r} does not exist")
+    cases = expand(varies, seeds, base_fingerprint(command, scenario_path, base))
+    for c in cases:  # validate every case before running any
+        try:
+            load_scenario(scenario_path, [*base, *c.overrides])
+        except ScenarioError as err:
+            raise SweepError(f"case {c.index} ({', '.join(c.overrides)}): {err}") from None
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "sweep.json").write_text(json.dumps({
+        "command": command, "vary": varies, "seeds": seeds, "scenario": scenario_path, "set": base,
+        "cases": [{"case": c.name, **c.values} for c in cases]}, indent=2) + "\n")
+    report = SweepReport(cases)
+    todo = [c for c in cases if not case_finished(out / c.name)]
+    report.skipped = len(cases) - len(todo)
+    report.results = write_results(out, cases)
+    if not todo:
+        return report
+
+    from distributed import Client, LocalCluster, as_completed
+
+    w_default, t_default = default_layout(len(todo))
+    n_workers = workers or w_default
+    threads = threads_per_case or (t_default if workers is None else max(1, (os.cpu_count() or 1) // n_workers))
+    cluster = None
+    if scheduler is None:
+        cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
+                               dashboard_address=None, silence_logs=40)
+        client = Client(cluster)
+    else:
+        client = Client(scheduler)
+    futures = {}
+    started = time.perf_counter()
+    try:
+        for c in todo:
+            fut = client.submit(run_case, command, scenario_path, base, c.overrides, str(out / c.name), threads,
+                                key=f"{c.name}-{os.getpid()}", pure=False)
+            futures[fut] = c
+        done = 0
+        slots = n_workers if scheduler is None else max(1, len(client.scheduler_info().get("workers", {})))
+        if progress is not None:
+            progress(0, min(slots, len(todo)), len(todo), None)
+        for fut in as_completed(futures):
+            c = futures[fut]
+            summary = fut.result()
+            done += 1
+            report.ran += 1
+            if summary.get("status") != "complete":
+                report.failed.append(f"{c.name}: {summary.get('error', summary.get('status'))}")
+            report.results = write_results(out, cases)
+            if progress is not None:
+                left = len(todo) - done
+                eta = (time.perf_counter() - started) / done * left if done else None
+                progress(done, min(slots, left), left, eta)
+    except KeyboardInterrupt:
+        report.interrupted = True
+        client.cancel(list(futures))
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    report.results = write_results(out, cases)
+    return report
+
+
+def plot_results(out: str | Path, metrics=("G0", "H0")) -> list[Path]:
+    """Each metric against the first varied key (random seeds pooled: mean and standard
+    deviation as error bars; one line per value of a second varied key)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    out = Path(out)
+    spec = json.loads((out / "sweep.json").read_text())
+    with open(out / "results.csv") as fh:
+        rows = [r for r in csv.DictReader(fh) if r["status"] == "complete"]
+    keys = [k for k in (parse_vary(v)[0] for v in spec["vary"]) if k != "run.random_seed"]
+    if not rows or not keys:
+        return []
+    x_key = keys[0]
+    line_key = keys[1] if len(keys) > 1 else None
+    files = []
+    for metric in metrics:
+        fig, ax = plt.subplots(figsize=(6.5, 4.2))
+        groups = sorted({r[line_key] for r in rows}) if line_key else [None]
+        for g in groups:
+            sel = [r for r in rows if line_key is None or r[line_key] == g]
+            xs = sorted({float(r[x_key]) for r in sel})
+            vals = [[float(r[metric]) for r in sel if float(r[x_key]) == x and r[metric] not in ("", None)]
+                    for x in xs]
+            mean = [np.mean(v) if v else np.nan for v in vals]
+            std = [np.std(v, ddof=1) if len(v) > 1 else 0.0 for v in vals]
+            scale = 1e3 if metric.startswith("G") else 1.0
+            ax.errorbar(xs, np.array(mean) * scale, yerr=np.array(std) * scale, fmt="o-", capsize=3, ms=4,
+                        label=f"{line_key} = {g}" if line_key else None)
+        ax.set_xlabel(x_key)
+        ax.set_ylabel(f"{metric} [mm]" if metric.startswith("G") else metric)
+        n_seeds = spec.get("seeds", 1)
+        ax.set_title(f"{metric} against {x_key}" + (f" (mean ± sd of {n_seeds} random seeds)" if n_seeds > 1 else ""))
+        ax.grid(alpha=0.3)
+        if line_key:
+            ax.legend(fontsize=8)
+        fig.tight_layout()
+        path = out / f"{metric}_vs_{x_key.split('.')[-1]}.png"
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        files.append(path)
+    return files
