@@ -161,3 +161,11 @@ def test_whole_bed_on_a_dynamic_tray():
 def test_dynamic_tray_step_check():
     with pytest.raises(SimulationError, match="suspension"):
         run_simulation(load_scenario(None, SMALL + ["tray.mass=0.3", "tray.suspension_frequency=5000"]))
+
+
+def test_population_collision_in_summary(small_result):
+    sm = small_result.summary
+    assert sm["regime"] in ("bouncing", "boiling")  # Kv 1.775: the bed leaves the tray each period
+    assert sm["bed_flights"] >= 3
+    assert 0.0 < sm["bed_flight_fraction"] < 1.0
+    assert sm["inelastic_takeoff_phase_deg"] == pytest.approx(np.degrees(np.arcsin(1 / sm["kv"])))

@@ -46,3 +46,17 @@ def test_single_seed_period_one_orbit_at_kv_1_3():
     # tolerances: contact lasts 83 us = 0.27 deg of phase and the 20-step sampling 0.14 deg
     assert phases == pytest.approx(delta, abs=1.0)
     assert np.array(takeoff_v[-10:]) == pytest.approx(g * T / 2, rel=1e-2)
+
+
+@pytest.mark.slow
+def test_bed_takes_off_near_the_inelastic_bed_phase():
+    # tray-1k at the paper's point, Kv 1.775: a completely inelastic bed leaves the tray
+    # where sin(phi) = 1/Kv (34.3 deg) with the tray's velocity A w cos(phi). The real bed
+    # is slightly elastic and compressible and "leaves" when the floor force falls below
+    # 0.1 of its weight, a little before the last seed lifts off: 5 deg and 10 % bound that.
+    from vibroseed.scenario import load_scenario
+    from vibroseed.simulate import run_simulation
+
+    sm = run_simulation(load_scenario(None, ["bed.seeds=1000", "run.sample=1.0"])).summary
+    assert sm["bed_takeoff_phase_deg"] == pytest.approx(sm["inelastic_takeoff_phase_deg"], abs=5.0)
+    assert sm["bed_takeoff_velocity"] == pytest.approx(sm["inelastic_takeoff_velocity"], rel=0.1)

@@ -15,7 +15,10 @@ Orchestration order (written once, here):
    (H depends on the single lowest seed through min z, so its waveform
    keeps a seed-scale noise; its mismatch is reported, not used);
 6. find the periodic-state onset period by period, and the mean and
-   harmonics of G and H over the window by FFT.
+   harmonics of G and H over the window by FFT;
+7. over the window, the bed's own collision with the tray (takeoff and
+   landing phases, takeoff velocity, flight fraction), its granular
+   temperature and its regime (:mod:`vibroseed.population`).
 
 Interruption (Ctrl-C) ends the run at the next sample with what was
 computed so far, marked ``status = "interrupted"``.
@@ -34,6 +37,7 @@ from . import __version__
 from .bed import build_bed, settle, vibrating_tray
 from .metrics import (bed_height, centre_of_gravity, harmonics, period_mismatch,
                       periodic_onset, samples_per_period)
+from .population import bed_collisions, classify_regime, granular_temperature
 from .scenario import GRAVITY, Scenario, n_seeds
 
 Progress = Callable[[float, str], None]
@@ -52,6 +56,8 @@ class SimulationResult:
     samples_per_period: int
     window: tuple[int, int]  # sample indices [start, stop) of the analysed window
     summary: dict = field(default_factory=dict)
+    floor_force: np.ndarray | None = None  # tray force on the bed [N]
+    v_mean: np.ndarray | None = None  # mean vertical seed velocity [m/s]
 
     @property
     def status(self) -> str:
@@ -90,6 +96,9 @@ def run_simulation(s: Scenario, progress: Progress | None = None) -> SimulationR
     G = np.empty(n_max)
     hv = np.empty(n_max)
     tz = np.empty(n_max)
+    ff = np.empty(n_max)  # tray force on the bed [N]
+    vm = np.empty(n_max)  # mean vertical seed velocity [m/s]
+    temp = np.empty(n_max)  # granular temperature [m^2/s^2]
     status = "complete"
     k = 0
     onset = None
@@ -105,6 +114,9 @@ def run_simulation(s: Scenario, progress: Progress | None = None) -> SimulationR
             hv[k] = bed_height(z, r)
             ts = eng.tray_state
             tz[k] = ts[0] + ts[1] * tau + 0.5 * ts[2] * tau * tau
+            ff[k] = float(np.sum(eng.floor_fz))
+            vm[k] = float(np.mean(eng.vel[:, 2] + az * tau))
+            temp[k] = granular_temperature(eng.vel)
             k += 1
             if k % spp == 0:
                 periods_done = k // spp
@@ -125,6 +137,7 @@ def run_simulation(s: Scenario, progress: Progress | None = None) -> SimulationR
     vib_steps = eng.step_count  # the clock restarted at the start of vibration
     n = k
     t, G, hv, tray_z = t[:n], G[:n], hv[:n], tz[:n]
+    floor_force, v_mean = ff[:n], vm[:n]
     H = hv / h_s
     wall = time.perf_counter() - wall0
 
@@ -165,6 +178,22 @@ def run_simulation(s: Scenario, progress: Progress | None = None) -> SimulationR
             "window_periods": n_window,
             "window_duration_s": n_window / f,
         })
+        a_w = s.vibration.amplitude * 2 * math.pi * f
+        kv = s.vibration.vibration_intensity
+        bc = bed_collisions(floor_force[window[0]:window[1]], v_mean[window[0]:window[1]],
+                            float(np.sum(eng.mass)) * GRAVITY, spp)
+        harm_G = {h.label: h.amplitude for h in Gh}
+        sub = harm_G["f/2"] / harm_G["f"] if harm_G["f"] > 0 else 0.0
+        t_ratio = float(np.mean(temp[window[0]:window[1]])) / (a_w**2 / 3.0) if a_w > 0 else 0.0
+        summary.update(bc.as_summary())
+        summary.update({
+            "granular_temperature": float(np.mean(temp[window[0]:window[1]])),
+            "temperature_ratio": t_ratio,
+            "subharmonic_ratio_G": sub,
+            "regime": classify_regime(len(bc.takeoff_phase_deg), sub, t_ratio),
+            "inelastic_takeoff_phase_deg": math.degrees(math.asin(1.0 / kv)) if kv > 1 else None,
+            "inelastic_takeoff_velocity": a_w * math.sqrt(1.0 - 1.0 / kv**2) if kv > 1 else None,
+        })
         if s.tray.mass is not None:
             _, Th = harmonics(tray_z[window[0]:window[1]], spp, f)
             fund = next(h for h in Th if abs(h.frequency - f) < 1e-9 * f)
@@ -185,7 +214,7 @@ def run_simulation(s: Scenario, progress: Progress | None = None) -> SimulationR
                 f"{first}: increase run.transient or use transient = 'auto'")
     else:
         summary.update({"G0": None, "H0": None, "G_harmonics": None, "H_harmonics": None})
-    return SimulationResult(t, G, H, hv, tray_z, h_s, spp, window, summary)
+    return SimulationResult(t, G, H, hv, tray_z, h_s, spp, window, summary, floor_force, v_mean)
 
 
 def save_simulation(res: SimulationResult, s: Scenario, out_dir, plots: bool = True) -> None:
@@ -198,7 +227,8 @@ def save_simulation(res: SimulationResult, s: Scenario, out_dir, plots: bool = T
 
     out = Path(out_dir)
     (out / "scenario.toml").write_text(dump_scenario(s))
-    write_csv(out / "series.csv", {"t": res.t, "G": res.G, "H": res.H, "tray_z": res.tray_z, "h_v": res.h_v})
+    write_csv(out / "series.csv", {"t": res.t, "G": res.G, "H": res.H, "tray_z": res.tray_z, "h_v": res.h_v,
+                                   "floor_force": res.floor_force, "v_mean": res.v_mean})
     if plots and len(res.t) > 1:
         from .plots import plot_series, plot_spectra
 

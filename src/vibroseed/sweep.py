@@ -42,6 +42,10 @@ COMMANDS = ("simulate",)
 
 #: Scalar summary metrics copied into results.csv (when present).
 SUMMARY_COLUMNS = ("status", "kv", "n_seeds", "h_s", "G0", "H0", "transient_periods", "periodic_state_reached",
+                   "regime", "bed_flights", "bed_takeoff_phase_deg", "bed_takeoff_phase_sd_deg",
+                   "bed_landing_phase_deg", "bed_landing_phase_sd_deg", "bed_takeoff_velocity",
+                   "bed_flight_fraction", "temperature_ratio", "subharmonic_ratio_G",
+                   "inelastic_takeoff_phase_deg", "inelastic_takeoff_velocity",
                    "tray_amplitude", "mass_ratio", "wall_time_s", "particle_steps_per_second")
 HARMONIC_LABELS = ("f/2", "f", "2f", "3f")
 
@@ -259,7 +263,12 @@ def run_sweep(command: str, varies: list[str], out: str | Path, scenario_path: s
 
     w_default, t_default = default_layout(len(todo))
     n_workers = workers or w_default
-    threads = threads_per_case or (t_default if workers is None else max(1, (os.cpu_count() or 1) // n_workers))
+    if threads_per_case is not None:
+        threads = threads_per_case
+    elif scheduler is not None:
+        threads = 1  # a remote cluster: one case per worker thread slot, single-threaded
+    else:
+        threads = t_default if workers is None else max(1, (os.cpu_count() or 1) // n_workers)
     cluster = None
     if scheduler is None:
         cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
@@ -301,14 +310,39 @@ def run_sweep(command: str, varies: list[str], out: str | Path, scenario_path: s
     return report
 
 
-def plot_results(out: str | Path, metrics=("G0", "H0")) -> list[Path]:
-    """Each metric against the first varied key (random seeds pooled: mean and standard
-    deviation as error bars; one line per value of a second varied key)."""
+#: Metrics plotted by :func:`plot_results`, with their axis labels and scale factors,
+#: and the closed-form reference drawn beside them (column of results.csv).
+PLOTTED = {
+    "G0": ("G0 [mm]", 1e3, None),
+    "H0": ("H0", 1.0, None),
+    "G_f": ("G amplitude at f [mm]", 1e3, None),
+    "H_f": ("H amplitude at f", 1.0, None),
+    "transient_periods": ("periods to the periodic state", 1.0, None),
+    "bed_takeoff_phase_deg": ("bed takeoff phase [deg]", 1.0, "inelastic_takeoff_phase_deg"),
+    "bed_landing_phase_deg": ("bed landing phase [deg]", 1.0, None),
+    "bed_takeoff_velocity": ("bed takeoff velocity [m/s]", 1.0, "inelastic_takeoff_velocity"),
+}
+REGIME_MARKERS = {"resting": "s", "bouncing": "o", "boiling": "^", "period-doubled": "D"}
+
+
+def _num(x):
+    try:
+        return float(x)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def plot_results(out: str | Path, metrics=tuple(PLOTTED)) -> list[Path]:
+    """Each metric against the first varied key, and against Kv when Kv varies: random seeds
+    pooled (mean and standard deviation as error bars), one line per value of a second
+    varied key, the bed regime as the marker, and the closed-form reference where one exists
+    (the completely inelastic bed for the takeoff)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     import numpy as np
+    from matplotlib.lines import Line2D
 
     out = Path(out)
     spec = json.loads((out / "sweep.json").read_text())
@@ -317,32 +351,94 @@ def plot_results(out: str | Path, metrics=("G0", "H0")) -> list[Path]:
     keys = [k for k in (parse_vary(v)[0] for v in spec["vary"]) if k != "run.random_seed"]
     if not rows or not keys:
         return []
-    x_key = keys[0]
     line_key = keys[1] if len(keys) > 1 else None
+    x_keys = [keys[0]] + (["kv"] if keys[0] != "kv" and len({r["kv"] for r in rows}) > 1 else [])
+    n_seeds = spec.get("seeds", 1)
     files = []
-    for metric in metrics:
-        fig, ax = plt.subplots(figsize=(6.5, 4.2))
-        groups = sorted({r[line_key] for r in rows}) if line_key else [None]
-        for g in groups:
-            sel = [r for r in rows if line_key is None or r[line_key] == g]
-            xs = sorted({float(r[x_key]) for r in sel})
-            vals = [[float(r[metric]) for r in sel if float(r[x_key]) == x and r[metric] not in ("", None)]
-                    for x in xs]
-            mean = [np.mean(v) if v else np.nan for v in vals]
-            std = [np.std(v, ddof=1) if len(v) > 1 else 0.0 for v in vals]
-            scale = 1e3 if metric.startswith("G") else 1.0
-            ax.errorbar(xs, np.array(mean) * scale, yerr=np.array(std) * scale, fmt="o-", capsize=3, ms=4,
-                        label=f"{line_key} = {g}" if line_key else None)
-        ax.set_xlabel(x_key)
-        ax.set_ylabel(f"{metric} [mm]" if metric.startswith("G") else metric)
-        n_seeds = spec.get("seeds", 1)
-        ax.set_title(f"{metric} against {x_key}" + (f" (mean ± sd of {n_seeds} random seeds)" if n_seeds > 1 else ""))
-        ax.grid(alpha=0.3)
-        if line_key:
-            ax.legend(fontsize=8)
-        fig.tight_layout()
-        path = out / f"{metric}_vs_{x_key.split('.')[-1]}.png"
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        files.append(path)
+    for x_key in x_keys:
+        for metric in metrics:
+            if metric not in rows[0] or all(_num(r[metric]) != _num(r[metric]) for r in rows):
+                continue
+            label, scale, ref = PLOTTED.get(metric, (metric, 1.0, None))
+            fig, ax = plt.subplots(figsize=(6.5, 4.2))
+            groups = sorted({r[line_key] for r in rows}) if line_key else [None]
+            for gi, g in enumerate(groups):
+                sel = [r for r in rows if line_key is None or r[line_key] == g]
+                by_point: dict[str, list] = {}
+                for r in sel:  # pool the random seeds of one point
+                    point = r[keys[0]] if x_key == keys[0] else f"{r[keys[0]]}"
+                    by_point.setdefault(point, []).append(r)
+                pts = []
+                for group in by_point.values():
+                    xs = [_num(r[x_key]) for r in group]
+                    ys = [_num(r[metric]) * scale for r in group]
+                    ys = [y for y in ys if y == y]
+                    regimes = [r.get("regime") or "" for r in group]
+                    refv = [_num(r[ref]) * scale for r in group] if ref else []
+                    pts.append((float(np.mean(xs)), np.mean(ys) if ys else np.nan,
+                                np.std(ys, ddof=1) if len(ys) > 1 else 0.0,
+                                max(set(regimes), key=regimes.count), np.nanmean(refv) if any(v == v for v in refv) else np.nan))
+                pts.sort()
+                col = f"C{gi % 10}"
+                xs, ys, sd = (np.array([p[i] for p in pts]) for i in range(3))
+                ax.errorbar(xs, ys, yerr=sd, fmt="-", color=col, capsize=3, lw=1,
+                            label=f"{line_key} = {g}" if line_key else None)
+                for x, y, _, reg, _ in pts:
+                    ax.plot(x, y, REGIME_MARKERS.get(reg, "x"), color=col, ms=5)
+                if ref:
+                    ax.plot(xs, [p[4] for p in pts], ":", color="k", lw=1,
+                            label="completely inelastic bed" if gi == 0 else None)
+            handles, _ = ax.get_legend_handles_labels()
+            handles += [Line2D([], [], marker=m, ls="", color="gray", label=reg) for reg, m in REGIME_MARKERS.items()
+                        if any((r.get("regime") or "") == reg for r in rows)]
+            ax.legend(handles=handles, fontsize=7)
+            ax.set_xlabel("vibration intensity Kv" if x_key == "kv" else x_key)
+            ax.set_ylabel(label)
+            ax.set_title(f"{metric} against {x_key}" +
+                         (f" (mean ± sd of {n_seeds} random seeds)" if n_seeds > 1 else ""), fontsize=9)
+            ax.grid(alpha=0.3)
+            fig.tight_layout()
+            path = out / f"{metric}_vs_{x_key.split('.')[-1]}.png"
+            fig.savefig(path, dpi=110)
+            plt.close(fig)
+            files.append(path)
+    files += plot_transients(out, rows)
     return files
+
+
+def plot_transients(out: Path, rows: list[dict], periods: int = 12) -> list[Path]:
+    """G(t) and H(t) over the first ``periods`` vibration periods of every case (random
+    seed 1 only): the transient from rest of the paper's Figs. 7–8."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    sel = [r for r in rows if str(r.get("run.random_seed", "1")) in ("1", "")]
+    if not sel:
+        return []
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    for i, r in enumerate(sel[:12]):
+        series = out / r["case"] / "series.csv"
+        summary = out / r["case"] / "summary.json"
+        if not series.is_file() or not summary.is_file():
+            continue
+        f = json.loads(summary.read_text())["frequency"]
+        data = np.genfromtxt(series, delimiter=",", names=True)
+        keep = data["t"] * f <= periods
+        lab = ", ".join(f"{k.split('.')[-1]}={r[k]}" for k in r if "." in k and k != "run.random_seed")
+        a1.plot(data["t"][keep] * f, data["G"][keep] * 1e3, lw=0.8, color=f"C{i % 10}", label=lab)
+        a2.plot(data["t"][keep] * f, data["H"][keep], lw=0.8, color=f"C{i % 10}")
+    a1.set_ylabel("G [mm]")
+    a2.set_ylabel("H")
+    a2.set_xlabel("time [vibration periods]")
+    a1.set_title("transient from rest (paper Figs. 7–8)", fontsize=9)
+    a1.legend(fontsize=6, ncol=2)
+    for ax in (a1, a2):
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    path = out / "transients.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return [path]
