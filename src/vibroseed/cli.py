@@ -248,6 +248,54 @@ def impact(scenario: ScenarioArg = None, set_: SetOpt = None,
 
 
 @app.command()
+def meter(scenario: ScenarioArg = None, set_: SetOpt = None, out: OutOpt = Path("out/meter"),
+          force: ForceOpt = False, threads: ThreadsOpt = None,
+          plots: Annotated[bool, typer.Option(help="write figures")] = True) -> None:
+    """Air-suction metering: the plate picks seeds from the vibrating bed; pass, multiple and
+    miss index with 95 % intervals."""
+    from .metering import run_metering, save_metering
+
+    s = _load(scenario, set_)
+    _threads(threads)
+    try:
+        out_dir = prepare_out_dir(out, "summary.json", force)
+    except OutputError as err:
+        _fail(str(err))
+    (out_dir / "scenario.toml").write_text(dump_scenario(s))
+    _print_reports(s)
+    with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.percentage:>5.1f}%"),
+                  TimeElapsedColumn(), TimeRemainingColumn(), console=console) as bar:
+        task = bar.add_task("starting", total=1.0)
+
+        def progress(frac: float, msg: str) -> None:
+            bar.update(task, completed=frac, description=msg)
+
+        try:
+            res = run_metering(s, progress)
+        except SimulationError as err:
+            _fail(str(err), 3)
+        except KeyboardInterrupt:
+            _fail("interrupted before vibration started (while settling): nothing to write", 130)
+    save_metering(res, s, out_dir, plots)
+    sm = res.summary
+    if sm["holes_scored"]:
+        lo, hi = sm["pass_index_ci95"]
+        console.print(f"pass index {100 * sm['pass_index']:.1f} % (95 % CI {100 * lo:.1f}–{100 * hi:.1f})  "
+                      f"multiple {100 * sm['multiple_index']:.1f} %  miss {100 * sm['miss_index']:.1f} %  "
+                      f"over {sm['holes_scored']} holes  (G0 {sm['G0'] * 1e3:.2f} mm, H0 {sm['H0']:.3f}; "
+                      f"{sm['wall_time_s']:.0f} s)", highlight=False)
+    printed = {w for r in s.contact_reports() for w in r.warnings}
+    for w in sm["warnings"]:
+        if w not in printed:
+            console.print(f"[yellow]warning:[/] {w}", highlight=False)
+    if res.summary["status"] == "interrupted":
+        console.print(f"[yellow]interrupted:[/] wrote the {sm['holes_scored']} holes scored so far to {out_dir}")
+    print(f"wrote {out_dir}")
+    if res.summary["status"] == "interrupted":
+        raise typer.Exit(130)
+
+
+@app.command()
 def sweep(scenario: ScenarioArg = None, set_: SetOpt = None, out: OutOpt = Path("out/sweep"),
           vary: Annotated[Optional[list[str]], typer.Option("--vary", help="KEY=START:STOP:STEP or KEY=a,b,c; "
                                                            "repeat for a grid")] = None,

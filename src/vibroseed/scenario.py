@@ -206,6 +206,60 @@ class Vibration(_Section):
         return self.amplitude * (2.0 * math.pi * self.frequency) ** 2 / GRAVITY
 
 
+class Suction(_Section):
+    """The suction plate of the metering device (``vibroseed meter``; DESIGN §1.7).
+
+    Angles are measured from the pick-up point (where a hole is lowest over
+    the bed, or crosses the patch centre for a horizontal plate) in the
+    turning direction, in degrees. Defaults are documented choices for the
+    paper's bench (1 mm cone-shaped holes, 3 kPa, 15 r/min); the geometry the
+    paper does not give (plate radius, hole count, clearance) is chosen as
+    described in the README. The keys marked *uncertain* are the model's
+    fitting parameters: calibrate them against measurements, never tune them
+    to a target index.
+    """
+
+    plate: Literal["vertical", "horizontal"] = Field(
+        "vertical", description="vertical disc whose rim passes over the tray, or horizontal plate above it")
+    radius: float = Field(0.1, gt=0.0, description="pitch radius of the holes (vertical: the rim radius) [m]")
+    width: float = Field(0.01, gt=0.0, description="rim width of the vertical disc [m]")
+    holes: int = Field(30, ge=1, le=1000, description="holes on the pitch circle")
+    hole_diameter: float = Field(1.0e-3, gt=0.0, description="throat diameter of a hole [m]")
+    cone_angle: float = Field(60.0, ge=0.0, lt=180.0, description="full angle of the cone-shaped mouth [deg]")
+    cone_depth: float = Field(0.2e-3, ge=0.0, description="depth of the cone-shaped mouth [m]")
+    vacuum: float = Field(3000.0, ge=0.0, description="pressure difference across the plate [Pa] (paper: 3 kPa)")
+    plate_speed: float = Field(15.0, gt=0.0, description="plate speed [r/min] (paper: 15)")
+    clearance: float = Field(0.014, gt=0.0, description="height of a hole mouth at the pick-up point above the "
+                                                        "floor's mean position [m]")
+    vacuum_start_angle: float = Field(-30.0, ge=-180.0, le=180.0, description="vacuum starts [deg]")
+    count_angle: float = Field(60.0, ge=-180.0, le=180.0, description="seeds per hole counted [deg]")
+    cutoff_angle: float = Field(120.0, ge=-180.0, le=180.0, description="vacuum cut off, seeds released [deg]")
+    holes_scored: int = Field(250, ge=1, description="hole passes to score (250: 95 % CI about +-2.4 points "
+                                                     "at a 96 % index)")
+    discharge_coefficient: float = Field(0.8, gt=0.0, le=1.0,
+                                         description="C_d of the hole's throat (uncertain; 0.6 sharp, ~0.8 conical)")
+    gap_coefficient: float = Field(0.6, gt=0.0, le=1.0,
+                                   description="contraction coefficient of the gap under a seed (uncertain)")
+    leak_gap: float = Field(2.0e-5, gt=0.0, description="effective gap of a seated seed: its roughness and "
+                                                        "out-of-roundness [m] (uncertain)")
+    drag_reach: float = Field(5.0e-3, gt=0.0, description="no air drag beyond this distance from a hole [m]")
+    air_density: float = Field(1.2, gt=0.0, description="kg/m^3")
+    air_viscosity: float = Field(1.81e-5, gt=0.0, description="Pa s")
+    field_file: str | None = Field(None, description="CSV of the air velocity around an open hole on a regular "
+                                                      "grid (axial, radial, u_axial, u_radial); none = sink flow")
+    field_flow: float | None = Field(None, gt=0.0, description="flow rate the field file was computed for [m^3/s]")
+
+    @model_validator(mode="after")
+    def _angles(self) -> "Suction":
+        if not self.vacuum_start_angle < self.count_angle < self.cutoff_angle:
+            raise ValueError(
+                f"angles vacuum_start_angle ({self.vacuum_start_angle}) < count_angle ({self.count_angle}) < "
+                f"cutoff_angle ({self.cutoff_angle}) are required")
+        if (self.field_file is None) != (self.field_flow is None):
+            raise ValueError("field_file and field_flow go together (the flow the field was computed for)")
+        return self
+
+
 class Run(_Section):
     """Stepping, settling, transient and sampling."""
 
@@ -244,6 +298,7 @@ class Scenario(_Section):
     tray: Tray = Field(default_factory=Tray)
     bed: Bed = Field(default_factory=Bed)
     vibration: Vibration = Field(default_factory=Vibration)
+    suction: Suction = Field(default_factory=Suction)
     run: Run = Field(default_factory=Run)
 
     @model_validator(mode="after")

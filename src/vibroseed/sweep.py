@@ -38,7 +38,7 @@ from typing import Any
 from .scenario import ScenarioError, load_scenario, parse_override
 
 #: Commands a sweep can run (``meter`` joins when it exists).
-COMMANDS = ("simulate",)
+COMMANDS = ("simulate", "meter")
 
 #: Scalar summary metrics copied into results.csv (when present).
 SUMMARY_COLUMNS = ("status", "kv", "n_seeds", "h_s", "G0", "H0", "transient_periods", "periodic_state_reached",
@@ -46,7 +46,8 @@ SUMMARY_COLUMNS = ("status", "kv", "n_seeds", "h_s", "G0", "H0", "transient_peri
                    "bed_landing_phase_deg", "bed_landing_phase_sd_deg", "bed_takeoff_velocity",
                    "bed_flight_fraction", "temperature_ratio", "subharmonic_ratio_G",
                    "inelastic_takeoff_phase_deg", "inelastic_takeoff_velocity",
-                   "tray_amplitude", "mass_ratio", "wall_time_s", "particle_steps_per_second")
+                   "tray_amplitude", "mass_ratio", "holes_scored", "pass_index", "multiple_index", "miss_index",
+                   "wall_time_s", "particle_steps_per_second")
 HARMONIC_LABELS = ("f/2", "f", "2f", "3f")
 
 
@@ -162,6 +163,13 @@ def run_case(command: str, scenario_path: str | None, base_overrides: list[str],
             save_simulation(res, s, out, plots=True)
             (out / "error.txt").unlink(missing_ok=True)
             return res.summary
+        if command == "meter":
+            from .metering import run_metering, save_metering
+
+            res = run_metering(s)
+            save_metering(res, s, out, plots=True)
+            (out / "error.txt").unlink(missing_ok=True)
+            return res.summary
         raise ValueError(f"command {command!r}: allowed {COMMANDS}")
     except Exception as err:  # noqa: BLE001 - recorded, the sweep goes on
         text = f"{type(err).__name__}: {err}"
@@ -186,6 +194,10 @@ def case_row(case: Case, folder: Path) -> dict:
         summary = {"status": "pending"}
     for k in SUMMARY_COLUMNS:
         row[k] = summary.get(k)
+    for name in ("pass_index", "multiple_index", "miss_index"):
+        ci = summary.get(f"{name}_ci95")
+        if ci:
+            row[f"{name}_lo"], row[f"{name}_hi"] = ci
     for sig in ("G", "H"):
         harm = {h["label"]: h["amplitude"] for h in (summary.get(f"{sig}_harmonics") or [])}
         for lab in HARMONIC_LABELS:
@@ -321,6 +333,9 @@ PLOTTED = {
     "bed_takeoff_phase_deg": ("bed takeoff phase [deg]", 1.0, "inelastic_takeoff_phase_deg"),
     "bed_landing_phase_deg": ("bed landing phase [deg]", 1.0, None),
     "bed_takeoff_velocity": ("bed takeoff velocity [m/s]", 1.0, "inelastic_takeoff_velocity"),
+    "pass_index": ("pass index", 1.0, None),
+    "multiple_index": ("multiple index", 1.0, None),
+    "miss_index": ("miss index", 1.0, None),
 }
 REGIME_MARKERS = {"resting": "s", "bouncing": "o", "boiling": "^", "period-doubled": "D"}
 
@@ -336,7 +351,8 @@ def plot_results(out: str | Path, metrics=tuple(PLOTTED)) -> list[Path]:
     """Each metric against the first varied key, and against Kv when Kv varies: random seeds
     pooled (mean and standard deviation as error bars), one line per value of a second
     varied key, the bed regime as the marker, and the closed-form reference where one exists
-    (the completely inelastic bed for the takeoff)."""
+    (the completely inelastic bed for the takeoff). Metering indices of a single run per
+    point carry their 95 % Wilson interval (half its width) instead."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -375,8 +391,11 @@ def plot_results(out: str | Path, metrics=tuple(PLOTTED)) -> list[Path]:
                     ys = [y for y in ys if y == y]
                     regimes = [r.get("regime") or "" for r in group]
                     refv = [_num(r[ref]) * scale for r in group] if ref else []
-                    pts.append((float(np.mean(xs)), np.mean(ys) if ys else np.nan,
-                                np.std(ys, ddof=1) if len(ys) > 1 else 0.0,
+                    spread = np.std(ys, ddof=1) if len(ys) > 1 else 0.0
+                    if f"{metric}_lo" in group[0] and len(ys) == 1:  # one run: its binomial interval
+                        lo, hi = _num(group[0][f"{metric}_lo"]), _num(group[0][f"{metric}_hi"])
+                        spread = 0.5 * (hi - lo) * scale
+                    pts.append((float(np.mean(xs)), np.mean(ys) if ys else np.nan, spread,
                                 max(set(regimes), key=regimes.count), np.nanmean(refv) if any(v == v for v in refv) else np.nan))
                 pts.sort()
                 col = f"C{gi % 10}"

@@ -26,7 +26,7 @@ EV_COLUMNS = 6
 @njit(cache=True)
 def tray_contact_events(seed, log, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia,
                         force, torque, floor_fz, nbr, nnbr, pair_xi, pair_on, nbr_new, nnbr_new, xi_new,
-                        on_new, wall_xi, pos_build, p, step0, nsteps, nlog, tray_state, err):
+                        on_new, wall_xi, pos_build, p, step0, nsteps, nlog, tray_state, sx, err):
     """Advance up to ``nsteps`` steps, logging seed ``seed``'s contacts with the tray in ``log``
     from row ``nlog`` on (rows start as NaN; a contact under way at the start is row ``nlog``,
     begun at ``step0`` with an unknown incoming velocity unless that row was begun before).
@@ -44,7 +44,7 @@ def tray_contact_events(seed, log, pos, vel, omega, vel_pred, omega_pred, radius
     for s in range(nsteps):
         done, status = advance(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, force,
                                torque, floor_fz, nbr, nnbr, pair_xi, pair_on, nbr_new, nnbr_new, xi_new,
-                               on_new, wall_xi, pos_build, p, step0 + s, 1, tray_state, err)
+                               on_new, wall_xi, pos_build, p, step0 + s, 1, tray_state, sx, err)
         if status != STATUS_OK:
             return s + done, nlog, status
         touching = floor_fz[seed] != 0.0

@@ -112,7 +112,7 @@ def _wall(i, w, ux, uy, uz, delta, vel, omega, r, wall_vz, wall_xi, p, clamp, dt
 @njit(cache=True, parallel=True)
 def forces_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, nbr, nnbr,
                     pair_xi, pair_on, wall_xi, force, torque, floor_fz, p,
-                    floor_z, floor_vz, kick, dt_hist, pos_build, err):
+                    floor_z, floor_vz, kick, dt_hist, pos_build, err, ext_force, ext_torque, has_ext):
     """Each seed's contact forces (partners, then walls) and gravity, then a kick.
 
     Seed–seed contacts: slot ``(i, k)`` of the full list holds partner
@@ -123,7 +123,8 @@ def forces_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv
     (the bed is memory-bound at large N).
 
     ``force``/``torque`` receive the total contact force and torque on each
-    seed; ``floor_fz`` the vertical force of the tray (floor and side walls)
+    seed (plus ``ext_force``/``ext_torque`` when ``has_ext``: suction and the
+    suction plate, :mod:`vibroseed.engine.suction`); ``floor_fz`` the vertical force of the tray (floor and side walls)
     on it, whose sum with opposite sign drives a dynamic tray;
     velocities get ``v += (F/m - g e_z) * kick`` (``kick = dt/2``; 0 only
     evaluates forces). Dashpots use the predicted velocities ``vel_pred``,
@@ -268,6 +269,13 @@ def forces_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv
                     wall_xi[i, w, 1] = 0.0
                     wall_xi[i, w, 2] = 0.0
         floor_fz[i] = ffz
+        if has_ext:
+            fx += ext_force[i, 0]
+            fy += ext_force[i, 1]
+            fz += ext_force[i, 2]
+            tx += ext_torque[i, 0]
+            ty += ext_torque[i, 1]
+            tz += ext_torque[i, 2]
         force[i, 0] = fx
         force[i, 1] = fy
         force[i, 2] = fz

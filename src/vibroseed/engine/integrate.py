@@ -14,6 +14,10 @@ One step (DESIGN §1.3, the paper's explicit central difference)::
 
 The tray's state ``tray_state = [z, v, a]`` is kept for every mode, so the
 floor's height is read the same way whether it is prescribed or dynamic.
+``sx`` is the suction tuple ``(S, holes, grid_axial, grid_radial, grid_u_axial,
+grid_u_radial, ext_force, ext_torque, plate_xi)``; with ``S[0] = 0`` (no plate)
+it is not touched, otherwise the suction and plate forces are evaluated
+after the drift, with the same predicted velocities as the contacts.
 
 Rebuilds happen at step boundaries, so a capacity overflow can hand control
 back to Python in a consistent state: :func:`advance` returns how many steps
@@ -27,6 +31,7 @@ from numba import njit
 from . import params as P
 from .forces import forces_and_kick, kick_drift
 from .neighbors import adopt_list, build_neighbor_list, wrap_positions
+from .suction import PLATE_NONE, S_TYPE, suction_forces
 from .tray import tray_acceleration, tray_kinematics
 
 STATUS_OK = 0
@@ -70,8 +75,19 @@ def _prescribed(p, t, tray_state):
 
 
 @njit(cache=True)
+def _suction(pos, vel_pred, omega_pred, radius, p, sx, t, dt_hist, err):
+    """Suction and plate forces into sx's ext arrays; returns whether there are any."""
+    S = sx[0]
+    if S[S_TYPE] == PLATE_NONE:
+        return False
+    suction_forces(pos, vel_pred, omega_pred, radius, p, S, t, sx[1], sx[2], sx[3], sx[4], sx[5], sx[6], sx[7],
+                   sx[8], dt_hist, err)
+    return True
+
+
+@njit(cache=True)
 def evaluate_forces(pos, vel, omega, radius, inv_mass, inv_inertia, force, torque, floor_fz,
-                    nbr, nnbr, pair_xi, pair_on, wall_xi, pos_build, p, t, tray_state, err):
+                    nbr, nnbr, pair_xi, pair_on, wall_xi, pos_build, p, t, tray_state, sx, err):
     """Forces at the current state without moving or growing contact springs (start-up).
 
     A dynamic tray keeps its ``z, v`` and gets its acceleration; a prescribed
@@ -79,9 +95,10 @@ def evaluate_forces(pos, vel, omega, radius, inv_mass, inv_inertia, force, torqu
     """
     if int(p[P.TRAY_MODE]) != P.TRAY_DYNAMIC:
         _prescribed(p, t, tray_state)
+    ext = _suction(pos, vel, omega, radius, p, sx, t, 0.0, err)
     forces_and_kick(pos, vel, omega, vel, omega, radius, inv_mass, inv_inertia, nbr, nnbr,
                     pair_xi, pair_on, wall_xi, force, torque, floor_fz, p, tray_state[0], tray_state[1],
-                    0.0, 0.0, pos_build, err)
+                    0.0, 0.0, pos_build, err, sx[6], sx[7], ext)
     if int(p[P.TRAY_MODE]) == P.TRAY_DYNAMIC:
         tray_state[2] = tray_acceleration(p, t, tray_state[0], tray_state[1], _sum(floor_fz))
 
@@ -89,7 +106,7 @@ def evaluate_forces(pos, vel, omega, radius, inv_mass, inv_inertia, force, torqu
 @njit(cache=True)
 def advance(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, force, torque, floor_fz,
             nbr, nnbr, pair_xi, pair_on, nbr_new, nnbr_new, xi_new, on_new, wall_xi, pos_build, p,
-            step0, nsteps, tray_state, err):
+            step0, nsteps, tray_state, sx, err):
     """Advance ``nsteps`` steps from step number ``step0`` (time ``step0 * dt``).
 
     Returns ``(steps_done, status)``: status 0 done, ``STATUS_OVERFLOW`` the
@@ -111,9 +128,10 @@ def advance(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia
         else:
             _prescribed(p, t, tray_state)
             vw = tray_state[1]
+        ext = _suction(pos, vel_pred, omega_pred, radius, p, sx, t, dt, err)
         forces_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, nbr, nnbr,
                         pair_xi, pair_on, wall_xi, force, torque, floor_fz, p, tray_state[0], vw, h, dt,
-                        pos_build, err)
+                        pos_build, err, sx[6], sx[7], ext)
         if dynamic:
             tray_state[2] = tray_acceleration(p, t, tray_state[0], vw, _sum(floor_fz))
             tray_state[1] += tray_state[2] * h

@@ -61,6 +61,7 @@ class Engine:
         self.err = np.zeros(6, dtype=np.int64)
         #: tray height [m], velocity [m/s], acceleration [m/s^2] at the current step
         self.tray_state = np.zeros(3)
+        self._init_suction()
         self.step_count = 0
         self._list_builds = 0
         self._allocate_list(capacity, keep=False)
@@ -68,7 +69,7 @@ class Engine:
         evaluate_forces(self.pos, self.vel, self.omega, self.radius, self.inv_mass, self.inv_inertia,
                         self.force, self.torque, self.floor_fz, self.nbr, self.nnbr, self.pair_xi,
                         self.pair_on, self.wall_xi, self.pos_build, self.params, self.time, self.tray_state,
-                        self.err)
+                        self._sx, self.err)
         self._check()
 
     # -- properties ---------------------------------------------------------
@@ -167,7 +168,7 @@ class Engine:
                 self.inv_mass, self.inv_inertia, self.force, self.torque, self.floor_fz, self.nbr,
                 self.nnbr, self.pair_xi, self.pair_on, self._nbr_new, self._nnbr_new, self._xi_new,
                 self._on_new, self.wall_xi, self.pos_build, self.params, self.step_count, left,
-                self.tray_state, self.err)
+                self.tray_state, self._sx, self.err)
             self.step_count += done
             left -= done
             if status == STATUS_OVERFLOW:
@@ -197,7 +198,7 @@ class Engine:
                 self.inv_mass, self.inv_inertia, self.force, self.torque, self.floor_fz, self.nbr,
                 self.nnbr, self.pair_xi, self.pair_on, self._nbr_new, self._nnbr_new, self._xi_new,
                 self._on_new, self.wall_xi, self.pos_build, self.params, self.step_count, left, nlog,
-                self.tray_state, self.err)
+                self.tray_state, self._sx, self.err)
             self.step_count += done
             left -= done
             if nlog == log.shape[0]:
@@ -209,6 +210,52 @@ class Engine:
                 self._check()
         complete = log[:nlog]
         return complete[complete[:, EV_END] >= 0]
+
+    # -- suction plate ------------------------------------------------------
+    def _init_suction(self) -> None:
+        from .suction import H_COLUMNS, MAX_ACTIVE, S_SIZE
+
+        n = self.n
+        self.suction_params = np.zeros(S_SIZE)
+        self.holes = np.zeros((MAX_ACTIVE, H_COLUMNS))
+        self.ext_force = np.zeros((n, 3))
+        self.ext_torque = np.zeros((n, 3))
+        self.plate_xi = np.zeros((n, 3))
+        self._grid = (np.zeros(2), np.zeros(2), np.zeros((2, 2)), np.zeros((2, 2)))
+        self._pack_suction()
+
+    def _pack_suction(self) -> None:
+        self._sx = (self.suction_params, self.holes, *self._grid, self.ext_force, self.ext_torque, self.plate_xi)
+
+    def set_suction(self, params: np.ndarray, grid=None) -> None:
+        """Install a suction plate (parameter vector of :func:`vibroseed.suction.pack`) and
+        optionally a gridded air field ``(axial, radial, u_axial, u_radial)``; the suction
+        forces are evaluated from the next step on."""
+        self.suction_params[:] = params
+        if grid is not None:
+            self._grid = tuple(np.ascontiguousarray(a, dtype=np.float64) for a in grid)
+        self._pack_suction()
+
+    def relocate(self, seeds, positions) -> None:
+        """Move seeds (e.g. back into the hopper) at rest, forgetting their wall and plate
+        contacts, and rebuild the neighbour list (their seed contacts start afresh)."""
+        seeds = np.asarray(seeds, dtype=np.int64)
+        if len(seeds) == 0:
+            return
+        self.pos[seeds] = positions
+        self.vel[seeds] = 0.0
+        self.omega[seeds] = 0.0
+        self._vel_pred[seeds] = 0.0
+        self._omega_pred[seeds] = 0.0
+        self.force[seeds] = 0.0
+        self.torque[seeds] = 0.0
+        self.wall_xi[seeds] = 0.0
+        self.plate_xi[seeds] = 0.0
+        self.ext_force[seeds] = 0.0
+        self.ext_torque[seeds] = 0.0
+        for i in seeds:  # their partners' slots: the new list carries only surviving pairs
+            self.pair_on[i, :] = 0
+        self._rebuild()
 
     def _allocate_list(self, capacity: int, keep: bool) -> None:
         n = self.n
