@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 
+from .test_metering import SMALL as SMALL_METERING
 from .test_sweep import TINY
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
@@ -15,7 +16,11 @@ ONE_POINT = {  # the same keys as the full study, one tiny value each
     "amplitude_study.sh": {"VARY": "vibration.amplitude=0.004"},
     "layer_study.sh": {"VARY": "bed.seeds=40"},
     "kv_grid_study.sh": {"VARY": "vibration.frequency=10.5", "VARY2": "vibration.amplitude=0.004"},
+    "metering_frequency_study.sh": {"VARY": "vibration.frequency=10.5"},
+    "metering_vacuum_study.sh": {"VARY": "suction.vacuum=3000"},
+    "metering_speed_study.sh": {"VARY": "suction.plate_speed=30"},
 }
+METERING_TINY = [*SMALL_METERING[:-2], "suction.holes_scored=2", "suction.clearance=0.0102"]
 
 
 def test_every_example_is_covered():
@@ -25,11 +30,15 @@ def test_every_example_is_covered():
 @pytest.mark.parametrize("script", sorted(ONE_POINT))
 def test_example_runs(script, tmp_path):
     env = {**os.environ, "OUT": str(tmp_path), "SEEDS": "1", **ONE_POINT[script]}
-    extra = sum((["--set", s] for s in TINY), []) + ["--workers", "1"]
+    tiny = METERING_TINY if script.startswith("metering") else TINY
+    if script == "metering_speed_study.sh":
+        tiny = [t for t in tiny if not t.startswith("suction.plate_speed")]
+    extra = sum((["--set", s] for s in tiny), []) + ["--workers", "1"]
     res = subprocess.run(["bash", str(EXAMPLES / script), *extra], env=env, capture_output=True, text=True,
                          timeout=600)
     assert res.returncode == 0, res.stderr[-2000:]
     with open(tmp_path / "results.csv") as fh:
         rows = list(csv.DictReader(fh))
     assert [r["status"] for r in rows] == ["complete"]
-    assert (tmp_path / "G0_vs_" f"{ONE_POINT[script]['VARY'].split('=')[0].split('.')[-1]}.png").is_file()
+    metric = "pass_index" if script.startswith("metering") else "G0"
+    assert (tmp_path / f"{metric}_vs_{ONE_POINT[script]['VARY'].split('=')[0].split('.')[-1]}.png").is_file()

@@ -7,8 +7,9 @@ Orchestration order (written once, here):
    t = 0, the others behind it at the hole pitch (a pass is scored only if
    its vacuum started after the bed's transient);
 3. step in chunks of ``CHECK_ANGLE`` of plate rotation; after each chunk,
-   every hole that **leaves the patch** (the pick-up zone) hands over the
-   seeds it holds: the one seated in its mouth, and any within ``3 r`` of the
+   every hole that reaches the **hand-over angle** (shortly before its path
+   leaves the patch, the pick-up zone; its vacuum in the DEM ends there)
+   hands over the seeds it holds: the one seated in its mouth, and any within ``3 r`` of the
    mouth that moves with it (relative speed below half the hole's). They leave the DEM and go back
    into the bed through the hopper (dropped at rest at random places on top
    of it, so the bed keeps its seed count), and are counted for the hole at
@@ -44,7 +45,7 @@ from .metrics import bed_height
 from .scenario import GRAVITY, Scenario, n_seeds
 
 #: plate rotation between checks [rad]
-CHECK_ANGLE = math.radians(1.0)
+CHECK_ANGLE = su.CHECK_ANGLE
 #: seeds within this many radii of a hole's mouth can be held by it
 HOLD_RADII = 3.0
 #: a held seed moves with its hole: relative speed below this fraction of the hole's
@@ -69,12 +70,8 @@ def hole_angles(S: np.ndarray, t: float) -> np.ndarray:
 
 
 def exit_angle(s: Scenario) -> float:
-    """Angle [rad] at which a hole's path leaves the patch (the pick-up zone)."""
-    sc = s.suction
-    a = math.asin(min(1.0, s.tray.length / (2.0 * sc.radius)))
-    if sc.plate == "horizontal":
-        a = min(a, math.acos(max(-1.0, 1.0 - s.tray.width / (2.0 * sc.radius))))
-    return a
+    """Angle [rad] at which a hole hands its seeds over (:func:`vibroseed.suction.handover_angle`)."""
+    return su.handover_angle(s)
 
 
 def _wrapped(a):
@@ -107,6 +104,13 @@ def seeds_held(eng, S: np.ndarray, theta: float, lx: float, ly: float, periodic:
     return np.union1d(seated, np.nonzero(near & (rel < HOLD_SPEED * speed))[0]).astype(np.int64)
 
 
+def seeds_near(eng, S: np.ndarray, theta: float, lx: float, ly: float, periodic: bool) -> np.ndarray:
+    """Seeds within HOLD_RADII radii of the mouth of the hole at ``theta``."""
+    x, y, z, *_ = K.hole_pose(S, theta)
+    d = _min_image(eng.pos - np.array([x, y, z]), lx, ly, periodic)
+    return np.nonzero(np.einsum("ij,ij->i", d, d) < (HOLD_RADII * eng.radius) ** 2)[0]
+
+
 def seeds_seated(eng, S: np.ndarray, theta: float, lx: float, ly: float, periodic: bool) -> np.ndarray:
     """Seeds whose centre is over the mouth of the hole at ``theta`` and within a radius of it
     (a seated seed rests on the mouth's rim, its centre sqrt(r^2 - (d_seal/2)^2) from it)."""
@@ -120,16 +124,17 @@ def seeds_seated(eng, S: np.ndarray, theta: float, lx: float, ly: float, periodi
 def hopper_positions(eng, seeds: np.ndarray, rng: np.random.Generator, lx: float, ly: float,
                      S: np.ndarray | None = None) -> np.ndarray:
     """Places on top of the bed for returned seeds: random x, y, just above the bed's top
-    seeds there, overlapping no seed and clear of the suction plate (tries random spots,
-    then higher ones below the plate)."""
+    seeds (95th percentile), overlapping no seed and clear of the suction plate (tries
+    random spots, then lower ones, into the bed's gaps)."""
     others = np.setdiff1d(np.arange(eng.n), seeds)
     top = np.percentile(eng.pos[others, 2], 95) if len(others) else 0.0
     placed = []
     for i in seeds:
         r = eng.radius[i]
-        for attempt in range(400):
-            p = np.array([rng.uniform(r, lx - r), rng.uniform(r, ly - r),
-                          top + 2.5 * r + 0.5 * r * (attempt // 40)])
+        for attempt in range(800):
+            # just above the bed's top, then lower (into its gaps) when the plate is in the way
+            z = max(r, top + 2.5 * r - 0.5 * r * (attempt // 40))
+            p = np.array([rng.uniform(r, lx - r), rng.uniform(r, ly - r), z])
             if S is not None and K._plate_surface(S, p[0], p[1], p[2], lx, True)[0] < 1.5 * r:
                 continue
             centres = np.vstack([eng.pos[others], *placed]) if placed else eng.pos[others]
@@ -178,11 +183,11 @@ def run_metering(s: Scenario, progress: Progress | None = None) -> MeteringResul
     n_holes = sc.holes
     th_on = math.radians(sc.vacuum_start_angle)
     th_exit = exit_angle(s)
+    th_edge = su.edge_angle(s)
     count_in_patch = th_count < th_exit
     passes = np.zeros(n_holes, dtype=np.int64)   # passes counted per hole
     carried = np.zeros(n_holes, dtype=np.int64)  # seeds handed over at the patch exit, this pass
     vacuum_since = np.full(n_holes, -math.inf)   # when each hole's current pass began (crossed th_on)
-    handed = np.zeros(n_holes, dtype=bool)       # this pass's seeds were handed over at the exit
     prev = _wrapped(hole_angles(S, 0.0))
     rows: list[dict] = []
     scored = 0
@@ -201,35 +206,29 @@ def run_metering(s: Scenario, progress: Progress | None = None) -> MeteringResul
                         "no seed can be carried; raise suction.vacuum")
     try:
         while scored < sc.holes_scored:
-            # run to the next regular check, or to one step before the next hole leaves the
-            # patch (so that its seeds are handed over while the hole still holds them)
-            ang = _wrapped(hole_angles(S, eng.time))
-            to_exit = (th_exit - ang) % (2.0 * math.pi)
-            h_exit = int(np.argmin(to_exit))
-            exit_step = int(math.floor((eng.time + to_exit[h_exit] / omega) / dt)) - 1
-            target = min(eng.step_count + chunk, max(exit_step, eng.step_count + 1))
-            eng.run(target - eng.step_count)
+            eng.run(chunk)
             t = eng.time
             now = _wrapped(hole_angles(S, t))
             for h in np.nonzero(_crossed(prev, now, th_on))[0]:
                 vacuum_since[h] = t - _wrapped(now[h] - th_on) / omega
-            for h in np.nonzero(_crossed(prev, now, th_cut))[0]:
-                handed[h] = False  # ready for its next pass
             if count_in_patch:
                 for h in np.nonzero(_crossed(prev, now, th_count))[0]:
                     carried[h] = len(seeds_held(eng, S, now[h], lx, ly, periodic))
-            if not handed[h_exit] and (target == exit_step
-                                       or (th_exit - now[h_exit]) % (2.0 * math.pi) < 2.0 * omega * dt):
-                h = h_exit
-                handed[h] = True
+            for h in np.nonzero(_crossed(prev, now, th_exit))[0]:  # leaving the pick-up zone
                 held = seeds_held(eng, S, now[h], lx, ly, periodic)
                 if not count_in_patch:
                     carried[h] = len(held) if hold >= weight else 0
-                # the held seeds leave, and so does any seed still in the mouth (the mouth
-                # leaves the DEM with the hole at the next step)
-                gone = np.union1d(held, seeds_seated(eng, S, now[h], lx, ly, periodic)).astype(np.int64)
+                # the held seeds leave with the hole, and any other seed at its mouth goes back
+                # to the bed too (past the zone the plate is not modelled)
+                gone = np.union1d(held, seeds_near(eng, S, now[h], lx, ly, periodic)).astype(np.int64)
                 if len(gone):
                     eng.relocate(gone, hopper_positions(eng, gone, rng, lx, ly, S))
+            # between the hand-over and the patch's edge a hole has no suction but still its
+            # mouth: a seed that sits in it goes back to the bed before the mouth is gone
+            for h in np.nonzero((_wrapped(now - th_exit) > 0) & (_wrapped(now - th_edge) <= 0))[0]:
+                seated = seeds_seated(eng, S, now[h], lx, ly, periodic)
+                if len(seated):
+                    eng.relocate(seated, hopper_positions(eng, seated, rng, lx, ly, S))
             for h in np.nonzero(_crossed(prev, now, th_count))[0]:
                 is_scored = vacuum_since[h] >= transient and scored < sc.holes_scored
                 rows.append({"hole": int(h), "pass": int(passes[h]), "t_count": t, "seeds_held": int(carried[h]),
@@ -292,7 +291,7 @@ def metering_summary(rows: list[dict], s: Scenario | None = None) -> dict:
 
 def save_metering(res: MeteringResult, s: Scenario, out_dir, plots: bool = True) -> None:
     """``holes.csv`` (hole, pass, t_count, seeds_held, scored), ``bed.csv`` (t, G, H),
-    ``scenario.toml``, figures, and ``summary.json`` last (atomically: marks the run finished)."""
+    ``scenario.toml``, ``summary.json`` (atomically: marks the run finished), then figures."""
     import csv
     from pathlib import Path
 
@@ -309,9 +308,9 @@ def save_metering(res: MeteringResult, s: Scenario, out_dir, plots: bool = True)
     tmp.replace(out / "holes.csv")
     if res.t is not None and len(res.t):
         write_csv(out / "bed.csv", {"t": res.t, "G": res.G, "H": res.H})
+    write_json(out / "summary.json", res.summary)
     if plots and res.holes:
         plot_metering(res, out / "metering.png")
-    write_json(out / "summary.json", res.summary)
 
 
 def plot_metering(res: MeteringResult, path) -> None:
@@ -325,8 +324,8 @@ def plot_metering(res: MeteringResult, path) -> None:
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 4), gridspec_kw={"width_ratios": [1, 2]})
     names = ["pass_index", "multiple_index", "miss_index"]
     vals = [100 * (sm[n] or 0.0) for n in names]
-    err = [[100 * ((sm[n] or 0.0) - sm[f"{n}_ci95"][0]) for n in names],
-           [100 * (sm[f"{n}_ci95"][1] - (sm[n] or 0.0)) for n in names]]
+    err = [[max(0.0, 100 * ((sm[n] or 0.0) - sm[f"{n}_ci95"][0])) for n in names],
+           [max(0.0, 100 * (sm[f"{n}_ci95"][1] - (sm[n] or 0.0))) for n in names]]
     a1.bar(["pass", "multiple", "miss"], vals, yerr=err, capsize=4, color=["C2", "C1", "C3"])
     a1.set_ylabel("index [%] (95 % Wilson interval)")
     a1.set_title(f"{sm['holes_scored']} holes, {sm['frequency']:g} Hz, {sm['amplitude'] * 1e3:g} mm, "

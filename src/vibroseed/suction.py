@@ -96,10 +96,33 @@ def pack(s: Scenario, theta0: float = 0.0, grid_flow: float | None = None, margi
     S[K.S_REACH] = sc.drag_reach
     S[K.S_SINK_A2] = area / (2.0 * math.pi)
     S[K.S_MARGIN] = margin
+    S[K.S_EXIT] = handover_angle(s)
     if grid_flow is not None:
         S[K.S_FIELD] = 1.0
         S[K.S_GRID_Q] = grid_flow
     return S
+
+
+#: plate rotation between the metering run's checks [rad]
+CHECK_ANGLE = math.radians(1.0)
+
+
+def edge_angle(s: Scenario) -> float:
+    """Angle [rad] at which a hole's path leaves the patch."""
+    sc = s.suction
+    a = math.asin(min(1.0, s.tray.length / (2.0 * sc.radius)))
+    if sc.plate == "horizontal":
+        a = min(a, math.acos(max(-1.0, 1.0 - s.tray.width / (2.0 * sc.radius))))
+    return a
+
+
+def handover_angle(s: Scenario) -> float:
+    """Angle [rad] at which a hole's seeds leave the DEM: early enough that every seed within
+    3 r of the mouth, and one check's travel, is still over the patch (the plate is modelled
+    over the patch only; see vibroseed.metering)."""
+    sc = s.suction
+    back = (3.0 * s.seed.radius + sc.radius * CHECK_ANGLE) / sc.radius
+    return max(0.0, edge_angle(s) - back)
 
 
 def hole_flow(s: Scenario, gap: float) -> tuple[float, float]:
@@ -138,7 +161,8 @@ def wilson_interval(k: int, n: int, z: float = 1.959963984540054) -> tuple[float
     den = 1.0 + z * z / n
     centre = (p + z * z / (2 * n)) / den
     half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
-    return (max(0.0, centre - half), min(1.0, centre + half))
+    lo, hi = max(0.0, centre - half), min(1.0, centre + half)
+    return (min(lo, p), max(hi, p))  # exactly contains p (rounding at k = 0 or n)
 
 
 def load_field(path: str | Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

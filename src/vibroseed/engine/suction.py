@@ -59,8 +59,9 @@ S_REACH = 19       # no drag beyond this distance from a hole [m]
 S_SINK_A2 = 20     # a^2 of the regularised sink u = Q / (2 pi (rho^2 + a^2)) [m^2]
 S_FIELD = 21       # 0 analytic sink field, 1 gridded field
 S_GRID_Q = 22      # flow rate [m^3/s] the gridded field was computed for
-S_MARGIN = 23      # holes act up to this far beyond the patch's edges [m]
-S_SIZE = 24
+S_MARGIN = 23      # (unused, kept for the layout)
+S_EXIT = 24        # hand-over angle [rad]: the vacuum ends there, before the path leaves the patch
+S_SIZE = 25
 
 #: seeds more than reach + 2 x (this x the largest radius) below the lowest hole are skipped
 P_MAX_RADIUS_FACTOR = 1.0
@@ -102,8 +103,8 @@ def active_holes(S, t, lx, ly, holes):
     for h in range(n):
         theta = _wrap_angle(S[S_THETA0] + S[S_OMEGA] * t - 2.0 * math.pi * h / n)
         x, y, z, nx, ny, nz, vx, vy, vz = hole_pose(S, theta)
-        if abs(x - S[S_XC]) > 0.5 * lx + S[S_MARGIN] or abs(y - S[S_YC]) > 0.5 * ly + S[S_MARGIN]:
-            continue  # beyond the pick-up patch: its seeds were taken over (vibroseed.metering)
+        if abs(x - S[S_XC]) > 0.5 * lx or abs(y - S[S_YC]) > 0.5 * ly:
+            continue  # beyond the pick-up zone
         if k == holes.shape[0]:
             break
         holes[k, H_X] = x
@@ -114,7 +115,10 @@ def active_holes(S, t, lx, ly, holes):
         holes[k, H_NZ] = nz
         holes[k, H_ID] = h
         holes[k, H_THETA] = theta
-        holes[k, H_VAC] = 1.0 if S[S_THETA_ON] <= theta < S[S_THETA_OFF] else 0.0
+        # vacuum within its angles, and only until the hand-over angle: there its seeds leave the
+        # DEM (vibroseed.metering), before the hole reaches the patch's edge, where its mouth goes
+        holes[k, H_VAC] = 1.0 if S[S_THETA_ON] <= theta < min(S[S_THETA_OFF], S[S_EXIT]) else 0.0
+
         k += 1
     return k
 
@@ -304,6 +308,8 @@ def suction_forces(pos, vel_pred, omega_pred, radius, p, S, t, holes, g_ax, g_ra
         ty = 0.0
         tz = 0.0
         seat = -1  # the hole whose mouth the seed sits over (it rests on the mouth's rim)
+
+
         seat_rx = 0.0
         seat_ry = 0.0
         seat_rz = 0.0

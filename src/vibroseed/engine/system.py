@@ -292,7 +292,9 @@ class Engine:
         self.err[:4] = 0
         t = self.time
         if code == ERR_OVERLAP:
-            who = f"seeds {i} and {j}" if j >= 0 else f"seed {i} and wall {-1 - j} (0 = floor)"
+            walls = {0: "the floor", 1: "the wall x = 0", 2: "the wall x = length", 3: "the wall y = 0",
+                     4: "the wall y = width", 6: "the suction plate"}
+            who = f"seeds {i} and {j}" if j >= 0 else f"seed {i} and {walls.get(-1 - j, f'wall {-1 - j}')}"
             raise SimulationError(
                 f"t = {t:.6g} s: the overlap of {who} exceeds run.max_overlap = "
                 f"{self.params[P.MAX_OVERLAP]} x radius. The contacts are too soft for the impact "
