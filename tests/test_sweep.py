@@ -84,3 +84,17 @@ def test_cli_sweep(tmp_path):
     assert res.exit_code == 0 and "2 finished before" in res.output
     bad = CliRunner().invoke(app, ["sweep", "--out", str(tmp_path), "--vary", "vibration.amplitude"])
     assert bad.exit_code == 2 and "KEY=START:STOP:STEP" in bad.output
+
+
+def test_results_csv_takes_every_column(tmp_path):
+    from vibroseed.sweep import write_results
+
+    cases = expand(["vibration.frequency=10,11"])
+    (tmp_path / cases[0].name).mkdir()
+    (tmp_path / cases[0].name / "summary.json").write_text(json.dumps(
+        {"status": "complete", "pass_index": 0.5, "pass_index_ci95": [0.4, 0.6]}))
+    write_results(tmp_path, cases)  # the second case is pending: no interval columns
+    with open(tmp_path / "results.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert rows[0]["pass_index_lo"] == "0.4" and rows[1]["pass_index_lo"] == ""
+    assert rows[1]["status"] == "pending"

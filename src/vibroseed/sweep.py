@@ -209,10 +209,11 @@ def case_row(case: Case, folder: Path) -> dict:
 def write_results(out: Path, cases: list[Case]) -> Path:
     """Rewrite ``results.csv`` (atomically) from every case folder."""
     rows = [case_row(c, out / c.name) for c in cases]
+    fields = list(dict.fromkeys(k for r in rows for k in r))  # every column any case has, in order
     path = out / "results.csv"
     tmp = path.with_suffix(".csv.tmp")
     with open(tmp, "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w = csv.DictWriter(fh, fieldnames=fields, restval="")
         w.writeheader()
         w.writerows(rows)
     os.replace(tmp, path)
