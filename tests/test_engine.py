@@ -7,7 +7,7 @@ from vibroseed.engine import Engine, SimulationError
 from vibroseed.engine import params as P
 from vibroseed.engine.neighbors import brute_force_pairs, build_neighbor_list, wrap_positions
 
-from .conftest import M, PAPER_SS, PAPER_SW, R, make_params
+from .conftest import M, PAPER_SW, R, make_params
 
 
 def test_free_flight_is_exact_parabola():

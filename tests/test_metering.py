@@ -106,7 +106,7 @@ def test_a_blocked_hole_draws_a_second_seed_much_less():
     second = (x + 3e-3, y, zc - r - 1.5e-3)
     blocked = _hanging(s, [second])
     blocked.run(1)
-    pull_blocked = np.linalg.norm(blocked.ext_force[1] + [0, 0, 0])
+    pull_blocked = np.linalg.norm(blocked.ext_force[1])
     lone = Engine(np.array([second]), np.zeros((1, 3)), np.array([r]), np.array([s.seed_mass]),
                   engine_params(s))
     lone.set_tray(StaticTray())

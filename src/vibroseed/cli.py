@@ -14,7 +14,7 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, Ti
 from rich.table import Table
 
 from .engine import SimulationError
-from .output import OutputError, prepare_out_dir, write_csv, write_json
+from .output import OutputError, prepare_out_dir, write_json
 from .scenario import ScenarioError, Scenario, dump_scenario, load_scenario
 
 app = typer.Typer(add_completion=False, no_args_is_help=True,
@@ -63,13 +63,10 @@ def _print_reports(s: Scenario) -> None:
             console.print(f"[yellow]warning:[/] {w}", highlight=False)
 
 
-@app.command()
-def simulate(scenario: ScenarioArg = None, set_: SetOpt = None, out: OutOpt = Path("out/simulate"),
-             force: ForceOpt = False, threads: ThreadsOpt = None,
-             plots: Annotated[bool, typer.Option(help="write figures")] = True) -> None:
-    """The bed under vibration: G(t), H(t), their means and harmonics."""
-    from .simulate import run_simulation, save_simulation
-
+def _start_run(scenario: Optional[Path], set_: Optional[list[str]], out: Path, force: bool,
+               threads: Optional[int]) -> tuple[Scenario, Path]:
+    """Load the scenario, set threads, claim the output folder (never over a finished run),
+    write the resolved scenario and print the contact report."""
     s = _load(scenario, set_)
     _threads(threads)
     try:
@@ -78,6 +75,12 @@ def simulate(scenario: ScenarioArg = None, set_: SetOpt = None, out: OutOpt = Pa
         _fail(str(err))
     (out_dir / "scenario.toml").write_text(dump_scenario(s))
     _print_reports(s)
+    return s, out_dir
+
+
+def _with_progress(run, s: Scenario):
+    """``run(s, progress)`` under a progress bar with ETA; numerical trouble and an interruption
+    before anything was computed end the command with a message."""
     with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.percentage:>5.1f}%"),
                   TimeElapsedColumn(), TimeRemainingColumn(), console=console) as bar:
         task = bar.add_task("starting", total=1.0)
@@ -86,11 +89,30 @@ def simulate(scenario: ScenarioArg = None, set_: SetOpt = None, out: OutOpt = Pa
             bar.update(task, completed=frac, description=msg)
 
         try:
-            res = run_simulation(s, progress)
+            return run(s, progress)
         except SimulationError as err:
             _fail(str(err), 3)
         except KeyboardInterrupt:
             _fail("interrupted before vibration started (while settling): nothing to write", 130)
+
+
+def _print_new_warnings(s: Scenario, warnings: list[str]) -> None:
+    """The run's warnings not already shown with the contact report."""
+    printed = {w for r in s.contact_reports() for w in r.warnings}
+    for w in warnings:
+        if w not in printed:
+            console.print(f"[yellow]warning:[/] {w}", highlight=False)
+
+
+@app.command()
+def simulate(scenario: ScenarioArg = None, set_: SetOpt = None, out: OutOpt = Path("out/simulate"),
+             force: ForceOpt = False, threads: ThreadsOpt = None,
+             plots: Annotated[bool, typer.Option(help="write figures")] = True) -> None:
+    """The bed under vibration: G(t), H(t), their means and harmonics."""
+    from .simulate import run_simulation, save_simulation
+
+    s, out_dir = _start_run(scenario, set_, out, force, threads)
+    res = _with_progress(run_simulation, s)
     save_simulation(res, s, out_dir, plots)
     sm = res.summary
     if res.status == "interrupted":
@@ -101,10 +123,7 @@ def simulate(scenario: ScenarioArg = None, set_: SetOpt = None, out: OutOpt = Pa
             f"Kv {sm['kv']:.3f}  h_s {sm['h_s']:.3f}  G0 {G0 * 1e3:.3f} mm  H0 {sm['H0']:.3f}  "
             f"periodic after {sm['transient_periods']} periods  "
             f"{sm['particle_steps_per_second']:.3g} particle-steps/s", highlight=False)
-    printed = {w for r in s.contact_reports() for w in r.warnings}  # shown before the run
-    for w in sm["warnings"]:
-        if w not in printed:
-            console.print(f"[yellow]warning:[/] {w}", highlight=False)
+    _print_new_warnings(s, sm["warnings"])
     print(f"wrote {out_dir}")
     if res.status == "interrupted":
         raise typer.Exit(130)
@@ -255,27 +274,8 @@ def meter(scenario: ScenarioArg = None, set_: SetOpt = None, out: OutOpt = Path(
     miss index with 95 % intervals."""
     from .metering import run_metering, save_metering
 
-    s = _load(scenario, set_)
-    _threads(threads)
-    try:
-        out_dir = prepare_out_dir(out, "summary.json", force)
-    except OutputError as err:
-        _fail(str(err))
-    (out_dir / "scenario.toml").write_text(dump_scenario(s))
-    _print_reports(s)
-    with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.percentage:>5.1f}%"),
-                  TimeElapsedColumn(), TimeRemainingColumn(), console=console) as bar:
-        task = bar.add_task("starting", total=1.0)
-
-        def progress(frac: float, msg: str) -> None:
-            bar.update(task, completed=frac, description=msg)
-
-        try:
-            res = run_metering(s, progress)
-        except SimulationError as err:
-            _fail(str(err), 3)
-        except KeyboardInterrupt:
-            _fail("interrupted before vibration started (while settling): nothing to write", 130)
+    s, out_dir = _start_run(scenario, set_, out, force, threads)
+    res = _with_progress(run_metering, s)
     save_metering(res, s, out_dir, plots)
     sm = res.summary
     if sm["holes_scored"]:
@@ -284,10 +284,7 @@ def meter(scenario: ScenarioArg = None, set_: SetOpt = None, out: OutOpt = Path(
                       f"multiple {100 * sm['multiple_index']:.1f} %  miss {100 * sm['miss_index']:.1f} %  "
                       f"over {sm['holes_scored']} holes  (G0 {sm['G0'] * 1e3:.2f} mm, H0 {sm['H0']:.3f}; "
                       f"{sm['wall_time_s']:.0f} s)", highlight=False)
-    printed = {w for r in s.contact_reports() for w in r.warnings}
-    for w in sm["warnings"]:
-        if w not in printed:
-            console.print(f"[yellow]warning:[/] {w}", highlight=False)
+    _print_new_warnings(s, sm["warnings"])
     if res.summary["status"] == "interrupted":
         console.print(f"[yellow]interrupted:[/] wrote the {sm['holes_scored']} holes scored so far to {out_dir}")
     print(f"wrote {out_dir}")

@@ -69,11 +69,6 @@ def hole_angles(S: np.ndarray, t: float) -> np.ndarray:
     return S[K.S_THETA0] + S[K.S_OMEGA] * t - 2.0 * math.pi * np.arange(n) / n
 
 
-def exit_angle(s: Scenario) -> float:
-    """Angle [rad] at which a hole hands its seeds over (:func:`vibroseed.suction.handover_angle`)."""
-    return su.handover_angle(s)
-
-
 def _wrapped(a):
     """Angles wrapped into [-pi, pi)."""
     return (np.asarray(a) + math.pi) % (2.0 * math.pi) - math.pi
@@ -86,39 +81,44 @@ def _crossed(prev, now, angle: float) -> np.ndarray:
     return (step > 0) & (_wrapped(angle - prev) > 0) & (_wrapped(angle - prev) <= step)
 
 
-def _min_image(d: np.ndarray, lx: float, ly: float, periodic: bool) -> np.ndarray:
+def _from_hole(eng, S: np.ndarray, theta: float, lx: float, ly: float, periodic: bool):
+    """The hole's pose at ``theta`` (position, normal, velocity) and every seed's offset from its
+    mouth (nearest periodic image)."""
+    x, y, z, nx, ny, nz, vx, vy, vz = K.hole_pose(S, theta)
+    d = eng.pos - np.array([x, y, z])
     if periodic:
         d[:, 0] -= lx * np.round(d[:, 0] / lx)
         d[:, 1] -= ly * np.round(d[:, 1] / ly)
-    return d
+    return d, np.array([nx, ny, nz]), np.array([vx, vy, vz])
+
+
+def _near(eng, d: np.ndarray) -> np.ndarray:
+    return np.einsum("ij,ij->i", d, d) < (HOLD_RADII * eng.radius) ** 2
+
+
+def _seated(eng, S: np.ndarray, d: np.ndarray, n: np.ndarray) -> np.ndarray:
+    ax = d @ n
+    lat = np.linalg.norm(d - np.outer(ax, n), axis=1)
+    return (ax > 0) & (ax < eng.radius) & (lat < 0.5 * S[K.S_DSEAL])
 
 
 def seeds_held(eng, S: np.ndarray, theta: float, lx: float, ly: float, periodic: bool) -> np.ndarray:
     """Indices of the seeds hole at angle ``theta`` holds (module docstring, step 3)."""
-    x, y, z, nx, ny, nz, vx, vy, vz = K.hole_pose(S, theta)
-    d = _min_image(eng.pos - np.array([x, y, z]), lx, ly, periodic)
-    near = np.einsum("ij,ij->i", d, d) < (HOLD_RADII * eng.radius) ** 2
-    rel = np.linalg.norm(eng.vel - np.array([vx, vy, vz]), axis=1)
-    speed = math.hypot(vx, vy, vz)
-    seated = seeds_seated(eng, S, theta, lx, ly, periodic)
-    return np.union1d(seated, np.nonzero(near & (rel < HOLD_SPEED * speed))[0]).astype(np.int64)
+    d, n, v = _from_hole(eng, S, theta, lx, ly, periodic)
+    moving_with = np.linalg.norm(eng.vel - v, axis=1) < HOLD_SPEED * np.linalg.norm(v)
+    return np.nonzero(_seated(eng, S, d, n) | (_near(eng, d) & moving_with))[0]
 
 
 def seeds_near(eng, S: np.ndarray, theta: float, lx: float, ly: float, periodic: bool) -> np.ndarray:
     """Seeds within HOLD_RADII radii of the mouth of the hole at ``theta``."""
-    x, y, z, *_ = K.hole_pose(S, theta)
-    d = _min_image(eng.pos - np.array([x, y, z]), lx, ly, periodic)
-    return np.nonzero(np.einsum("ij,ij->i", d, d) < (HOLD_RADII * eng.radius) ** 2)[0]
+    return np.nonzero(_near(eng, _from_hole(eng, S, theta, lx, ly, periodic)[0]))[0]
 
 
 def seeds_seated(eng, S: np.ndarray, theta: float, lx: float, ly: float, periodic: bool) -> np.ndarray:
     """Seeds whose centre is over the mouth of the hole at ``theta`` and within a radius of it
     (a seated seed rests on the mouth's rim, its centre sqrt(r^2 - (d_seal/2)^2) from it)."""
-    x, y, z, nx, ny, nz, *_ = K.hole_pose(S, theta)
-    d = _min_image(eng.pos - np.array([x, y, z]), lx, ly, periodic)
-    ax = d @ np.array([nx, ny, nz])
-    lat = np.linalg.norm(d - np.outer(ax, [nx, ny, nz]), axis=1)
-    return np.nonzero((ax > 0) & (ax < eng.radius) & (lat < 0.5 * S[K.S_DSEAL]))[0]
+    d, n, _ = _from_hole(eng, S, theta, lx, ly, periodic)
+    return np.nonzero(_seated(eng, S, d, n))[0]
 
 
 def hopper_positions(eng, seeds: np.ndarray, rng: np.random.Generator, lx: float, ly: float,
@@ -131,13 +131,13 @@ def hopper_positions(eng, seeds: np.ndarray, rng: np.random.Generator, lx: float
     placed = []
     for i in seeds:
         r = eng.radius[i]
+        centres = np.vstack([eng.pos[others], *placed]) if placed else eng.pos[others]
         for attempt in range(800):
             # just above the bed's top, then lower (into its gaps) when the plate is in the way
             z = max(r, top + 2.5 * r - 0.5 * r * (attempt // 40))
             p = np.array([rng.uniform(r, lx - r), rng.uniform(r, ly - r), z])
             if S is not None and K._plate_surface(S, p[0], p[1], p[2], lx, True)[0] < 1.5 * r:
                 continue
-            centres = np.vstack([eng.pos[others], *placed]) if placed else eng.pos[others]
             d = centres - p
             d[:, 0] -= lx * np.round(d[:, 0] / lx)
             d[:, 1] -= ly * np.round(d[:, 1] / ly)
@@ -179,10 +179,9 @@ def run_metering(s: Scenario, progress: Progress | None = None) -> MeteringResul
     chunk = max(1, int(round(CHECK_ANGLE / omega / dt)))
     transient = 0.8 if s.run.transient == "auto" else float(s.run.transient)
     th_count = math.radians(sc.count_angle)
-    th_cut = math.radians(sc.cutoff_angle)
     n_holes = sc.holes
     th_on = math.radians(sc.vacuum_start_angle)
-    th_exit = exit_angle(s)
+    th_exit = su.handover_angle(s)
     th_edge = su.edge_angle(s)
     count_in_patch = th_count < th_exit
     passes = np.zeros(n_holes, dtype=np.int64)   # passes counted per hole

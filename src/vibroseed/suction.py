@@ -52,7 +52,7 @@ from pathlib import Path
 import numpy as np
 
 from .engine import suction as K
-from .scenario import GRAVITY, Scenario, ScenarioError
+from .scenario import GRAVITY, Scenario, ScenarioError, max_radius
 
 
 def seal_diameter(s: Scenario) -> float:
@@ -63,12 +63,12 @@ def seal_diameter(s: Scenario) -> float:
     return min(mouth, 2.0 * s.seed.radius * math.cos(half))
 
 
-def pack(s: Scenario, theta0: float = 0.0, grid_flow: float | None = None, margin: float = 0.0) -> np.ndarray:
+def pack(s: Scenario, theta0: float = 0.0, grid_flow: float | None = None) -> np.ndarray:
     """The kernel parameter vector ``S`` for a scenario's suction plate.
 
     The pick-up point is the patch centre; ``theta0`` [rad] is hole 0's angle
     at t = 0 (angles from the pick-up point, in the turning direction); holes act on
-    the seeds while over the patch and up to ``margin`` [m] beyond it.
+    the seeds while over the patch.
     """
     sc = s.suction
     S = np.zeros(K.S_SIZE)
@@ -95,8 +95,8 @@ def pack(s: Scenario, theta0: float = 0.0, grid_flow: float | None = None, margi
     S[K.S_LEAK] = sc.leak_gap
     S[K.S_REACH] = sc.drag_reach
     S[K.S_SINK_A2] = area / (2.0 * math.pi)
-    S[K.S_MARGIN] = margin
     S[K.S_EXIT] = handover_angle(s)
+    S[K.S_ZSKIP] = sc.clearance - sc.drag_reach - 2.0 * max_radius(s)
     if grid_flow is not None:
         S[K.S_FIELD] = 1.0
         S[K.S_GRID_Q] = grid_flow

@@ -383,8 +383,7 @@ def plot_results(out: str | Path, metrics=tuple(PLOTTED)) -> list[Path]:
                 sel = [r for r in rows if line_key is None or r[line_key] == g]
                 by_point: dict[str, list] = {}
                 for r in sel:  # pool the random seeds of one point
-                    point = r[keys[0]] if x_key == keys[0] else f"{r[keys[0]]}"
-                    by_point.setdefault(point, []).append(r)
+                    by_point.setdefault(r[keys[0]], []).append(r)
                 pts = []
                 for group in by_point.values():
                     xs = [_num(r[x_key]) for r in group]

@@ -59,12 +59,10 @@ S_REACH = 19       # no drag beyond this distance from a hole [m]
 S_SINK_A2 = 20     # a^2 of the regularised sink u = Q / (2 pi (rho^2 + a^2)) [m^2]
 S_FIELD = 21       # 0 analytic sink field, 1 gridded field
 S_GRID_Q = 22      # flow rate [m^3/s] the gridded field was computed for
-S_MARGIN = 23      # (unused, kept for the layout)
-S_EXIT = 24        # hand-over angle [rad]: the vacuum ends there, before the path leaves the patch
+S_EXIT = 23        # hand-over angle [rad]: the vacuum ends there, before the path leaves the patch
+S_ZSKIP = 24       # seeds below this height reach neither a hole's air flow nor the plate [m]
 S_SIZE = 25
 
-#: seeds more than reach + 2 x (this x the largest radius) below the lowest hole are skipped
-P_MAX_RADIUS_FACTOR = 1.0
 #: most holes in the patch at once
 MAX_ACTIVE = 32
 #: columns of the active-hole buffer
@@ -250,9 +248,7 @@ def suction_forces(pos, vel_pred, omega_pred, radius, p, S, t, holes, g_ax, g_ra
     ly = p[P.LY]
     periodic = p[P.PERIODIC] > 0.0
     nh = active_holes(S, t, lx, ly, holes)
-    # seeds lower than this can reach neither a hole's air flow nor the plate (all but the top
-    # of the bed): they are skipped
-    z_low = S[S_ZLOW] - S[S_REACH] - 2.0 * P_MAX_RADIUS_FACTOR * radius.max() if n else 0.0
+    z_low = S[S_ZSKIP]  # all but the top of the bed is skipped
     # nearest seed in front of each hole, its gap, the hole's flow and pressure force
     for k in range(nh):
         best = -1

@@ -253,8 +253,7 @@ class Engine:
         self.plate_xi[seeds] = 0.0
         self.ext_force[seeds] = 0.0
         self.ext_torque[seeds] = 0.0
-        for i in seeds:  # their partners' slots: the new list carries only surviving pairs
-            self.pair_on[i, :] = 0
+        self.pair_on[seeds] = 0  # the new list carries only the partners' surviving pairs
         self._rebuild()
 
     def _allocate_list(self, capacity: int, keep: bool) -> None:

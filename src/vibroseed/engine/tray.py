@@ -146,13 +146,17 @@ class DynamicTray:
         w = self.omega
         return math.atan2(self.damping * w, self.stiffness - self.mass * w * w)
 
-    def position(self, t):
+    @property
+    def empty_motion(self) -> SineTray:
         """The empty tray's steady state ``A sin(omega t)`` (the loaded tray is in the engine state)."""
-        return self.amplitude * np.sin(self.omega * np.asarray(t, dtype=float))
+        return SineTray(self.amplitude, self.frequency)
+
+    def position(self, t):
+        return self.empty_motion.position(t)
 
     def velocity(self, t):
-        return self.amplitude * self.omega * np.cos(self.omega * np.asarray(t, dtype=float))
+        return self.empty_motion.velocity(t)
 
     def vibration_intensity(self, gravity: float = 9.81) -> float:
         """Nominal Kv = A omega^2 / g of the empty tray."""
-        return self.amplitude * self.omega**2 / gravity
+        return self.empty_motion.vibration_intensity(gravity)
