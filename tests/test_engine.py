@@ -194,7 +194,7 @@ def test_pack_refuses_bad_parameters():
 
 
 def test_pair_forces_are_exact_mirror_images(rng):
-    # each pair is evaluated from both sides; the two must cancel to the last bit
+    # each pair is evaluated once and the partner takes the negated force: they cancel to the last bit
     for _ in range(5):
         d = rng.normal(size=3)
         d *= (2 * R - 1e-5) / np.linalg.norm(d)
@@ -207,3 +207,41 @@ def test_pair_forces_are_exact_mirror_images(rng):
             assert np.any(e.force[0] != 0)
             assert np.array_equal(e.force[0], -e.force[1])
             assert np.array_equal(e.torque[0], e.torque[1])  # equal radii: equal torques
+
+
+@pytest.mark.parametrize("sides", ["periodic", "walls"])
+def test_splitting_a_run_into_calls_changes_nothing(sides):
+    # the next step's drift is fused into the force pass and lists are always rebuilt
+    # after a drift, so where a run is cut into calls (output, checkpoints) must not matter
+    from vibroseed.bed import build_bed
+    from vibroseed.engine import SineTray
+    from vibroseed.scenario import load_scenario
+
+    s = load_scenario(None, ["bed.seeds=200", "tray.length=0.025", "tray.width=0.025", f'tray.sides="{sides}"'])
+
+    def run(chunks):
+        e = build_bed(s)
+        e.run(1500)
+        e.set_tray(SineTray(s.vibration.amplitude, s.vibration.frequency))
+        for c in chunks:
+            e.run(c)
+        return e
+
+    a = run([2000])
+    b = run([1] * 13 + [7] * 41 + [250] * 6 + [200])
+    assert a.rebuilds > 20  # rebuilds happen inside the calls and at their edges
+    assert np.array_equal(a.pos, b.pos) and np.array_equal(a.vel, b.vel) and np.array_equal(a.omega, b.omega)
+
+
+def test_list_rows_are_partitioned_and_mirrored():
+    e = _dense_bed(steps=500)
+    on = 0
+    for i in range(e.n):
+        for k in range(e.nnbr[i]):
+            j = int(e.nbr[i, k])
+            assert (k < e.nup[i]) == (j > i)  # higher-numbered partners first
+            m = int(e.mirror[i, k])
+            assert e.nbr[j, m] == i  # the pair's other slot
+            assert e.pair_on[i, k] == e.pair_on[j, m]  # one contact flag, kept in both slots
+            on += int(e.pair_on[i, k])
+    assert on > 0

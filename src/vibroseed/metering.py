@@ -61,6 +61,7 @@ class MeteringResult:
     t: np.ndarray | None = None
     G: np.ndarray | None = None
     H: np.ndarray | None = None
+    under_plate: np.ndarray | None = None  # seeds whose centre lies under the plate's width
 
 
 def hole_angles(S: np.ndarray, t: float) -> np.ndarray:
@@ -190,7 +191,8 @@ def run_metering(s: Scenario, progress: Progress | None = None) -> MeteringResul
     prev = _wrapped(hole_angles(S, 0.0))
     rows: list[dict] = []
     scored = 0
-    t_s, G_s, H_s = [], [], []
+    t_s, G_s, H_s, U_s = [], [], [], []
+    y_c, half_w = S[K.S_YC], 0.5 * sc.width
     status = "complete"
     x_count = K.hole_pose(S, th_count)
     warnings = [w for rep in s.contact_reports() for w in rep.warnings]
@@ -240,6 +242,7 @@ def run_metering(s: Scenario, progress: Progress | None = None) -> MeteringResul
                 t_s.append(t)
                 G_s.append(float(np.mean(eng.pos[:, 2])))
                 H_s.append(bed_height(eng.pos[:, 2], r) / h_s)
+                U_s.append(int(np.count_nonzero(np.abs(eng.pos[:, 1] - y_c) < half_w)))
             if progress is not None:
                 progress(scored / sc.holes_scored, f"holes scored {scored}/{sc.holes_scored} (t = {t:.2f} s)")
     except KeyboardInterrupt:
@@ -268,7 +271,7 @@ def run_metering(s: Scenario, progress: Progress | None = None) -> MeteringResul
         "wall_time_s": wall,
         "warnings": warnings,
     })
-    return MeteringResult(rows, summary, np.array(t_s), np.array(G_s), np.array(H_s))
+    return MeteringResult(rows, summary, np.array(t_s), np.array(G_s), np.array(H_s), np.array(U_s))
 
 
 def metering_summary(rows: list[dict], s: Scenario | None = None) -> dict:
@@ -289,7 +292,8 @@ def metering_summary(rows: list[dict], s: Scenario | None = None) -> dict:
 
 
 def save_metering(res: MeteringResult, s: Scenario, out_dir, plots: bool = True) -> None:
-    """``holes.csv`` (hole, pass, t_count, seeds_held, scored), ``bed.csv`` (t, G, H),
+    """``holes.csv`` (hole, pass, t_count, seeds_held, scored), ``bed.csv`` (t, G, H, and
+    ``under_plate``: seeds whose centre lies within the plate's width, the pick-up strip),
     ``scenario.toml``, ``summary.json`` (atomically: marks the run finished), then figures."""
     import csv
     from pathlib import Path
@@ -306,7 +310,7 @@ def save_metering(res: MeteringResult, s: Scenario, out_dir, plots: bool = True)
         w.writerows(res.holes)
     tmp.replace(out / "holes.csv")
     if res.t is not None and len(res.t):
-        write_csv(out / "bed.csv", {"t": res.t, "G": res.G, "H": res.H})
+        write_csv(out / "bed.csv", {"t": res.t, "G": res.G, "H": res.H, "under_plate": res.under_plate})
     write_json(out / "summary.json", res.summary)
     if plots and res.holes:
         plot_metering(res, out / "metering.png")

@@ -24,9 +24,7 @@ EV_COLUMNS = 6
 
 
 @njit(cache=True)
-def tray_contact_events(seed, log, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia,
-                        force, torque, floor_fz, nbr, nnbr, pair_xi, pair_on, nbr_new, nnbr_new, xi_new,
-                        on_new, wall_xi, pos_build, p, step0, nsteps, nlog, tray_state, sx, err):
+def tray_contact_events(seed, log, seeds, nl, p, step0, nsteps, nlog, tray_state, sx, err):
     """Advance up to ``nsteps`` steps, logging seed ``seed``'s contacts with the tray in ``log``
     from row ``nlog`` on (rows start as NaN; a contact under way at the start is row ``nlog``,
     begun at ``step0`` with an unknown incoming velocity unless that row was begun before).
@@ -34,7 +32,10 @@ def tray_contact_events(seed, log, pos, vel, omega, vel_pred, omega_pred, radius
     Returns ``(steps_done, rows_complete, status)``; stops early when the log
     is full (after a contact ends) or the engine reports a status other than
     0 (the caller handles it as :meth:`Engine.run` does, then calls again).
+    ``seeds`` and ``nl`` are the array tuples of :mod:`vibroseed.engine.integrate`.
     """
+    vel = seeds[1]
+    floor_fz = seeds[10]
     in_contact = floor_fz[seed] != 0.0
     if in_contact and log[nlog, EV_START] != log[nlog, EV_START]:  # NaN: not begun yet
         log[nlog, EV_START] = step0
@@ -42,9 +43,7 @@ def tray_contact_events(seed, log, pos, vel, omega, vel_pred, omega_pred, radius
     v_prev = vel[seed, 2]
     tv_prev = tray_state[1]
     for s in range(nsteps):
-        done, status = advance(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, force,
-                               torque, floor_fz, nbr, nnbr, pair_xi, pair_on, nbr_new, nnbr_new, xi_new,
-                               on_new, wall_xi, pos_build, p, step0 + s, 1, tray_state, sx, err)
+        done, status, _ = advance(seeds, nl, p, step0 + s, 1, tray_state, sx, err, False)
         if status != STATUS_OK:
             return s + done, nlog, status
         touching = floor_fz[seed] != 0.0

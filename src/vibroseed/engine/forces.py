@@ -1,15 +1,16 @@
 """Contact force kernels: the linear viscoelastic law (paper eq. 1).
 
-:func:`linear_viscoelastic` is the law for one contact. :func:`forces_and_kick`
-walks each seed's *full* neighbour row (every partner, both ways round),
-sums the contact forces and torques in registers, adds the tray walls and
-gravity, and kicks the velocities. Each pair is thus evaluated twice, once
-from each side, each side keeping its own copy of the tangential spring;
-the two evaluations are exact mirror images in IEEE arithmetic (every
-operation is negated or commuted, never reordered), so ``f_ji = -f_ij`` to
-the last bit and momentum is conserved. No thread writes another seed's
-memory and every sum runs in a fixed order, so results are identical for
-any thread count.
+:func:`linear_viscoelastic` is the law for one contact. The seeds' forces
+take two parallel passes over the *full* neighbour list (every partner in
+both rows, ``mirror`` linking the two slots of a pair):
+:func:`pair_forces` evaluates each contact once, from its lower-numbered
+seed, and stores the result in that seed's slot; :func:`walls_and_kick`
+lets every seed gather its contacts from its own row (negating the force
+of those stored by the partner), adds the tray walls, gravity and any
+external force, kicks the velocities and (when asked) makes the next
+step's drift. No thread writes another seed's forces and every sum runs
+in a fixed order, so results are identical for any thread count, and
+``f_ji = -f_ij`` to the last bit, so momentum is conserved.
 
 Sign conventions: ``n`` points from the partner (seed j or the wall) to seed
 i; ``v`` is the velocity of i's surface relative to the partner's at the
@@ -89,7 +90,11 @@ def linear_viscoelastic(nx, ny, nz, delta, vx, vy, vz, xi0, xi1, xi2,
 
 @njit(cache=True, inline="always")
 def _wall(i, w, ux, uy, uz, delta, vel, omega, r, wall_vz, wall_xi, p, clamp, dt_hist):
-    """One seed–wall contact (wall velocity (0, 0, wall_vz)); returns force and torque on i."""
+    """One seed–wall contact (wall velocity (0, 0, wall_vz)); returns force and torque on i.
+
+    ``wall_xi[w, i]`` is seed i's tangential spring on wall w (wall-major, so
+    the floor's springs of all seeds are one contiguous stream).
+    """
     wx = r * omega[i, 0]
     wy = r * omega[i, 1]
     wz = r * omega[i, 2]
@@ -98,66 +103,57 @@ def _wall(i, w, ux, uy, uz, delta, vel, omega, r, wall_vz, wall_xi, p, clamp, dt
     vz = vel[i, 2] - wall_vz - (wx * uy - wy * ux)
     fx, fy, fz, x0, x1, x2 = linear_viscoelastic(
         ux, uy, uz, delta, vx, vy, vz,
-        wall_xi[i, w, 0], wall_xi[i, w, 1], wall_xi[i, w, 2],
+        wall_xi[w, i, 0], wall_xi[w, i, 1], wall_xi[w, i, 2],
         p[P.SW_KN], p[P.SW_CN], p[P.SW_KT], p[P.SW_CT], p[P.SW_MU], clamp, dt_hist)
-    wall_xi[i, w, 0] = x0
-    wall_xi[i, w, 1] = x1
-    wall_xi[i, w, 2] = x2
+    wall_xi[w, i, 0] = x0
+    wall_xi[w, i, 1] = x1
+    wall_xi[w, i, 2] = x2
     tx = -r * (uy * fz - uz * fy)
     ty = -r * (uz * fx - ux * fz)
     tz = -r * (ux * fy - uy * fx)
     return fx, fy, fz, tx, ty, tz
 
 
+#: Columns of ``pair_f``, the result of one seed–seed contact stored in the
+#: slot of its lower-numbered seed i: the force on i, then ``n x f``.
+PF_FX, PF_FY, PF_FZ, PF_CX, PF_CY, PF_CZ = 0, 1, 2, 3, 4, 5
+PF_COLUMNS = 6
+
+
 @njit(cache=True, parallel=True)
-def forces_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, nbr, nnbr,
-                    pair_xi, pair_on, wall_xi, force, torque, floor_fz, p,
-                    floor_z, floor_vz, kick, dt_hist, pos_build, err, ext_force, ext_torque, has_ext):
-    """Each seed's contact forces (partners, then walls) and gravity, then a kick.
+def pair_forces(pos, vel_pred, omega_pred, radius, nbr, nup, mirror, pair_on, pair_xi, pair_f, p, dt_hist, err):
+    """Pass 1: evaluate each seed–seed contact once, in the row of its lower-numbered seed.
 
-    Seed–seed contacts: slot ``(i, k)`` of the full list holds partner
-    ``nbr[i, k]``, i's copy of the pair's tangential spring ``pair_xi`` and
-    ``pair_on`` (1 while in contact). The spring is meaningful only while
-    ``pair_on`` is set: a contact that opens just clears the flag and one
-    that (re)starts zeroes the spring, so idle slots touch one byte, not 24
-    (the bed is memory-bound at large N).
-
-    ``force``/``torque`` receive the total contact force and torque on each
-    seed (plus ``ext_force``/``ext_torque`` when ``has_ext``: suction and the
-    suction plate, :mod:`vibroseed.engine.suction`); ``floor_fz`` the vertical force of the tray (floor and side walls)
-    on it, whose sum with opposite sign drives a dynamic tray;
-    velocities get ``v += (F/m - g e_z) * kick`` (``kick = dt/2``; 0 only
-    evaluates forces). Dashpots use the predicted velocities ``vel_pred``,
-    ``omega_pred``. Also checks for NaN and flags (``err[3] = 1``) when
-    the next drift would take a seed more than skin/2 from where the list
-    was built, so the list is rebuilt at this step boundary.
+    Slot ``(i, k)`` of the full list holds partner ``j = nbr[i, k]``; rows
+    hold the partners ``j > i`` first (``k < nup[i]``). For those this pass
+    evaluates the contact (with the predicted
+    velocities ``vel_pred``, ``omega_pred`` in the dashpots), keeps the
+    pair's one tangential spring in ``pair_xi[i, k]`` and stores the force on
+    i and ``n x f`` in ``pair_f[k, i]`` (columns ``PF_*``; slot-major, so
+    the results of the first few slots of nearby seeds, which are the ones
+    the partners read, lie close together in memory). ``pair_on`` is
+    set (1) in both of the pair's slots, ``(i, k)`` and ``(j, mirror[i, k])``,
+    while the seeds overlap; a contact that opens clears both and one that
+    (re)starts zeroes the spring. Thread i writes only row i and the mirror
+    bytes of its own pairs, which no other thread touches: no races. Only
+    contacts write results, so a seed in flight costs a read of its row.
     """
     n = pos.shape[0]
     clamp = p[P.CLAMP] > 0.0
-    walls = p[P.PERIODIC] == 0.0
+    periodic = p[P.PERIODIC] > 0.0
     lx = p[P.LX]
     ly = p[P.LY]
-    g = p[P.GRAVITY]
-    dt = p[P.DT]
-    maxov = p[P.MAX_OVERLAP]
-    half_skin2 = (0.5 * p[P.SKIN]) ** 2
-    periodic = not walls
     hx = 0.5 * lx
     hy = 0.5 * ly
+    maxov = p[P.MAX_OVERLAP]
     kn = p[P.SS_KN]
     cn = p[P.SS_CN]
     kt = p[P.SS_KT]
     ct = p[P.SS_CT]
     mu = p[P.SS_MU]
     for i in prange(n):
-        fx = 0.0
-        fy = 0.0
-        fz = 0.0
-        tx = 0.0
-        ty = 0.0
-        tz = 0.0
         ri = radius[i]
-        for k in range(nnbr[i]):
+        for k in range(nup[i]):
             j = nbr[i, k]
             dx = pos[i, 0] - pos[j, 0]
             dy = pos[i, 1] - pos[j, 1]
@@ -175,11 +171,13 @@ def forces_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv
             rs = ri + rj
             r2 = dx * dx + dy * dy + dz * dz
             if r2 >= rs * rs:
-                if pair_on[i, k]:
-                    pair_on[i, k] = 0  # the contact opened: its spring is forgotten
+                if pair_on[i, k]:  # the contact opened: its spring is forgotten
+                    pair_on[i, k] = 0
+                    pair_on[j, mirror[i, k]] = 0
                 continue
             if not pair_on[i, k]:  # a new contact starts with a relaxed spring
                 pair_on[i, k] = 1
+                pair_on[j, mirror[i, k]] = 1
                 pair_xi[i, k, 0] = 0.0
                 pair_xi[i, k, 1] = 0.0
                 pair_xi[i, k, 2] = 0.0
@@ -207,13 +205,80 @@ def forces_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv
             pair_xi[i, k, 0] = x0
             pair_xi[i, k, 1] = x1
             pair_xi[i, k, 2] = x2
-            fx += cfx
-            fy += cfy
-            fz += cfz
-            # torque on i: (-r_i n) x f
-            tx -= uy * cfz - uz * cfy
-            ty -= uz * cfx - ux * cfz
-            tz -= ux * cfy - uy * cfx
+            pair_f[k, i, PF_FX] = cfx
+            pair_f[k, i, PF_FY] = cfy
+            pair_f[k, i, PF_FZ] = cfz
+            pair_f[k, i, PF_CX] = uy * cfz - uz * cfy
+            pair_f[k, i, PF_CY] = uz * cfx - ux * cfz
+            pair_f[k, i, PF_CZ] = ux * cfy - uy * cfx
+
+
+@njit(cache=True, parallel=True)
+def walls_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, nbr, nnbr, nup, mirror,
+                   pair_on, pair_f, wall_xi, force, torque, floor_fz, p, floor_z, floor_vz, kick, dt_hist,
+                   drift, pos_build, err, ext_force, ext_torque, has_ext):
+    """Pass 2: each seed's total force and torque, the tray walls, gravity, the kick.
+
+    Seed i sums its contacts in row order: for a partner ``j > i``
+    (``k < nup[i]``) the stored ``pair_f[k, i]``, for ``j < i`` the partner's stored result with
+    the force negated (Newton's third law holds to the last bit, so momentum
+    is conserved exactly). The torque on i is ``-r_i n x f`` either way,
+    since ``n`` and ``f`` both change sign. Each seed's sum runs in a fixed
+    order and no thread writes another seed's memory, so results are
+    identical for any thread count.
+
+    ``force``/``torque`` receive (on a step without ``drift``, the last of
+    a call, whose state the caller sees) the total contact force and torque on each
+    seed (plus ``ext_force``/``ext_torque`` when ``has_ext``: suction and the
+    suction plate, :mod:`vibroseed.engine.suction`); ``floor_fz`` the
+    vertical force of the tray (floor and side walls) on it, whose sum with
+    opposite sign drives a dynamic tray. Velocities get
+    ``v += (F/m - g e_z) * kick`` (``kick = dt/2``; 0 only evaluates
+    forces); wall dashpots use the predicted velocities.
+
+    With ``drift`` the next step's first half follows at once (this seed's
+    forces are final, and pass 1 has read every position): ``v += a dt/2``,
+    the predicted ``v + a dt/2``, ``x += v dt`` (as :func:`kick_drift`).
+    ``err[3] = 1`` flags a seed that is then (or, without ``drift``, would be
+    after its next drift) more than skin/2 from where the list was built, so
+    the list is rebuilt before the next force evaluation.
+    """
+    n = pos.shape[0]
+    clamp = p[P.CLAMP] > 0.0
+    walls = p[P.PERIODIC] == 0.0
+    lx = p[P.LX]
+    ly = p[P.LY]
+    g = p[P.GRAVITY]
+    dt = p[P.DT]
+    h = 0.5 * dt
+    maxov = p[P.MAX_OVERLAP]
+    half_skin2 = (0.5 * p[P.SKIN]) ** 2
+    for i in prange(n):
+        fx = 0.0
+        fy = 0.0
+        fz = 0.0
+        tx = 0.0
+        ty = 0.0
+        tz = 0.0
+        nu = nup[i]
+        for k in range(nu):  # partners j > i: the result is in our slot
+            if pair_on[i, k]:
+                fx += pair_f[k, i, PF_FX]
+                fy += pair_f[k, i, PF_FY]
+                fz += pair_f[k, i, PF_FZ]
+                tx -= pair_f[k, i, PF_CX]
+                ty -= pair_f[k, i, PF_CY]
+                tz -= pair_f[k, i, PF_CZ]
+        for k in range(nu, nnbr[i]):  # partners j < i: stored by them, the force negated
+            if pair_on[i, k]:
+                j = nbr[i, k]
+                m = mirror[i, k]
+                fx -= pair_f[m, j, PF_FX]
+                fy -= pair_f[m, j, PF_FY]
+                fz -= pair_f[m, j, PF_FZ]
+                tx -= pair_f[m, j, PF_CX]
+                ty -= pair_f[m, j, PF_CY]
+                tz -= pair_f[m, j, PF_CZ]
         r = radius[i]
         tx *= r
         ty *= r
@@ -235,10 +300,10 @@ def forces_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv
             ty += wty
             tz += wtz
             ffz = wfz
-        elif wall_xi[i, 0, 0] != 0.0 or wall_xi[i, 0, 1] != 0.0 or wall_xi[i, 0, 2] != 0.0:
-            wall_xi[i, 0, 0] = 0.0
-            wall_xi[i, 0, 1] = 0.0
-            wall_xi[i, 0, 2] = 0.0
+        elif wall_xi[0, i, 0] != 0.0 or wall_xi[0, i, 1] != 0.0 or wall_xi[0, i, 2] != 0.0:
+            wall_xi[0, i, 0] = 0.0
+            wall_xi[0, i, 1] = 0.0
+            wall_xi[0, i, 2] = 0.0
         if walls:  # four side walls (normals inwards), moving vertically with the tray
             for w in range(1, 5):
                 if w == 1:
@@ -264,10 +329,10 @@ def forces_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv
                     ty += wty
                     tz += wtz
                     ffz += wfz
-                else:
-                    wall_xi[i, w, 0] = 0.0
-                    wall_xi[i, w, 1] = 0.0
-                    wall_xi[i, w, 2] = 0.0
+                elif wall_xi[w, i, 0] != 0.0 or wall_xi[w, i, 1] != 0.0 or wall_xi[w, i, 2] != 0.0:
+                    wall_xi[w, i, 0] = 0.0
+                    wall_xi[w, i, 1] = 0.0
+                    wall_xi[w, i, 2] = 0.0
         floor_fz[i] = ffz
         if has_ext:
             fx += ext_force[i, 0]
@@ -276,37 +341,65 @@ def forces_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv
             tx += ext_torque[i, 0]
             ty += ext_torque[i, 1]
             tz += ext_torque[i, 2]
-        force[i, 0] = fx
-        force[i, 1] = fy
-        force[i, 2] = fz
-        torque[i, 0] = tx
-        torque[i, 1] = ty
-        torque[i, 2] = tz
+        if not drift:  # a fused step keeps them in registers: the next kick is made here
+            force[i, 0] = fx
+            force[i, 1] = fy
+            force[i, 2] = fz
+            torque[i, 0] = tx
+            torque[i, 1] = ty
+            torque[i, 2] = tz
         im = inv_mass[i]
         ii = inv_inertia[i]
-        ax = fx * im
-        ay = fy * im
-        az = fz * im - g
-        vel[i, 0] += ax * kick
-        vel[i, 1] += ay * kick
-        vel[i, 2] += az * kick
-        omega[i, 0] += tx * ii * kick
-        omega[i, 1] += ty * ii * kick
-        omega[i, 2] += tz * ii * kick
+        ax = fx * im * kick
+        ay = fy * im * kick
+        az = (fz * im - g) * kick
+        bx = tx * ii * kick
+        by = ty * ii * kick
+        bz = tz * ii * kick
+        vel[i, 0] += ax
+        vel[i, 1] += ay
+        vel[i, 2] += az
+        omega[i, 0] += bx
+        omega[i, 1] += by
+        omega[i, 2] += bz
         if not (math.isfinite(vel[i, 0] + vel[i, 1] + vel[i, 2] + pos[i, 0] + pos[i, 1] + pos[i, 2])):
             err[0] = ERR_NAN
             err[1] = i
-        # the next drift, and where it takes the seed relative to the list's build position
-        h = 0.5 * dt
-        sx = (vel[i, 0] + ax * h) * dt
-        sy = (vel[i, 1] + ay * h) * dt
-        sz = (vel[i, 2] + az * h) * dt
+        if drift:  # the next step's first half: kick with the same a dt/2, predict, drift
+            vel[i, 0] += ax
+            vel[i, 1] += ay
+            vel[i, 2] += az
+            omega[i, 0] += bx
+            omega[i, 1] += by
+            omega[i, 2] += bz
+            vel_pred[i, 0] = vel[i, 0] + ax
+            vel_pred[i, 1] = vel[i, 1] + ay
+            vel_pred[i, 2] = vel[i, 2] + az
+            omega_pred[i, 0] = omega[i, 0] + bx
+            omega_pred[i, 1] = omega[i, 1] + by
+            omega_pred[i, 2] = omega[i, 2] + bz
+            sx = vel[i, 0] * dt
+            sy = vel[i, 1] * dt
+            sz = vel[i, 2] * dt
+            pos[i, 0] += sx
+            pos[i, 1] += sy
+            pos[i, 2] += sz
+            ex = pos[i, 0] - pos_build[i, 0]
+            ey = pos[i, 1] - pos_build[i, 1]
+            ez = pos[i, 2] - pos_build[i, 2]
+        else:  # where the next drift would take the seed
+            ax = fx * im * h
+            ay = fy * im * h
+            az = (fz * im - g) * h
+            sx = (vel[i, 0] + ax) * dt
+            sy = (vel[i, 1] + ay) * dt
+            sz = (vel[i, 2] + az) * dt
+            ex = pos[i, 0] + sx - pos_build[i, 0]
+            ey = pos[i, 1] + sy - pos_build[i, 1]
+            ez = pos[i, 2] + sz - pos_build[i, 2]
         if sx * sx + sy * sy + sz * sz > half_skin2:
             err[0] = ERR_RUNAWAY
             err[1] = i
-        ex = pos[i, 0] + sx - pos_build[i, 0]
-        ey = pos[i, 1] + sy - pos_build[i, 1]
-        ez = pos[i, 2] + sz - pos_build[i, 2]
         if ex * ex + ey * ey + ez * ez > half_skin2:
             err[3] = 1
 

@@ -2,22 +2,37 @@
 
 One step (DESIGN §1.3, the paper's explicit central difference)::
 
-    v += a dt/2;  w += alpha dt/2;  x += v dt        kick_drift
-      (and the predicted v + a dt/2 for the dashpots)
-    t += dt; tray height and velocity at t             tray_kinematics
+    v += a dt/2;  w += alpha dt/2;  x += v dt        kick_drift (first step of a call;
+      (and the predicted v + a dt/2 for the dashpots)  later ones: end of walls_and_kick)
+    t += dt; tray height and velocity at t             _prescribed
       (dynamic tray: its own kick-drift, and predicted velocity, like a seed)
-    per seed: partners + walls + gravity at x, with    forces_and_kick
-      the predicted v, w; then v += a dt/2 ...
+    suction plate and air flow, if any                 suction_forces
+    each seed-seed contact once                        pair_forces
+    per seed: gather contacts, walls, gravity;         walls_and_kick
+      v += a dt/2, then (not on the call's last step) the next step's
+      kick and drift for this seed
     dynamic tray: a from drive, suspension and the     tray_acceleration
       seeds' reaction (a fixed-order sum); v += a dt/2
-    if a seed's next drift leaves skin/2: rebuild      rebuild
+    if a seed is now over skin/2 from the list's       rebuild
+      build position: rebuild (always after a drift)
 
-The tray's state ``tray_state = [z, v, a]`` is kept for every mode, so the
-floor's height is read the same way whether it is prescribed or dynamic.
-``sx`` is the suction tuple ``(S, holes, grid_axial, grid_radial, grid_u_axial,
-grid_u_radial, ext_force, ext_torque, plate_xi)``; with ``S[0] = 0`` (no plate)
-it is not touched, otherwise the suction and plate forces are evaluated
-after the drift, with the same predicted velocities as the contacts.
+Fusing the next drift into the gather pass saves one pass over the seeds:
+the gather pass reads no other seed's position, so each seed can move as
+soon as its own forces are final. A call ends on a whole step (positions
+and velocities at the same time), so the engine's state between calls is
+the plain velocity-Verlet state.
+
+The arrays travel in two tuples: ``seeds = (pos, vel, omega, vel_pred,
+omega_pred, radius, inv_mass, inv_inertia, force, torque, floor_fz,
+wall_xi)`` and the neighbour list ``nl = (nbr, nnbr, nup, mirror,
+pair_on, pair_xi, pair_f, pos_build, nbr_new, nnbr_new, xi_new, on_new)`` (the
+last four are scratch for rebuilds). The tray's state ``tray_state = [z,
+v, a]`` is kept for every mode, so the floor's height is read the same way
+whether it is prescribed or dynamic. ``sx`` is the suction tuple ``(S,
+holes, grid_axial, grid_radial, grid_u_axial, grid_u_radial, ext_force,
+ext_torque, plate_xi)``; with ``S[0] = 0`` (no plate) it is not touched,
+otherwise the suction and plate forces are evaluated after the drift, with
+the same predicted velocities as the contacts.
 
 Rebuilds happen at step boundaries, so a capacity overflow can hand control
 back to Python in a consistent state: :func:`advance` returns how many steps
@@ -29,29 +44,35 @@ from __future__ import annotations
 from numba import njit
 
 from . import params as P
-from .forces import forces_and_kick, kick_drift
-from .neighbors import adopt_list, build_neighbor_list, wrap_positions
+from .forces import kick_drift, pair_forces, walls_and_kick
+from .neighbors import adopt_list, build_mirror, build_neighbor_list, wrap_positions
 from .suction import PLATE_NONE, S_TYPE, suction_forces
 from .tray import tray_acceleration, tray_kinematics
 
 STATUS_OK = 0
 STATUS_OVERFLOW = -1
+#: ``rebuild`` found a list slot without its mirror (an engine bug, reported as such)
+STATUS_ASYMMETRIC = -2
 
 
 @njit(cache=True)
-def rebuild(pos, radius, p, nbr, nnbr, pair_xi, pair_on, nbr_new, nnbr_new, xi_new, on_new, pos_build):
+def rebuild(pos, radius, p, nl):
     """Rebuild the list at the current positions, carrying contact histories.
 
     Returns the largest row count; above the capacity nothing was changed
-    but the periodic wrap, and the caller must grow the arrays.
+    but the periodic wrap, and the caller must grow the arrays. Returns -1
+    if the rebuilt list is not symmetric (never expected).
     """
+    nbr, nnbr, nup, mirror, pair_on, pair_xi, pair_f, pos_build, nbr_new, nnbr_new, xi_new, on_new = nl
     if p[P.PERIODIC] > 0.0:
         wrap_positions(pos, p[P.LX], p[P.LY])
     most = build_neighbor_list(pos, radius, p[P.LX], p[P.LY], p[P.PERIODIC] > 0.0, p[P.SKIN],
                                nbr_new, nnbr_new)
     if most > nbr.shape[1]:
         return most
-    adopt_list(nbr, nnbr, pair_xi, pair_on, nbr_new, nnbr_new, xi_new, on_new)
+    adopt_list(nbr, nnbr, nup, pair_xi, pair_on, nbr_new, nnbr_new, xi_new, on_new)
+    if build_mirror(nbr, nnbr, mirror) != 0:
+        return -1
     pos_build[:] = pos
     return most
 
@@ -86,40 +107,82 @@ def _suction(pos, vel_pred, omega_pred, radius, p, sx, t, dt_hist, err):
 
 
 @njit(cache=True)
-def evaluate_forces(pos, vel, omega, radius, inv_mass, inv_inertia, force, torque, floor_fz,
-                    nbr, nnbr, pair_xi, pair_on, wall_xi, pos_build, p, t, tray_state, sx, err):
-    """Forces at the current state without moving or growing contact springs (start-up).
-
-    A dynamic tray keeps its ``z, v`` and gets its acceleration; a prescribed
-    one is set to its motion at ``t``.
-    """
-    if int(p[P.TRAY_MODE]) != P.TRAY_DYNAMIC:
-        _prescribed(p, t, tray_state)
-    ext = _suction(pos, vel, omega, radius, p, sx, t, 0.0, err)
-    forces_and_kick(pos, vel, omega, vel, omega, radius, inv_mass, inv_inertia, nbr, nnbr,
-                    pair_xi, pair_on, wall_xi, force, torque, floor_fz, p, tray_state[0], tray_state[1],
-                    0.0, 0.0, pos_build, err, sx[6], sx[7], ext)
-    if int(p[P.TRAY_MODE]) == P.TRAY_DYNAMIC:
-        tray_state[2] = tray_acceleration(p, t, tray_state[0], tray_state[1], _sum(floor_fz))
+def _forces(seeds, nl, p, t, floor_z, floor_vz, kick, dt_hist, drift, sx, err):
+    """Suction, pair pass and gather pass at the current positions (see the module docstring)."""
+    pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, force, torque, floor_fz, wall_xi = seeds
+    nbr, nnbr, nup, mirror, pair_on, pair_xi, pair_f, pos_build = nl[:8]
+    ext = _suction(pos, vel_pred, omega_pred, radius, p, sx, t, dt_hist, err)
+    pair_forces(pos, vel_pred, omega_pred, radius, nbr, nup, mirror, pair_on, pair_xi, pair_f, p, dt_hist, err)
+    walls_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, nbr, nnbr, nup, mirror,
+                   pair_on, pair_f, wall_xi, force, torque, floor_fz, p, floor_z, floor_vz, kick, dt_hist,
+                   drift, pos_build, err, sx[6], sx[7], ext)
 
 
 @njit(cache=True)
-def advance(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, force, torque, floor_fz,
-            nbr, nnbr, pair_xi, pair_on, nbr_new, nnbr_new, xi_new, on_new, wall_xi, pos_build, p,
-            step0, nsteps, tray_state, sx, err):
+def evaluate_forces(seeds, nl, p, t, tray_state, sx, err):
+    """Forces at the current state without moving or growing contact springs (start-up).
+
+    A dynamic tray keeps its ``z, v`` and gets its acceleration; a prescribed
+    one is set to its motion at ``t``. The dashpots see the current velocities.
+    """
+    seeds[3][:] = seeds[1]  # predicted velocities = current ones
+    seeds[4][:] = seeds[2]
+    if int(p[P.TRAY_MODE]) != P.TRAY_DYNAMIC:
+        _prescribed(p, t, tray_state)
+    _forces(seeds, nl, p, t, tray_state[0], tray_state[1], 0.0, 0.0, False, sx, err)
+    if int(p[P.TRAY_MODE]) == P.TRAY_DYNAMIC:
+        tray_state[2] = tray_acceleration(p, t, tray_state[0], tray_state[1], _sum(seeds[10]))
+
+
+@njit(cache=True)
+def _rebuild_flagged(pos, radius, p, nl, err):
+    """Rebuild the list (flagged by ``err[3]``); returns a status."""
+    err[3] = 0
+    most = rebuild(pos, radius, p, nl)
+    if most < 0:
+        return STATUS_ASYMMETRIC
+    if most > nl[0].shape[1]:
+        err[3] = 1  # still due once the caller has grown the list
+        err[4] = most
+        return STATUS_OVERFLOW
+    err[5] += 1
+    return STATUS_OK
+
+
+@njit(cache=True)
+def advance(seeds, nl, p, step0, nsteps, tray_state, sx, err, drifted):
     """Advance ``nsteps`` steps from step number ``step0`` (time ``step0 * dt``).
 
-    Returns ``(steps_done, status)``: status 0 done, ``STATUS_OVERFLOW`` the
-    list needs more capacity (``err[4]`` holds the row count needed), or a
-    positive ``forces.ERR_*`` code with the seeds involved in ``err[1:3]``.
-    ``err[5]`` counts the rebuilds made.
+    ``drifted``: the first step's kick and drift were already made (the
+    previous call stopped for a list overflow after them).
+
+    The list is always rebuilt right after a drift, whether that drift
+    ends a fused step or opens a call, so where the caller splits a run
+    into calls changes nothing: a rebuild flagged on a call's last step
+    (``err[3]``) waits for the next call's first drift.
+
+    Returns ``(steps_done, status, drifted)``: status 0 done,
+    ``STATUS_OVERFLOW`` the list needs more capacity (``err[4]`` holds the
+    row count needed; the caller grows it, rebuilds, and calls again with
+    the returned ``drifted``), ``STATUS_ASYMMETRIC`` (an engine bug), or a
+    positive ``forces.ERR_*`` code with the seeds involved in ``err[1:3]``
+    (the run stops). ``err[5]`` counts the rebuilds made. With status 0 the
+    state is a whole step (``drifted`` False).
     """
+    pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, force, torque, floor_fz, wall_xi = seeds
     dt = p[P.DT]
     g = p[P.GRAVITY]
     dynamic = int(p[P.TRAY_MODE]) == P.TRAY_DYNAMIC
     h = 0.5 * dt
-    for s in range(nsteps):
+    if nsteps <= 0:
+        return 0, STATUS_OK, drifted
+    if not drifted:
         kick_drift(pos, vel, omega, vel_pred, omega_pred, force, torque, inv_mass, inv_inertia, g, dt)
+        if err[3] != 0:
+            status = _rebuild_flagged(pos, radius, p, nl, err)
+            if status != STATUS_OK:
+                return 0, status, True
+    for s in range(nsteps):
         t = (step0 + s + 1) * dt
         if dynamic:
             tray_state[1] += tray_state[2] * h
@@ -128,21 +191,15 @@ def advance(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia
         else:
             _prescribed(p, t, tray_state)
             vw = tray_state[1]
-        ext = _suction(pos, vel_pred, omega_pred, radius, p, sx, t, dt, err)
-        forces_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, nbr, nnbr,
-                        pair_xi, pair_on, wall_xi, force, torque, floor_fz, p, tray_state[0], vw, h, dt,
-                        pos_build, err, sx[6], sx[7], ext)
+        more = s < nsteps - 1
+        _forces(seeds, nl, p, t, tray_state[0], vw, h, dt, more, sx, err)
         if dynamic:
             tray_state[2] = tray_acceleration(p, t, tray_state[0], vw, _sum(floor_fz))
             tray_state[1] += tray_state[2] * h
         if err[0] != 0:
-            return s + 1, err[0]
-        if err[3] != 0:
-            err[3] = 0
-            most = rebuild(pos, radius, p, nbr, nnbr, pair_xi, pair_on, nbr_new, nnbr_new, xi_new, on_new,
-                           pos_build)
-            if most > nbr.shape[1]:
-                err[4] = most
-                return s + 1, STATUS_OVERFLOW
-            err[5] += 1
-    return nsteps, STATUS_OK
+            return s + 1, err[0], more
+        if more and err[3] != 0:
+            status = _rebuild_flagged(pos, radius, p, nl, err)
+            if status != STATUS_OK:
+                return s + 1, status, True
+    return nsteps, STATUS_OK, False

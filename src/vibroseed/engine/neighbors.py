@@ -2,8 +2,9 @@
 
 The list is a *full* list in fixed-capacity rows (ELL layout): row ``i``
 holds every seed ``j != i`` whose surface was closer than ``skin`` when the
-list was built, ``nbr[i, :nnbr[i]]`` (each pair appears in both rows, so
-each seed's forces are summed by its own thread without write races). A
+list was built, ``nbr[i, :nnbr[i]]``. Each pair appears in both rows, linked
+by ``mirror`` (:func:`build_mirror`), so a contact evaluated once from one
+side can be gathered by the other seed's own thread without write races. A
 row that needs more than the capacity sets ``nnbr[i]`` to the true count
 and the build reports overflow; the caller grows the capacity and builds
 again, so no contact is ever dropped.
@@ -103,16 +104,16 @@ def build_neighbor_list(pos, radius, lx, ly, periodic, skin, nbr, nnbr):
                 continue
             for dy in range(-1, 2):
                 y2 = cy + dy
-                if periodic:
-                    y2 = (y2 + ny) % ny
-                elif y2 < 0 or y2 >= ny:
-                    continue
+                if y2 < 0 or y2 >= ny:
+                    if not periodic:
+                        continue
+                    y2 = y2 + ny if y2 < 0 else y2 - ny  # (no integer modulo: it is slow)
                 for dx in range(-1, 2):
                     x2 = cx + dx
-                    if periodic:
-                        x2 = (x2 + nx) % nx
-                    elif x2 < 0 or x2 >= nx:
-                        continue
+                    if x2 < 0 or x2 >= nx:
+                        if not periodic:
+                            continue
+                        x2 = x2 + nx if x2 < 0 else x2 - nx
                     c2 = (z2 * ny + y2) * nx + x2
                     for s in range(start[c2], start[c2 + 1]):
                         j = order[s]
@@ -143,14 +144,17 @@ def build_neighbor_list(pos, radius, lx, ly, periodic, skin, nbr, nnbr):
 
 
 @njit(cache=True, parallel=True)
-def adopt_list(nbr, nnbr, pair_xi, pair_on, nbr_new, nnbr_new, xi_new, on_new):
+def adopt_list(nbr, nnbr, nup, pair_xi, pair_on, nbr_new, nnbr_new, xi_new, on_new):
     """Replace the list by the freshly built one, carrying each pair's contact state.
 
     A pair keeps its contact flag and accumulated elongation across
-    rebuilds; new pairs start out of contact. Row i of the old list is read only while row i is replaced, so
-    one parallel pass does it in place (``xi_new`` is scratch), copying only
-    the used slots (``xi_new``, ``on_new`` are scratch). Rows are short, so a
-    linear search of the old row is fastest.
+    rebuilds; new pairs start out of contact. Each new row is stored with its
+    higher-numbered partners first (``nup[i]`` of them, in build order), then
+    the lower-numbered ones, so the pair pass walks ``nbr[i, :nup[i]]``
+    without a branch per slot. Row i of the old list is read only while row
+    i is replaced, so one parallel pass does it in place (``xi_new``,
+    ``on_new`` are scratch). Rows are short, so a linear search of the old
+    row is fastest.
     """
     n = nbr.shape[0]
     for i in prange(n):
@@ -165,14 +169,46 @@ def adopt_list(nbr, nnbr, pair_xi, pair_on, nbr_new, nnbr_new, xi_new, on_new):
                         xi_new[i, k, 1] = pair_xi[i, m, 1]
                         xi_new[i, k, 2] = pair_xi[i, m, 2]
                     break
-        for k in range(nnbr_new[i]):
-            nbr[i, k] = nbr_new[i, k]
-            pair_on[i, k] = on_new[i, k]
-            if on_new[i, k]:
-                pair_xi[i, k, 0] = xi_new[i, k, 0]
-                pair_xi[i, k, 1] = xi_new[i, k, 1]
-                pair_xi[i, k, 2] = xi_new[i, k, 2]
+        q = 0
+        for upper in (True, False):
+            for k in range(nnbr_new[i]):
+                if (nbr_new[i, k] > i) != upper:
+                    continue
+                nbr[i, q] = nbr_new[i, k]
+                pair_on[i, q] = on_new[i, k]
+                if on_new[i, k]:
+                    pair_xi[i, q, 0] = xi_new[i, k, 0]
+                    pair_xi[i, q, 1] = xi_new[i, k, 1]
+                    pair_xi[i, q, 2] = xi_new[i, k, 2]
+                q += 1
+            if upper:
+                nup[i] = q
         nnbr[i] = nnbr_new[i]
+
+
+@njit(cache=True, parallel=True)
+def build_mirror(nbr, nnbr, mirror):
+    """``mirror[i, k] = m`` such that ``nbr[j, m] == i`` for ``j = nbr[i, k]``: the other slot of the pair.
+
+    The list is symmetric (the pair criterion is exactly symmetric in IEEE
+    arithmetic, and a truncated row is never used), so every slot has its
+    mirror; rows are short, so a linear search of the partner's row is fastest.
+    Returns the number of slots without a mirror (0; anything else is a bug
+    the caller must report).
+    """
+    n = nbr.shape[0]
+    missing = np.zeros(n, dtype=np.int64)
+    for i in prange(n):
+        for k in range(nnbr[i]):
+            j = nbr[i, k]
+            mirror[i, k] = -1
+            for m in range(nnbr[j]):
+                if nbr[j, m] == i:
+                    mirror[i, k] = m
+                    break
+            if mirror[i, k] < 0:
+                missing[i] += 1
+    return missing.sum()
 
 
 def brute_force_pairs(pos: np.ndarray, radius: np.ndarray, lx: float, ly: float,

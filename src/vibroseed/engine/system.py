@@ -14,8 +14,8 @@ import math
 import numpy as np
 
 from . import params as P
-from .forces import ERR_NAN, ERR_OVERLAP, ERR_RUNAWAY
-from .integrate import STATUS_OK, STATUS_OVERFLOW, advance, evaluate_forces, rebuild
+from .forces import ERR_NAN, ERR_OVERLAP, ERR_RUNAWAY, PF_COLUMNS
+from .integrate import STATUS_ASYMMETRIC, STATUS_OK, STATUS_OVERFLOW, advance, evaluate_forces, rebuild
 from .tray import DynamicTray, SineTray, StaticTray, tray_acceleration
 
 #: Initial neighbour-list row capacity (full list: all partners); on overflow it grows
@@ -56,7 +56,7 @@ class Engine:
         self._omega_pred = np.zeros((n, 3))
         self.torque = np.zeros((n, 3))
         self.floor_fz = np.zeros(n)
-        self.wall_xi = np.zeros((n, P.N_WALLS, 3))
+        self.wall_xi = np.zeros((P.N_WALLS, n, 3))  # wall-major: the floor's springs are one stream
         self.pos_build = self.pos.copy()
         self.err = np.zeros(6, dtype=np.int64)
         #: tray height [m], velocity [m/s], acceleration [m/s^2] at the current step
@@ -66,11 +66,19 @@ class Engine:
         self._list_builds = 0
         self._allocate_list(capacity, keep=False)
         self._rebuild()
-        evaluate_forces(self.pos, self.vel, self.omega, self.radius, self.inv_mass, self.inv_inertia,
-                        self.force, self.torque, self.floor_fz, self.nbr, self.nnbr, self.pair_xi,
-                        self.pair_on, self.wall_xi, self.pos_build, self.params, self.time, self.tray_state,
-                        self._sx, self.err)
+        evaluate_forces(self._seeds, self._nl, self.params, self.time, self.tray_state, self._sx, self.err)
         self._check()
+
+    # -- the arrays as the kernels take them (integrate's module docstring) --
+    @property
+    def _seeds(self) -> tuple:
+        return (self.pos, self.vel, self.omega, self._vel_pred, self._omega_pred, self.radius, self.inv_mass,
+                self.inv_inertia, self.force, self.torque, self.floor_fz, self.wall_xi)
+
+    @property
+    def _nl(self) -> tuple:
+        return (self.nbr, self.nnbr, self.nup, self.mirror, self.pair_on, self.pair_xi, self.pair_f, self.pos_build,
+                self._nbr_new, self._nnbr_new, self._xi_new, self._on_new)
 
     # -- properties ---------------------------------------------------------
     @property
@@ -162,20 +170,13 @@ class Engine:
     def run(self, nsteps: int) -> None:
         """Advance ``nsteps`` steps (compiled loop; Python only between chunks)."""
         left = int(nsteps)
+        drifted = False
         while left > 0:
-            done, status = advance(
-                self.pos, self.vel, self.omega, self._vel_pred, self._omega_pred, self.radius,
-                self.inv_mass, self.inv_inertia, self.force, self.torque, self.floor_fz, self.nbr,
-                self.nnbr, self.pair_xi, self.pair_on, self._nbr_new, self._nnbr_new, self._xi_new,
-                self._on_new, self.wall_xi, self.pos_build, self.params, self.step_count, left,
-                self.tray_state, self._sx, self.err)
+            done, status, drifted = advance(self._seeds, self._nl, self.params, self.step_count, left,
+                                            self.tray_state, self._sx, self.err, drifted)
             self.step_count += done
             left -= done
-            if status == STATUS_OVERFLOW:
-                self._allocate_list(int(self.err[4]) + CAPACITY_MARGIN, keep=True)
-                self._rebuild()
-            elif status != STATUS_OK:
-                self._check()
+            self._handle(status)
 
     def run_logging_tray_contacts(self, nsteps: int, seed: int = 0) -> np.ndarray:
         """Advance ``nsteps`` steps and return seed ``seed``'s contacts with the tray.
@@ -193,23 +194,27 @@ class Engine:
         nlog = 0
         left = int(nsteps)
         while left > 0:
-            done, nlog, status = tray_contact_events(
-                seed, log, self.pos, self.vel, self.omega, self._vel_pred, self._omega_pred, self.radius,
-                self.inv_mass, self.inv_inertia, self.force, self.torque, self.floor_fz, self.nbr,
-                self.nnbr, self.pair_xi, self.pair_on, self._nbr_new, self._nnbr_new, self._xi_new,
-                self._on_new, self.wall_xi, self.pos_build, self.params, self.step_count, left, nlog,
-                self.tray_state, self._sx, self.err)
+            done, nlog, status = tray_contact_events(seed, log, self._seeds, self._nl, self.params,
+                                                     self.step_count, left, nlog, self.tray_state, self._sx,
+                                                     self.err)
             self.step_count += done
             left -= done
             if nlog == log.shape[0]:
                 log = np.vstack([log, np.full_like(log, np.nan)])
-            if status == STATUS_OVERFLOW:
-                self._allocate_list(int(self.err[4]) + CAPACITY_MARGIN, keep=True)
-                self._rebuild()
-            elif status != STATUS_OK:
-                self._check()
+            self._handle(status)
         complete = log[:nlog]
         return complete[complete[:, EV_END] >= 0]
+
+    def _handle(self, status: int) -> None:
+        """Act on an ``advance`` status: grow the list on overflow, raise on trouble."""
+        if status == STATUS_OVERFLOW:
+            self._allocate_list(int(self.err[4]) + CAPACITY_MARGIN, keep=True)
+            self._rebuild()
+        elif status == STATUS_ASYMMETRIC:
+            raise SimulationError("engine bug: the rebuilt neighbour list is not symmetric; please report it "
+                                  "with the scenario")
+        elif status != STATUS_OK:
+            self._check()
 
     # -- suction plate ------------------------------------------------------
     def _init_suction(self) -> None:
@@ -249,26 +254,36 @@ class Engine:
         self._omega_pred[seeds] = 0.0
         self.force[seeds] = 0.0
         self.torque[seeds] = 0.0
-        self.wall_xi[seeds] = 0.0
+        self.wall_xi[:, seeds] = 0.0
         self.plate_xi[seeds] = 0.0
         self.ext_force[seeds] = 0.0
         self.ext_torque[seeds] = 0.0
-        self.pair_on[seeds] = 0  # the new list carries only the partners' surviving pairs
+        # their seed contacts end on both sides (the slots that point at them, too)
+        live = np.arange(self.capacity)[None, :] < self.nnbr[:, None]
+        self.pair_on[seeds] = 0
+        self.pair_on[live & np.isin(self.nbr, seeds)] = 0
         self._rebuild()
 
     def _allocate_list(self, capacity: int, keep: bool) -> None:
         n = self.n
         nbr = np.zeros((n, capacity), dtype=np.int32)
         nnbr = np.zeros(n, dtype=np.int32)
+        nup = np.zeros(n, dtype=np.int32)
+        mirror = np.zeros((n, capacity), dtype=np.int32)
         xi = np.zeros((n, capacity, 3))
+        pf = np.zeros((capacity, n, PF_COLUMNS))  # slot-major (forces.pair_forces)
         on = np.zeros((n, capacity), dtype=np.uint8)
         if keep:
             old = self.nbr.shape[1]
             nbr[:, :old] = self.nbr
             nnbr[:] = self.nnbr
+            nup[:] = self.nup
+            mirror[:, :old] = self.mirror
             xi[:, :old] = self.pair_xi
+            pf[:old] = self.pair_f
             on[:, :old] = self.pair_on
-        self.nbr, self.nnbr, self.pair_xi, self.pair_on = nbr, nnbr, xi, on
+        self.nbr, self.nnbr, self.nup, self.mirror = nbr, nnbr, nup, mirror
+        self.pair_xi, self.pair_f, self.pair_on = xi, pf, on
         self._on_new = np.zeros_like(on)
         self._nbr_new = np.zeros_like(nbr)
         self._nnbr_new = np.zeros_like(nnbr)
@@ -276,10 +291,11 @@ class Engine:
 
     def _rebuild(self) -> None:
         while True:
-            most = rebuild(self.pos, self.radius, self.params, self.nbr, self.nnbr, self.pair_xi,
-                           self.pair_on, self._nbr_new, self._nnbr_new, self._xi_new, self._on_new,
-                           self.pos_build)
+            most = rebuild(self.pos, self.radius, self.params, self._nl)
             self._list_builds += 1
+            self.err[3] = 0  # the list is fresh
+            if most < 0:
+                self._handle(STATUS_ASYMMETRIC)
             if most <= self.capacity:
                 return
             self._allocate_list(most + CAPACITY_MARGIN, keep=True)
