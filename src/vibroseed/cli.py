@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 import sys
+import tomllib
 from pathlib import Path
 from typing import Annotated, Optional
 
@@ -15,7 +16,7 @@ from rich.table import Table
 
 from .engine import SimulationError
 from .output import OutputError, prepare_out_dir, write_json
-from .scenario import ScenarioError, Scenario, dump_scenario, load_scenario
+from .scenario import Scenario, ScenarioError, dump_scenario, load_scenario, scenario_from_dict
 
 app = typer.Typer(add_completion=False, no_args_is_help=True,
                   help="Simulate and design vibrating air-suction seed-metering devices.")
@@ -26,6 +27,11 @@ SetOpt = Annotated[Optional[list[str]], typer.Option("--set", help="override sec
 OutOpt = Annotated[Path, typer.Option("--out", help="output folder")]
 ForceOpt = Annotated[bool, typer.Option("--force", help="overwrite a finished run in --out")]
 ThreadsOpt = Annotated[Optional[int], typer.Option("--threads", help="numba threads (default: all cores)")]
+CheckpointOpt = Annotated[Optional[float], typer.Option(
+    "--checkpoint-every", help="save the full state to OUT/checkpoint.h5 every this many seconds of simulated "
+    "time (atomic writes; the first after settling)")]
+ResumeOpt = Annotated[bool, typer.Option("--resume", help="continue the run in --out from its checkpoint.h5 "
+                                         "(with the scenario stored there)")]
 
 
 def _fail(msg: str, code: int = 2) -> None:
@@ -64,10 +70,25 @@ def _print_reports(s: Scenario) -> None:
 
 
 def _start_run(scenario: Optional[Path], set_: Optional[list[str]], out: Path, force: bool,
-               threads: Optional[int]) -> tuple[Scenario, Path]:
-    """Load the scenario, set threads, claim the output folder (never over a finished run),
-    write the resolved scenario and print the contact report."""
-    s = _load(scenario, set_)
+               threads: Optional[int], resume: bool = False, kind: str = "simulate",
+               checkpoint_every: Optional[float] = None) -> tuple[Scenario, Path]:
+    """Load the scenario (``resume``: the one in the folder's checkpoint), set threads, claim
+    the output folder (never over a finished run), write the resolved scenario and print the
+    contact report."""
+    from .checkpoint import CHECKPOINT_NAME, CheckpointError, load_checkpoint
+
+    if checkpoint_every is not None and not checkpoint_every > 0:
+        _fail(f"--checkpoint-every {checkpoint_every}: must be > 0 seconds of simulated time")
+    if resume:
+        if scenario is not None or set_:
+            _fail("--resume continues the scenario stored in the checkpoint: drop SCENARIO and --set")
+        try:
+            text = load_checkpoint(out / CHECKPOINT_NAME, kind)[0]
+        except CheckpointError as err:
+            _fail(str(err))
+        s = scenario_from_dict(tomllib.loads(text))
+    else:
+        s = _load(scenario, set_)
     _threads(threads)
     try:
         out_dir = prepare_out_dir(out, "summary.json", force)
@@ -76,6 +97,17 @@ def _start_run(scenario: Optional[Path], set_: Optional[list[str]], out: Path, f
     (out_dir / "scenario.toml").write_text(dump_scenario(s))
     _print_reports(s)
     return s, out_dir
+
+
+def _checkpointing(run, out_dir: Path, checkpoint_every: Optional[float], resume: bool):
+    """``run`` with the checkpoint options of ``simulate``/``meter``."""
+    import functools
+
+    from .checkpoint import CHECKPOINT_NAME
+
+    ck = out_dir / CHECKPOINT_NAME
+    return functools.partial(run, checkpoint=ck if checkpoint_every is not None else None,
+                             checkpoint_every=checkpoint_every, resume_from=ck if resume else None)
 
 
 def _with_progress(run, s: Scenario):
@@ -107,12 +139,13 @@ def _print_new_warnings(s: Scenario, warnings: list[str]) -> None:
 @app.command()
 def simulate(scenario: ScenarioArg = None, set_: SetOpt = None, out: OutOpt = Path("out/simulate"),
              force: ForceOpt = False, threads: ThreadsOpt = None,
-             plots: Annotated[bool, typer.Option(help="write figures")] = True) -> None:
+             plots: Annotated[bool, typer.Option(help="write figures")] = True,
+             checkpoint_every: CheckpointOpt = None, resume: ResumeOpt = False) -> None:
     """The bed under vibration: G(t), H(t), their means and harmonics."""
     from .simulate import run_simulation, save_simulation
 
-    s, out_dir = _start_run(scenario, set_, out, force, threads)
-    res = _with_progress(run_simulation, s)
+    s, out_dir = _start_run(scenario, set_, out, force, threads, resume, "simulate", checkpoint_every)
+    res = _with_progress(_checkpointing(run_simulation, out_dir, checkpoint_every, resume), s)
     save_simulation(res, s, out_dir, plots)
     sm = res.summary
     if res.status == "interrupted":
@@ -269,13 +302,14 @@ def impact(scenario: ScenarioArg = None, set_: SetOpt = None,
 @app.command()
 def meter(scenario: ScenarioArg = None, set_: SetOpt = None, out: OutOpt = Path("out/meter"),
           force: ForceOpt = False, threads: ThreadsOpt = None,
-          plots: Annotated[bool, typer.Option(help="write figures")] = True) -> None:
+          plots: Annotated[bool, typer.Option(help="write figures")] = True,
+          checkpoint_every: CheckpointOpt = None, resume: ResumeOpt = False) -> None:
     """Air-suction metering: the plate picks seeds from the vibrating bed; pass, multiple and
     miss index with 95 % intervals."""
     from .metering import run_metering, save_metering
 
-    s, out_dir = _start_run(scenario, set_, out, force, threads)
-    res = _with_progress(run_metering, s)
+    s, out_dir = _start_run(scenario, set_, out, force, threads, resume, "meter", checkpoint_every)
+    res = _with_progress(_checkpointing(run_metering, out_dir, checkpoint_every, resume), s)
     save_metering(res, s, out_dir, plots)
     sm = res.summary
     if sm["holes_scored"]:

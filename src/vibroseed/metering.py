@@ -22,6 +22,12 @@ Orchestration order (written once, here):
 6. stop when ``holes_scored`` holes were scored after the bed's transient
    (``run.transient``, or 0.8 s when "auto"); Ctrl-C keeps those scored so far.
 
+With a checkpoint file and an interval (seconds of simulated time), the full
+state (engine, the loop's counters, the rows scored, the hopper's random
+generator) is saved after the check that crosses each interval
+(:mod:`vibroseed.checkpoint`); ``resume_from`` continues from it, skipping
+step 1, and scores exactly the holes of the uninterrupted run.
+
 The bed is the periodic patch of ``simulate``; the vertical disc's rim arc
 over it is repeated periodically (a continuous ceiling), and holes interact
 with the bed only while over the patch.
@@ -151,14 +157,29 @@ def hopper_positions(eng, seeds: np.ndarray, rng: np.random.Generator, lx: float
     return np.array(placed).reshape(-1, 3)
 
 
-def run_metering(s: Scenario, progress: Progress | None = None) -> MeteringResult:
-    """The metering run described above; returns the scored holes and the summary."""
+def run_metering(s: Scenario, progress: Progress | None = None, checkpoint=None,
+                 checkpoint_every: float | None = None, resume_from=None) -> MeteringResult:
+    """The metering run described above; returns the scored holes and the summary.
+
+    ``checkpoint``/``checkpoint_every``: file and interval [s] of checkpoints;
+    ``resume_from``: a checkpoint of this scenario to continue.
+    """
+    from .checkpoint import CheckpointTrigger, load_checkpoint, save_checkpoint
+    from .engine import Engine
+    from .scenario import dump_scenario
+
     wall0 = time.perf_counter()
     sc = s.suction
-    eng = build_bed(s)
-    settle(eng, s, (lambda fr, msg: progress(0.0, msg)) if progress else None)
     r = s.seed.radius
-    h_s = bed_height(eng.pos[:, 2], r)
+    drv = None
+    if resume_from is None:
+        eng = build_bed(s)
+        settle(eng, s, (lambda fr, msg: progress(0.0, msg)) if progress else None)
+        h_s = bed_height(eng.pos[:, 2], r)
+    else:
+        _, est, drv = load_checkpoint(resume_from, "meter")
+        eng = Engine.from_state(est)
+        h_s = drv["h_s"]
     grid = None
     grid_flow = None
     if sc.field_file is not None:
@@ -166,14 +187,15 @@ def run_metering(s: Scenario, progress: Progress | None = None) -> MeteringResul
         grid_flow = sc.field_flow
     S = su.pack(s, theta0=math.radians(sc.vacuum_start_angle), grid_flow=grid_flow)
     lx, ly, periodic = s.tray.length, s.tray.width, s.tray.sides == "periodic"
-    clear = np.array([K._plate_surface(S, *eng.pos[i], lx, periodic)[0] for i in range(eng.n)]) - eng.radius
+    clear = np.zeros(1) if drv is not None else np.array([K._plate_surface(S, *eng.pos[i], lx, periodic)[0] for i in range(eng.n)]) - eng.radius
     if np.min(clear) < 0.0:
         raise SimulationError(
             f"suction.clearance = {sc.clearance} m: the settled bed already reaches the suction plate "
             f"(its top seeds are {-np.min(clear) * 1e3:.2f} mm into it); raise suction.clearance or lower "
             "bed.seeds")
-    eng.set_tray(vibrating_tray(s))
-    eng.set_suction(S, grid)
+    if drv is None:  # (a resumed engine has its tray, plate and air field in its state)
+        eng.set_tray(vibrating_tray(s))
+        eng.set_suction(S, grid)
     rng = np.random.default_rng(s.run.random_seed + 7919)
     omega = S[K.S_OMEGA]
     dt = s.run.timestep
@@ -194,6 +216,14 @@ def run_metering(s: Scenario, progress: Progress | None = None) -> MeteringResul
     t_s, G_s, H_s, U_s = [], [], [], []
     y_c, half_w = S[K.S_YC], 0.5 * sc.width
     status = "complete"
+    wall_before = 0.0
+    if drv is not None:
+        passes, carried, vacuum_since, prev = drv["passes"], drv["carried"], drv["vacuum_since"], drv["prev"]
+        rows, scored, wall_before = drv["rows"], drv["scored"], drv["wall_s"]
+        t_s, G_s, H_s, U_s = drv["t_s"], drv["G_s"], drv["H_s"], drv["U_s"]
+        rng.bit_generator.state = drv["rng"]
+    trigger = CheckpointTrigger(checkpoint_every if checkpoint is not None else None, start=eng.time)
+    toml_text = dump_scenario(s) if checkpoint is not None else ""
     x_count = K.hole_pose(S, th_count)
     warnings = [w for rep in s.contact_reports() for w in rep.warnings]
     if x_count[2] < sc.clearance + 6 * r:
@@ -245,9 +275,14 @@ def run_metering(s: Scenario, progress: Progress | None = None) -> MeteringResul
                 U_s.append(int(np.count_nonzero(np.abs(eng.pos[:, 1] - y_c) < half_w)))
             if progress is not None:
                 progress(scored / sc.holes_scored, f"holes scored {scored}/{sc.holes_scored} (t = {t:.2f} s)")
+            if trigger(t):
+                save_checkpoint(checkpoint, "meter", toml_text, eng.state(), {
+                    "passes": passes, "carried": carried, "vacuum_since": vacuum_since, "prev": prev,
+                    "rows": rows, "scored": scored, "h_s": h_s, "t_s": t_s, "G_s": G_s, "H_s": H_s, "U_s": U_s,
+                    "rng": rng.bit_generator.state, "wall_s": wall_before + time.perf_counter() - wall0})
     except KeyboardInterrupt:
         status = "interrupted"
-    wall = time.perf_counter() - wall0
+    wall = wall_before + time.perf_counter() - wall0
     summary = metering_summary(rows, s)
     summary.update({
         "status": status,

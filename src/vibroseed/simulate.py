@@ -21,7 +21,11 @@ Orchestration order (written once, here):
    temperature and its regime (:mod:`vibroseed.population`).
 
 Interruption (Ctrl-C) ends the run at the next sample with what was
-computed so far, marked ``status = "interrupted"``.
+computed so far, marked ``status = "interrupted"``. With a checkpoint file
+and an interval (seconds of vibration), the full state is saved after the
+sample that crosses each interval (:mod:`vibroseed.checkpoint`);
+``resume_from`` continues such a run from its checkpoint, skipping steps
+1–3, and gives exactly the series of the uninterrupted run.
 """
 
 from __future__ import annotations
@@ -73,8 +77,22 @@ def _window_plan(s: Scenario) -> tuple[int | None, int]:
     return math.ceil(float(s.run.transient) * f - 1e-9), periods
 
 
-def run_simulation(s: Scenario, progress: Progress | None = None) -> SimulationResult:
-    """Run the protocol above; returns the series and the summary."""
+#: the recorded series, as checkpointed
+_SERIES = ("G", "hv", "tz", "ff", "vm", "temp")
+
+
+def run_simulation(s: Scenario, progress: Progress | None = None, checkpoint: str | Path | None = None,
+                   checkpoint_every: float | None = None,
+                   resume_from: str | Path | None = None) -> SimulationResult:
+    """Run the protocol above; returns the series and the summary.
+
+    ``checkpoint``/``checkpoint_every``: file and interval [s of vibration]
+    of checkpoints; ``resume_from``: a checkpoint of this scenario to continue.
+    """
+    from .checkpoint import CheckpointTrigger, load_checkpoint, save_checkpoint
+    from .engine import Engine
+    from .scenario import dump_scenario
+
     wall0 = time.perf_counter()
     f = s.vibration.frequency
     dt = s.run.timestep
@@ -82,26 +100,35 @@ def run_simulation(s: Scenario, progress: Progress | None = None) -> SimulationR
     dts = 1.0 / (f * spp)
     first, n_window = _window_plan(s)
     max_periods = (first + n_window) if first is not None else math.ceil(s.run.transient_max * f) + n_window
-
-    eng = build_bed(s)
-    settle_time = settle(eng, s, (lambda fr, msg: progress(0.0, msg)) if progress else None)
-    settle_steps = eng.step_count
+    n_alloc = max_periods * spp
+    n_max = n_alloc
+    t = np.arange(n_alloc) * dts
+    rec = {name: np.empty(n_alloc) for name in _SERIES}
+    G, hv, tz = rec["G"], rec["hv"], rec["tz"]
+    ff = rec["ff"]  # tray force on the bed [N]
+    vm = rec["vm"]  # mean vertical seed velocity [m/s]
+    temp = rec["temp"]  # granular temperature [m^2/s^2]
     r = s.seed.radius
-    h_s = bed_height(eng.pos[:, 2], r)
     tray = vibrating_tray(s)
-    eng.set_tray(tray)
-
-    n_max = max_periods * spp
-    t = np.arange(n_max) * dts
-    G = np.empty(n_max)
-    hv = np.empty(n_max)
-    tz = np.empty(n_max)
-    ff = np.empty(n_max)  # tray force on the bed [N]
-    vm = np.empty(n_max)  # mean vertical seed velocity [m/s]
-    temp = np.empty(n_max)  # granular temperature [m^2/s^2]
-    status = "complete"
     k = 0
     onset = None
+    wall_before = 0.0
+    if resume_from is None:
+        eng = build_bed(s)
+        settle_time = settle(eng, s, (lambda fr, msg: progress(0.0, msg)) if progress else None)
+        settle_steps = eng.step_count
+        h_s = bed_height(eng.pos[:, 2], r)
+        eng.set_tray(tray)
+    else:
+        _, est, drv = load_checkpoint(resume_from, "simulate")
+        eng = Engine.from_state(est)
+        settle_time, settle_steps, h_s = drv["settle_time"], drv["settle_steps"], drv["h_s"]
+        k, onset, first, n_max, wall_before = drv["k"], drv["onset"], drv["first"], drv["n_max"], drv["wall_s"]
+        for name in _SERIES:
+            rec[name][:k] = drv[name]
+    trigger = CheckpointTrigger(checkpoint_every if checkpoint is not None else None, start=eng.time)
+    toml_text = dump_scenario(s) if checkpoint is not None else ""
+    status = "complete"
     try:
         while k < n_max:
             target = int(math.floor(t[k] / dt + 1e-9))
@@ -132,6 +159,12 @@ def run_simulation(s: Scenario, progress: Progress | None = None) -> SimulationR
                 if progress is not None:
                     total = n_max // spp
                     progress(periods_done / total, f"period {periods_done}/{total} (Kv {tray.vibration_intensity(GRAVITY):.2f})")
+            if trigger(t[k - 1]):
+                save_checkpoint(checkpoint, "simulate", toml_text, eng.state(), {
+                    "k": k, "onset": onset, "first": first, "n_max": n_max, "settle_time": settle_time,
+                    "settle_steps": settle_steps, "h_s": h_s,
+                    "wall_s": wall_before + time.perf_counter() - wall0,
+                    **{name: rec[name][:k].copy() for name in _SERIES}})
     except KeyboardInterrupt:
         status = "interrupted"
     vib_steps = eng.step_count  # the clock restarted at the start of vibration
@@ -139,7 +172,7 @@ def run_simulation(s: Scenario, progress: Progress | None = None) -> SimulationR
     t, G, hv, tray_z = t[:n], G[:n], hv[:n], tz[:n]
     floor_force, v_mean = ff[:n], vm[:n]
     H = hv / h_s
-    wall = time.perf_counter() - wall0
+    wall = wall_before + time.perf_counter() - wall0
 
     summary: dict = {
         "status": status,

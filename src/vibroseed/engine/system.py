@@ -69,6 +69,43 @@ class Engine:
         evaluate_forces(self._seeds, self._nl, self.params, self.time, self.tray_state, self._sx, self.err)
         self._check()
 
+    # -- full state, for checkpoints ---------------------------------------
+    #: arrays that make up the state (scratch arrays are rebuilt on load)
+    STATE_ARRAYS = ("pos", "vel", "omega", "_vel_pred", "_omega_pred", "radius", "mass", "params", "force",
+                    "torque", "floor_fz", "wall_xi", "pos_build", "err", "tray_state", "suction_params", "holes",
+                    "ext_force", "ext_torque", "plate_xi", "nbr", "nnbr", "nup", "mirror", "pair_xi", "pair_f",
+                    "pair_on")
+
+    def state(self) -> dict:
+        """Everything the next step depends on, as arrays and ints: positions, velocities,
+        the predicted velocities, forces, every contact spring and flag, the neighbour list
+        as it stands (a pending rebuild included), tray and suction state, the step count.
+        :meth:`from_state` of it continues bit for bit as this engine would."""
+        st = {k: getattr(self, k).copy() for k in self.STATE_ARRAYS}
+        for q, a in enumerate(self._grid):
+            st[f"grid{q}"] = a.copy()
+        st["step_count"] = int(self.step_count)
+        st["list_builds"] = int(self._list_builds)
+        return st
+
+    @classmethod
+    def from_state(cls, st: dict) -> "Engine":
+        """An engine in the state ``st`` of :meth:`state` (no rebuild, no force evaluation)."""
+        eng = cls.__new__(cls)
+        for k in cls.STATE_ARRAYS:
+            setattr(eng, k, np.ascontiguousarray(st[k]).copy())
+        eng.inv_mass = 1.0 / eng.mass
+        eng.inv_inertia = 1.0 / (0.4 * eng.mass * eng.radius**2)
+        eng._grid = tuple(np.ascontiguousarray(st[f"grid{q}"]).copy() for q in range(4))
+        eng._pack_suction()
+        eng.step_count = int(st["step_count"])
+        eng._list_builds = int(st["list_builds"])
+        eng._on_new = np.zeros_like(eng.pair_on)
+        eng._nbr_new = np.zeros_like(eng.nbr)
+        eng._nnbr_new = np.zeros_like(eng.nnbr)
+        eng._xi_new = np.zeros_like(eng.pair_xi)
+        return eng
+
     # -- the arrays as the kernels take them (integrate's module docstring) --
     @property
     def _seeds(self) -> tuple:

@@ -1,0 +1,125 @@
+"""Checkpoints: atomic writes, exact resume of simulate and meter."""
+import os
+
+import numpy as np
+import pytest
+
+from vibroseed.checkpoint import CheckpointError, CheckpointTrigger, load_checkpoint, save_checkpoint
+from vibroseed.scenario import load_scenario
+from vibroseed.simulate import run_simulation
+
+from .test_simulate import SMALL
+
+
+class _StopAfter:
+    """A progress callback that interrupts the run (as Ctrl-C would) after ``n`` periods (or holes)."""
+
+    def __init__(self, n, word="period"):
+        self.n = n
+        self.word = word
+
+    def __call__(self, frac, msg):
+        if not msg.startswith(self.word):
+            return  # settling
+        self.n -= 1
+        if self.n < 0:
+            raise KeyboardInterrupt
+
+
+def test_trigger_fires_once_per_interval():
+    tr = CheckpointTrigger(0.1)
+    fired = [t for t in np.arange(0.0, 0.55, 0.01) if tr(t)]
+    assert np.allclose(fired, [0.1, 0.2, 0.3, 0.4, 0.5])
+    assert not any(CheckpointTrigger(None)(t) for t in (0.0, 1.0, 1e9))
+    with pytest.raises(ValueError, match="must be > 0"):
+        CheckpointTrigger(0.0)
+
+
+def test_simulate_resumed_equals_uninterrupted(tmp_path):
+    s = load_scenario(None, SMALL)
+    whole = run_simulation(s)
+    ck = tmp_path / "checkpoint.h5"
+    # interrupted after a few periods (progress is called once per period)
+    cut = run_simulation(s, progress=_StopAfter(3), checkpoint=ck, checkpoint_every=0.05)
+    assert cut.status == "interrupted" and len(cut.t) < len(whole.t)
+    resumed = run_simulation(s, checkpoint=ck, checkpoint_every=0.05, resume_from=ck)
+    assert resumed.status == "complete"
+    for name in ("t", "G", "H", "tray_z", "floor_force", "v_mean"):
+        assert np.array_equal(getattr(whole, name), getattr(resumed, name)), name
+    assert resumed.summary["G0"] == whole.summary["G0"] and resumed.summary["H0"] == whole.summary["H0"]
+
+
+def test_interrupted_write_keeps_the_last_checkpoint(tmp_path, monkeypatch):
+    path = tmp_path / "checkpoint.h5"
+    eng = {"pos": np.ones((3, 3)), "step_count": 5}
+    save_checkpoint(path, "simulate", "x = 1", eng, {"k": 1, "G": np.arange(3.0)})
+
+    def killed(*args, **kwargs):
+        raise KeyboardInterrupt  # the process dies between writing and moving the new file
+
+    monkeypatch.setattr(os, "replace", killed)
+    with pytest.raises(KeyboardInterrupt):
+        save_checkpoint(path, "simulate", "x = 2", {"pos": np.zeros((3, 3)), "step_count": 9}, {"k": 2})
+    monkeypatch.undo()
+    toml, st, drv = load_checkpoint(path, "simulate")
+    assert toml == "x = 1" and st["step_count"] == 5 and drv["k"] == 1 and np.array_equal(drv["G"], np.arange(3.0))
+
+
+def test_checkpoint_errors_name_the_problem(tmp_path):
+    with pytest.raises(CheckpointError, match="does not exist"):
+        load_checkpoint(tmp_path / "none.h5", "simulate")
+    save_checkpoint(tmp_path / "c.h5", "meter", "", {"step_count": 1}, {})
+    with pytest.raises(CheckpointError, match="of 'meter', not of 'simulate'"):
+        load_checkpoint(tmp_path / "c.h5", "simulate")
+    (tmp_path / "bad.h5").write_text("not hdf5")
+    with pytest.raises(CheckpointError, match="cannot be read"):
+        load_checkpoint(tmp_path / "bad.h5", "simulate")
+
+
+def test_meter_resumed_equals_uninterrupted(tmp_path):
+    from vibroseed.metering import run_metering
+
+    from .test_metering import SMALL as METER
+
+    s = load_scenario(None, METER)
+    whole = run_metering(s)
+    ck = tmp_path / "checkpoint.h5"
+    cut = run_metering(s, progress=_StopAfter(40, "holes"), checkpoint=ck, checkpoint_every=0.02)
+    assert cut.summary["status"] == "interrupted"
+    resumed = run_metering(s, checkpoint=ck, checkpoint_every=0.02, resume_from=ck)
+    assert resumed.summary["status"] == "complete"
+    assert resumed.holes == whole.holes  # every pass, its time and its seeds
+    assert np.array_equal(resumed.G, whole.G) and np.array_equal(resumed.under_plate, whole.under_plate)
+
+
+def test_cli_simulate_checkpoint_and_resume(tmp_path):
+    from typer.testing import CliRunner
+
+    from vibroseed.cli import app
+
+    runner = CliRunner()
+    out = tmp_path / "run"
+    sets = sum((["--set", x] for x in SMALL), [])
+    res = runner.invoke(app, ["simulate", "--out", str(out), "--no-plots", "--checkpoint-every", "0.1", *sets])
+    assert res.exit_code == 0, res.output
+    assert (out / "checkpoint.h5").is_file()
+    # a finished run is never resumed over
+    again = runner.invoke(app, ["simulate", "--out", str(out), "--resume"])
+    assert again.exit_code != 0 and "already holds a finished run" in again.output
+    bad = runner.invoke(app, ["simulate", "--out", str(tmp_path / "none"), "--resume"])
+    assert bad.exit_code != 0 and "does not exist" in bad.output
+    mixed = runner.invoke(app, ["simulate", "--out", str(out), "--resume", *sets])
+    assert mixed.exit_code != 0 and "drop SCENARIO and --set" in mixed.output
+    neg = runner.invoke(app, ["simulate", "--out", str(tmp_path / "x"), "--checkpoint-every", "0", *sets])
+    assert neg.exit_code != 0 and "must be > 0" in neg.output
+    # as if killed after the last checkpoint: the resumed run writes the same series
+    import json
+
+    series = (out / "series.csv").read_text()
+    summary = json.loads((out / "summary.json").read_text())
+    summary["status"] = "interrupted"
+    (out / "summary.json").write_text(json.dumps(summary))
+    (out / "series.csv").unlink()
+    ok = runner.invoke(app, ["simulate", "--out", str(out), "--no-plots", "--resume"])
+    assert ok.exit_code == 0, ok.output
+    assert (out / "series.csv").read_text() == series
