@@ -30,6 +30,8 @@ ThreadsOpt = Annotated[Optional[int], typer.Option("--threads", help="numba thre
 CheckpointOpt = Annotated[Optional[float], typer.Option(
     "--checkpoint-every", help="save the full state to OUT/checkpoint.h5 every this many seconds of simulated "
     "time (atomic writes; the first after settling)")]
+VtkOpt = Annotated[Optional[int], typer.Option(
+    "--vtk-every", help="write ParaView files (OUT/vtk/*.pvd) every N-th sample (simulate) or plate check (meter)")]
 ResumeOpt = Annotated[bool, typer.Option("--resume", help="continue the run in --out from its checkpoint.h5 "
                                          "(with the scenario stored there)")]
 
@@ -99,15 +101,23 @@ def _start_run(scenario: Optional[Path], set_: Optional[list[str]], out: Path, f
     return s, out_dir
 
 
-def _checkpointing(run, out_dir: Path, checkpoint_every: Optional[float], resume: bool):
-    """``run`` with the checkpoint options of ``simulate``/``meter``."""
+def _run_options(run, s: Scenario, out_dir: Path, checkpoint_every: Optional[float], resume: bool,
+                 vtk_every: Optional[int]):
+    """``run`` with the checkpoint and ParaView options of ``simulate``/``meter``."""
     import functools
 
     from .checkpoint import CHECKPOINT_NAME
+    from .vtk_output import VtkSeries
 
+    frames = None
+    if vtk_every is not None:
+        if vtk_every < 1:
+            _fail(f"--vtk-every {vtk_every}: must be a whole number >= 1")
+        frames = VtkSeries(out_dir, vtk_every, s.tray.length, s.tray.width, s.tray.sides == "walls")
     ck = out_dir / CHECKPOINT_NAME
     return functools.partial(run, checkpoint=ck if checkpoint_every is not None else None,
-                             checkpoint_every=checkpoint_every, resume_from=ck if resume else None)
+                             checkpoint_every=checkpoint_every, resume_from=ck if resume else None,
+                             frames=frames)
 
 
 def _with_progress(run, s: Scenario):
@@ -140,12 +150,13 @@ def _print_new_warnings(s: Scenario, warnings: list[str]) -> None:
 def simulate(scenario: ScenarioArg = None, set_: SetOpt = None, out: OutOpt = Path("out/simulate"),
              force: ForceOpt = False, threads: ThreadsOpt = None,
              plots: Annotated[bool, typer.Option(help="write figures")] = True,
-             checkpoint_every: CheckpointOpt = None, resume: ResumeOpt = False) -> None:
+             checkpoint_every: CheckpointOpt = None, resume: ResumeOpt = False,
+             vtk_every: VtkOpt = None) -> None:
     """The bed under vibration: G(t), H(t), their means and harmonics."""
     from .simulate import run_simulation, save_simulation
 
     s, out_dir = _start_run(scenario, set_, out, force, threads, resume, "simulate", checkpoint_every)
-    res = _with_progress(_checkpointing(run_simulation, out_dir, checkpoint_every, resume), s)
+    res = _with_progress(_run_options(run_simulation, s, out_dir, checkpoint_every, resume, vtk_every), s)
     save_simulation(res, s, out_dir, plots)
     sm = res.summary
     if res.status == "interrupted":
@@ -303,13 +314,14 @@ def impact(scenario: ScenarioArg = None, set_: SetOpt = None,
 def meter(scenario: ScenarioArg = None, set_: SetOpt = None, out: OutOpt = Path("out/meter"),
           force: ForceOpt = False, threads: ThreadsOpt = None,
           plots: Annotated[bool, typer.Option(help="write figures")] = True,
-          checkpoint_every: CheckpointOpt = None, resume: ResumeOpt = False) -> None:
+          checkpoint_every: CheckpointOpt = None, resume: ResumeOpt = False,
+          vtk_every: VtkOpt = None) -> None:
     """Air-suction metering: the plate picks seeds from the vibrating bed; pass, multiple and
     miss index with 95 % intervals."""
     from .metering import run_metering, save_metering
 
     s, out_dir = _start_run(scenario, set_, out, force, threads, resume, "meter", checkpoint_every)
-    res = _with_progress(_checkpointing(run_metering, out_dir, checkpoint_every, resume), s)
+    res = _with_progress(_run_options(run_metering, s, out_dir, checkpoint_every, resume, vtk_every), s)
     save_metering(res, s, out_dir, plots)
     sm = res.summary
     if sm["holes_scored"]:

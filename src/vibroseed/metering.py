@@ -158,11 +158,12 @@ def hopper_positions(eng, seeds: np.ndarray, rng: np.random.Generator, lx: float
 
 
 def run_metering(s: Scenario, progress: Progress | None = None, checkpoint=None,
-                 checkpoint_every: float | None = None, resume_from=None) -> MeteringResult:
+                 checkpoint_every: float | None = None, resume_from=None, frames=None) -> MeteringResult:
     """The metering run described above; returns the scored holes and the summary.
 
     ``checkpoint``/``checkpoint_every``: file and interval [s] of checkpoints;
-    ``resume_from``: a checkpoint of this scenario to continue.
+    ``resume_from``: a checkpoint of this scenario to continue; ``frames``:
+    offered the engine at every check (e.g. a :class:`vibroseed.vtk_output.VtkSeries`).
     """
     from .checkpoint import CheckpointTrigger, load_checkpoint, save_checkpoint
     from .engine import Engine
@@ -268,6 +269,8 @@ def run_metering(s: Scenario, progress: Progress | None = None, checkpoint=None,
                 passes[h] += 1
                 carried[h] = 0
             prev = now
+            if frames is not None:
+                frames.offer(eng)
             if t >= transient:
                 t_s.append(t)
                 G_s.append(float(np.mean(eng.pos[:, 2])))

@@ -83,11 +83,13 @@ _SERIES = ("G", "hv", "tz", "ff", "vm", "temp")
 
 def run_simulation(s: Scenario, progress: Progress | None = None, checkpoint: str | Path | None = None,
                    checkpoint_every: float | None = None,
-                   resume_from: str | Path | None = None) -> SimulationResult:
+                   resume_from: str | Path | None = None, frames=None) -> SimulationResult:
     """Run the protocol above; returns the series and the summary.
 
     ``checkpoint``/``checkpoint_every``: file and interval [s of vibration]
-    of checkpoints; ``resume_from``: a checkpoint of this scenario to continue.
+    of checkpoints; ``resume_from``: a checkpoint of this scenario to continue;
+    ``frames``: offered the engine at every sample (e.g. a
+    :class:`vibroseed.vtk_output.VtkSeries`).
     """
     from .checkpoint import CheckpointTrigger, load_checkpoint, save_checkpoint
     from .engine import Engine
@@ -145,6 +147,8 @@ def run_simulation(s: Scenario, progress: Progress | None = None, checkpoint: st
             vm[k] = float(np.mean(eng.vel[:, 2] + az * tau))
             temp[k] = granular_temperature(eng.vel)
             k += 1
+            if frames is not None:
+                frames.offer(eng)
             if k % spp == 0:
                 periods_done = k // spp
                 if first is None and onset is None:
