@@ -65,10 +65,13 @@ def test_bad_interval():
 def test_resumed_series_continues_and_replaces_later_frames(tmp_path):
     from types import SimpleNamespace
 
+    rng = np.random.default_rng(1)
+
     def eng(t):
-        n = 4
-        return SimpleNamespace(pos=np.full((n, 3), t), vel=np.zeros((n, 3)), omega=np.zeros((n, 3)),
-                               radius=np.full(n, 1e-3), n=n, time=t, tray_z=0.0, suction_params=np.zeros(25))
+        n = 40
+        return SimpleNamespace(pos=t + 1e-3 * rng.random((n, 3)), vel=rng.normal(size=(n, 3)),
+                               omega=rng.normal(size=(n, 3)), radius=np.full(n, 1e-3), n=n, time=t, tray_z=0.0,
+                               suction_params=np.zeros(25))
 
     a = VtkSeries(tmp_path, 1, 0.02, 0.02, walls=True)
     for t in (0.1, 0.2, 0.3):
@@ -78,6 +81,6 @@ def test_resumed_series_continues_and_replaces_later_frames(tmp_path):
     sets = ET.parse(tmp_path / "vtk" / "seeds.pvd").getroot().findall("./Collection/DataSet")
     assert [float(d.get("timestep")) for d in sets] == [0.1, 0.2, 0.25]
     last = meshio.read(tmp_path / "vtk" / sets[-1].get("file"))
-    assert np.all(last.points == 0.25)
+    assert np.all((last.points >= 0.25) & (last.points < 0.251))
     tray = meshio.read(tmp_path / "vtk" / "tray_000000.vtu")
     assert len(tray.cells_dict["quad"]) == 5  # floor and four walls
