@@ -211,3 +211,39 @@ def test_cli_meter_writes_holes_and_summary(tmp_path):
 def test_clearance_below_the_bed_is_refused():
     with pytest.raises(Exception, match="clearance"):
         run_metering(load_scenario(None, SMALL[:-1] + ["suction.clearance=0.003"]))
+
+
+def test_hand_over_happens_within_two_steps_of_the_angle(monkeypatch):
+    # the DEM's vacuum ends at the hand-over angle: a check even a degree later finds the seed
+    # already falling off the mouth (this once zeroed every count after ~17 s of a run)
+    import math
+
+    from vibroseed import metering as M
+    from vibroseed import suction as su_mod
+
+    s = load_scenario(None, SMALL)
+    th_exit = su_mod.handover_angle(s)
+    seen = []
+    orig = M.seeds_held
+
+    def spy(eng, S, theta, *a):
+        seen.append(theta)
+        return orig(eng, S, theta, *a)
+
+    monkeypatch.setattr(M, "seeds_held", spy)
+    M.run_metering(s)
+    omega = 2 * math.pi * s.suction.plate_speed / 60
+    assert len(seen) >= s.suction.holes_scored
+    over = np.array(seen) - th_exit
+    assert np.all(over > 0) and np.all(over <= 2 * omega * s.run.timestep * (1 + 1e-9))
+
+
+def test_steps_until_next_hole():
+    import math
+
+    from vibroseed.metering import _steps_until
+
+    now = np.array([0.1, -0.5, 2.0])
+    # nearest hole below 0.3 rad is at 0.1: 0.2 rad at 1 rad/s with 1 ms steps -> 200 steps
+    assert _steps_until(0.3, now, 1.0, 1e-3) == 200
+    assert _steps_until(0.1, np.array([0.1]), 1.0, 1e-3) == math.ceil(2 * math.pi / 1e-3)  # just passed: a turn

@@ -6,7 +6,11 @@ Orchestration order (written once, here):
 2. start the vibration and the plate: hole 0 at the vacuum-start angle at
    t = 0, the others behind it at the hole pitch (a pass is scored only if
    its vacuum started after the bed's transient);
-3. step in chunks of ``CHECK_ANGLE`` of plate rotation; after each chunk,
+3. step in chunks of ``CHECK_ANGLE`` of plate rotation, each cut short so
+   that it ends one step after the next hole passes the hand-over angle
+   (its vacuum ends at that angle, so a later check would find its seed
+   already falling off: an early version lost every seed once the check
+   times had drifted a degree past the angle); after each chunk,
    every hole that reaches the **hand-over angle** (shortly before its path
    leaves the patch, the pick-up zone; its vacuum in the DEM ends there)
    hands over the seeds it holds: the one seated in its mouth, and any within ``3 r`` of the
@@ -86,6 +90,13 @@ def _crossed(prev, now, angle: float) -> np.ndarray:
     (less than half a turn apart)."""
     step = _wrapped(now - prev)
     return (step > 0) & (_wrapped(angle - prev) > 0) & (_wrapped(angle - prev) <= step)
+
+
+def _steps_until(angle: float, now: np.ndarray, omega: float, dt: float) -> int:
+    """Steps until the first hole turns past ``angle`` from the wrapped angles ``now`` (>= 1)."""
+    ahead = (angle - np.asarray(now)) % (2.0 * math.pi)
+    ahead[ahead <= 0.0] = 2.0 * math.pi
+    return max(1, math.ceil(float(np.min(ahead)) / (omega * dt)))
 
 
 def _from_hole(eng, S: np.ndarray, theta: float, lx: float, ly: float, periodic: bool):
@@ -238,7 +249,7 @@ def run_metering(s: Scenario, progress: Progress | None = None, checkpoint=None,
                         "no seed can be carried; raise suction.vacuum")
     try:
         while scored < sc.holes_scored:
-            eng.run(chunk)
+            eng.run(min(chunk, _steps_until(th_exit, prev, omega, dt) + 1))
             t = eng.time
             now = _wrapped(hole_angles(S, t))
             for h in np.nonzero(_crossed(prev, now, th_on))[0]:

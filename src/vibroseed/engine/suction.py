@@ -94,7 +94,7 @@ def hole_pose(S, theta):
 
 @njit(cache=True)
 def active_holes(S, t, lx, ly, holes):
-    """Fill ``holes`` with the holes over the patch (``H_VAC`` = 1 where the vacuum is on);
+    """Fill ``holes`` with the holes over the patch, on the plate's near half (``H_VAC`` = 1 where the vacuum is on);
     returns their count (at most ``holes.shape[0]``)."""
     n = int(S[S_HOLES])
     k = 0
@@ -103,6 +103,8 @@ def active_holes(S, t, lx, ly, holes):
         x, y, z, nx, ny, nz, vx, vy, vz = hole_pose(S, theta)
         if abs(x - S[S_XC]) > 0.5 * lx or abs(y - S[S_YC]) > 0.5 * ly:
             continue  # beyond the pick-up zone
+        if math.cos(theta) <= 0.0:
+            continue  # the far half of the plate (a vertical disc's top, 2 R above the bed)
         if k == holes.shape[0]:
             break
         holes[k, H_X] = x
