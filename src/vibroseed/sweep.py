@@ -391,21 +391,23 @@ def plot_results(out: str | Path, metrics=tuple(PLOTTED)) -> list[Path]:
                     ys = [y for y in ys if y == y]
                     regimes = [r.get("regime") or "" for r in group]
                     refv = [_num(r[ref]) * scale for r in group] if ref else []
+                    y = np.mean(ys) if ys else np.nan
                     spread = np.std(ys, ddof=1) if len(ys) > 1 else 0.0
+                    below = above = spread
                     if f"{metric}_lo" in group[0] and len(ys) == 1:  # one run: its binomial interval
-                        lo, hi = _num(group[0][f"{metric}_lo"]), _num(group[0][f"{metric}_hi"])
-                        spread = 0.5 * (hi - lo) * scale
-                    pts.append((float(np.mean(xs)), np.mean(ys) if ys else np.nan, spread,
+                        lo, hi = _num(group[0][f"{metric}_lo"]) * scale, _num(group[0][f"{metric}_hi"]) * scale
+                        below, above = max(0.0, y - lo), max(0.0, hi - y)  # Wilson: not symmetric
+                    pts.append((float(np.mean(xs)), y, below, above,
                                 max(set(regimes), key=regimes.count), np.nanmean(refv) if any(v == v for v in refv) else np.nan))
                 pts.sort()
                 col = f"C{gi % 10}"
-                xs, ys, sd = (np.array([p[i] for p in pts]) for i in range(3))
-                ax.errorbar(xs, ys, yerr=sd, fmt="-", color=col, capsize=3, lw=1,
+                xs, ys, below, above = (np.array([p[i] for p in pts]) for i in range(4))
+                ax.errorbar(xs, ys, yerr=np.vstack([below, above]), fmt="-", color=col, capsize=3, lw=1,
                             label=f"{line_key} = {g}" if line_key else None)
-                for x, y, _, reg, _ in pts:
+                for x, y, _, _, reg, _ in pts:
                     ax.plot(x, y, REGIME_MARKERS.get(reg, "x"), color=col, ms=5)
                 if ref:
-                    ax.plot(xs, [p[4] for p in pts], ":", color="k", lw=1,
+                    ax.plot(xs, [p[5] for p in pts], ":", color="k", lw=1,
                             label="completely inelastic bed" if gi == 0 else None)
             handles, _ = ax.get_legend_handles_labels()
             handles += [Line2D([], [], marker=m, ls="", color="gray", label=reg) for reg, m in REGIME_MARKERS.items()
