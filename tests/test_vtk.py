@@ -84,3 +84,26 @@ def test_resumed_series_continues_and_replaces_later_frames(tmp_path):
     assert np.all((last.points >= 0.25) & (last.points < 0.251))
     tray = meshio.read(tmp_path / "vtk" / "tray_000000.vtu")
     assert len(tray.cells_dict["quad"]) == 5  # floor and four walls
+
+
+def test_trajectory_and_animation(tmp_path):
+    from PIL import Image
+    from typer.testing import CliRunner
+
+    from vibroseed.cli import app
+    from vibroseed.trajectory import read_trajectory
+
+    out = tmp_path / "run"
+    sets = sum((["--set", x] for x in METER), [])
+    res = CliRunner().invoke(app, ["meter", "--out", str(out), "--no-plots", "--trajectory-every", "10", *sets])
+    assert res.exit_code == 0, res.output
+    tr = read_trajectory(out / "trajectory.h5")
+    n = len(tr["t"])
+    assert n >= 3 and tr["pos"].shape[1:] == (150, 3) and np.all(np.diff(tr["t"]) > 0)
+    assert np.all(np.abs(tr["tray_z"]) <= 0.004 + 1e-12)  # the tray's 4 mm amplitude
+    res = CliRunner().invoke(app, ["animate", str(out), "--fps", "10"])
+    assert res.exit_code == 0, res.output
+    with Image.open(out / "animation.gif") as im:
+        assert im.n_frames == n and im.size[0] > 400
+    bad = CliRunner().invoke(app, ["animate", str(tmp_path)])
+    assert bad.exit_code != 0 and "no trajectory" in bad.output

@@ -32,6 +32,9 @@ CheckpointOpt = Annotated[Optional[float], typer.Option(
     "time (atomic writes; the first after settling)")]
 VtkOpt = Annotated[Optional[int], typer.Option(
     "--vtk-every", help="write ParaView files (OUT/vtk/*.pvd) every N-th sample (simulate) or plate check (meter)")]
+TrajOpt = Annotated[Optional[int], typer.Option(
+    "--trajectory-every", help="save positions and velocities to OUT/trajectory.h5 every N-th sample (simulate) "
+    "or plate check (meter), for 'vibroseed animate'")]
 ResumeOpt = Annotated[bool, typer.Option("--resume", help="continue the run in --out from its checkpoint.h5 "
                                          "(with the scenario stored there)")]
 
@@ -101,19 +104,35 @@ def _start_run(scenario: Optional[Path], set_: Optional[list[str]], out: Path, f
     return s, out_dir
 
 
+class _Frames:
+    """Several frame writers offered the engine together."""
+
+    def __init__(self, writers):
+        self.writers = writers
+
+    def offer(self, eng) -> None:
+        for w in self.writers:
+            w.offer(eng)
+
+
 def _run_options(run, s: Scenario, out_dir: Path, checkpoint_every: Optional[float], resume: bool,
-                 vtk_every: Optional[int]):
-    """``run`` with the checkpoint and ParaView options of ``simulate``/``meter``."""
+                 vtk_every: Optional[int], trajectory_every: Optional[int] = None):
+    """``run`` with the checkpoint, ParaView and trajectory options of ``simulate``/``meter``."""
     import functools
 
     from .checkpoint import CHECKPOINT_NAME
+    from .trajectory import TrajectoryWriter
     from .vtk_output import VtkSeries
 
-    frames = None
+    writers = []
+    for opt, every in (("--vtk-every", vtk_every), ("--trajectory-every", trajectory_every)):
+        if every is not None and every < 1:
+            _fail(f"{opt} {every}: must be a whole number >= 1")
     if vtk_every is not None:
-        if vtk_every < 1:
-            _fail(f"--vtk-every {vtk_every}: must be a whole number >= 1")
-        frames = VtkSeries(out_dir, vtk_every, s.tray.length, s.tray.width, s.tray.sides == "walls")
+        writers.append(VtkSeries(out_dir, vtk_every, s.tray.length, s.tray.width, s.tray.sides == "walls"))
+    if trajectory_every is not None:
+        writers.append(TrajectoryWriter(out_dir, trajectory_every))
+    frames = _Frames(writers) if writers else None
     ck = out_dir / CHECKPOINT_NAME
     return functools.partial(run, checkpoint=ck if checkpoint_every is not None else None,
                              checkpoint_every=checkpoint_every, resume_from=ck if resume else None,
@@ -151,12 +170,13 @@ def simulate(scenario: ScenarioArg = None, set_: SetOpt = None, out: OutOpt = Pa
              force: ForceOpt = False, threads: ThreadsOpt = None,
              plots: Annotated[bool, typer.Option(help="write figures")] = True,
              checkpoint_every: CheckpointOpt = None, resume: ResumeOpt = False,
-             vtk_every: VtkOpt = None) -> None:
+             vtk_every: VtkOpt = None, trajectory_every: TrajOpt = None) -> None:
     """The bed under vibration: G(t), H(t), their means and harmonics."""
     from .simulate import run_simulation, save_simulation
 
     s, out_dir = _start_run(scenario, set_, out, force, threads, resume, "simulate", checkpoint_every)
-    res = _with_progress(_run_options(run_simulation, s, out_dir, checkpoint_every, resume, vtk_every), s)
+    res = _with_progress(_run_options(run_simulation, s, out_dir, checkpoint_every, resume, vtk_every,
+                                      trajectory_every), s)
     save_simulation(res, s, out_dir, plots)
     sm = res.summary
     if res.status == "interrupted":
@@ -315,13 +335,14 @@ def meter(scenario: ScenarioArg = None, set_: SetOpt = None, out: OutOpt = Path(
           force: ForceOpt = False, threads: ThreadsOpt = None,
           plots: Annotated[bool, typer.Option(help="write figures")] = True,
           checkpoint_every: CheckpointOpt = None, resume: ResumeOpt = False,
-          vtk_every: VtkOpt = None) -> None:
+          vtk_every: VtkOpt = None, trajectory_every: TrajOpt = None) -> None:
     """Air-suction metering: the plate picks seeds from the vibrating bed; pass, multiple and
     miss index with 95 % intervals."""
     from .metering import run_metering, save_metering
 
     s, out_dir = _start_run(scenario, set_, out, force, threads, resume, "meter", checkpoint_every)
-    res = _with_progress(_run_options(run_metering, s, out_dir, checkpoint_every, resume, vtk_every), s)
+    res = _with_progress(_run_options(run_metering, s, out_dir, checkpoint_every, resume, vtk_every,
+                                      trajectory_every), s)
     save_metering(res, s, out_dir, plots)
     sm = res.summary
     if sm["holes_scored"]:
@@ -378,6 +399,25 @@ def sweep(scenario: ScenarioArg = None, set_: SetOpt = None, out: OutOpt = Path(
     print(f"wrote {rep.results}" + (f" and {len(files)} figures" if files else ""))
     if rep.interrupted:
         raise typer.Exit(130)
+
+
+@app.command()
+def animate(run: Annotated[Path, typer.Argument(help="output folder of a simulate/meter run with trajectory.h5")],
+            out: Annotated[Optional[Path], typer.Option("--out", help="animation file: .gif (default "
+                                                        "RUN/animation.gif) or .mp4 (needs ffmpeg)")] = None,
+            fps: Annotated[int, typer.Option(help="frames per second")] = 20) -> None:
+    """Side and top view of a saved trajectory: seeds coloured by speed, tray, plate, time and phase."""
+    from .trajectory import animate as render
+
+    if fps < 1:
+        _fail(f"--fps {fps}: must be >= 1")
+    scen = run / "scenario.toml"
+    s = load_scenario(scen if scen.is_file() else None)
+    try:
+        path = render(run, out, fps, s.vibration.frequency, s.tray.length, s.tray.width)
+    except (FileNotFoundError, ValueError, RuntimeError) as err:
+        _fail(str(err))
+    print(f"wrote {path}")
 
 
 @app.command("scenario")
