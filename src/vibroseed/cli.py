@@ -125,13 +125,13 @@ def _run_options(run, s: Scenario, out_dir: Path, checkpoint_every: Optional[flo
     from .vtk_output import VtkSeries
 
     writers = []
-    for opt, every in (("--vtk-every", vtk_every), ("--trajectory-every", trajectory_every)):
-        if every is not None and every < 1:
-            _fail(f"{opt} {every}: must be a whole number >= 1")
-    if vtk_every is not None:
-        writers.append(VtkSeries(out_dir, vtk_every, s.tray.length, s.tray.width, s.tray.sides == "walls"))
-    if trajectory_every is not None:
-        writers.append(TrajectoryWriter(out_dir, trajectory_every))
+    try:
+        if vtk_every is not None:
+            writers.append(VtkSeries(out_dir, vtk_every, s.tray.length, s.tray.width, s.tray.sides == "walls"))
+        if trajectory_every is not None:
+            writers.append(TrajectoryWriter(out_dir, trajectory_every))
+    except ValueError as err:  # the interval, named with its option
+        _fail(str(err))
     frames = _Frames(writers) if writers else None
     ck = out_dir / CHECKPOINT_NAME
     return functools.partial(run, checkpoint=ck if checkpoint_every is not None else None,

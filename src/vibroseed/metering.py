@@ -199,13 +199,13 @@ def run_metering(s: Scenario, progress: Progress | None = None, checkpoint=None,
         grid_flow = sc.field_flow
     S = su.pack(s, theta0=math.radians(sc.vacuum_start_angle), grid_flow=grid_flow)
     lx, ly, periodic = s.tray.length, s.tray.width, s.tray.sides == "periodic"
-    clear = np.zeros(1) if drv is not None else np.array([K._plate_surface(S, *eng.pos[i], lx, periodic)[0] for i in range(eng.n)]) - eng.radius
-    if np.min(clear) < 0.0:
-        raise SimulationError(
-            f"suction.clearance = {sc.clearance} m: the settled bed already reaches the suction plate "
-            f"(its top seeds are {-np.min(clear) * 1e3:.2f} mm into it); raise suction.clearance or lower "
-            "bed.seeds")
     if drv is None:  # (a resumed engine has its tray, plate and air field in its state)
+        clear = np.array([K._plate_surface(S, *eng.pos[i], lx, periodic)[0] for i in range(eng.n)]) - eng.radius
+        if np.min(clear) < 0.0:
+            raise SimulationError(
+                f"suction.clearance = {sc.clearance} m: the settled bed already reaches the suction plate "
+                f"(its top seeds are {-np.min(clear) * 1e3:.2f} mm into it); raise suction.clearance or lower "
+                "bed.seeds")
         eng.set_tray(vibrating_tray(s))
         eng.set_suction(S, grid)
     rng = np.random.default_rng(s.run.random_seed + 7919)

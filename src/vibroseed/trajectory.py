@@ -22,26 +22,19 @@ from pathlib import Path
 import numpy as np
 
 from .engine import suction as K
+from .vtk_output import FrameWriter
 
 TRAJECTORY_NAME = "trajectory.h5"
 
 
-class TrajectoryWriter:
-    """Frames of a run in ``out_dir/trajectory.h5``; ``offer`` as :class:`vibroseed.vtk_output.VtkSeries`."""
+class TrajectoryWriter(FrameWriter):
+    """Frames of a run in ``out_dir/trajectory.h5``, on every ``every``-th offer."""
+
+    option = "--trajectory-every"
 
     def __init__(self, out_dir: str | Path, every: int):
-        if every < 1:
-            raise ValueError(f"--trajectory-every {every}: must be a whole number >= 1")
+        super().__init__(every)
         self.path = Path(out_dir) / TRAJECTORY_NAME
-        self.every = every
-        self.count = 0
-
-    def offer(self, eng) -> bool:
-        self.count += 1
-        if (self.count - 1) % self.every:
-            return False
-        self.write(eng)
-        return True
 
     def write(self, eng) -> None:
         import h5py

@@ -105,21 +105,17 @@ def plate_quads(S: np.ndarray, segments: int = PLATE_SEGMENTS) -> np.ndarray:
     return np.array(q, dtype=float)
 
 
-class VtkSeries:
-    """Frames of a run under ``out_dir/vtk`` (see the module docstring)."""
+class FrameWriter:
+    """Writes a frame on every ``every``-th :meth:`offer` (the 1st, then every ``every``):
+    the trigger shared by :class:`VtkSeries` and :class:`vibroseed.trajectory.TrajectoryWriter`."""
 
-    def __init__(self, out_dir: str | Path, every: int, lx: float, ly: float, walls: bool):
+    option = "--every"
+
+    def __init__(self, every: int):
         if every < 1:
-            raise ValueError(f"--vtk-every {every}: must be a whole number >= 1")
-        self.dir = Path(out_dir) / "vtk"
-        self.dir.mkdir(parents=True, exist_ok=True)
+            raise ValueError(f"{self.option} {every}: must be a whole number >= 1")
         self.every = every
-        self.lx, self.ly, self.walls = lx, ly, walls
-        self.S = None  # the engine's suction plate, read at the first frame
         self.count = 0
-        self.frames: dict[str, list[tuple[str, float]]] = {"seeds": [], "tray": [], "holes": []}
-        for key in self.frames:  # a resumed run continues the series it finds
-            self.frames[key] = _read_pvd(self.dir / f"{key}.pvd")
 
     def offer(self, eng) -> bool:
         """Called at every sample/check: writes a frame on every ``every``-th; returns whether it did."""
@@ -128,6 +124,25 @@ class VtkSeries:
             return False
         self.write(eng)
         return True
+
+    def write(self, eng) -> None:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+
+class VtkSeries(FrameWriter):
+    """Frames of a run under ``out_dir/vtk`` (see the module docstring)."""
+
+    option = "--vtk-every"
+
+    def __init__(self, out_dir: str | Path, every: int, lx: float, ly: float, walls: bool):
+        super().__init__(every)
+        self.dir = Path(out_dir) / "vtk"
+        self.dir.mkdir(parents=True, exist_ok=True)
+        self.lx, self.ly, self.walls = lx, ly, walls
+        self.S = None  # the engine's suction plate, read at the first frame
+        self.frames: dict[str, list[tuple[str, float]]] = {"seeds": [], "tray": [], "holes": []}
+        for key in self.frames:  # a resumed run continues the series it finds
+            self.frames[key] = _read_pvd(self.dir / f"{key}.pvd")
 
     def write(self, eng) -> None:
         from pyevtk.hl import pointsToVTK

@@ -366,24 +366,7 @@ def walls_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_
             err[0] = ERR_NAN
             err[1] = i
         if drift:  # the next step's first half: kick with the same a dt/2, predict, drift
-            vel[i, 0] += ax
-            vel[i, 1] += ay
-            vel[i, 2] += az
-            omega[i, 0] += bx
-            omega[i, 1] += by
-            omega[i, 2] += bz
-            vel_pred[i, 0] = vel[i, 0] + ax
-            vel_pred[i, 1] = vel[i, 1] + ay
-            vel_pred[i, 2] = vel[i, 2] + az
-            omega_pred[i, 0] = omega[i, 0] + bx
-            omega_pred[i, 1] = omega[i, 1] + by
-            omega_pred[i, 2] = omega[i, 2] + bz
-            sx = vel[i, 0] * dt
-            sy = vel[i, 1] * dt
-            sz = vel[i, 2] * dt
-            pos[i, 0] += sx
-            pos[i, 1] += sy
-            pos[i, 2] += sz
+            sx, sy, sz = _kick_predict_drift(i, pos, vel, omega, vel_pred, omega_pred, ax, ay, az, bx, by, bz, dt)
             ex = pos[i, 0] - pos_build[i, 0]
             ey = pos[i, 1] - pos_build[i, 1]
             ez = pos[i, 2] - pos_build[i, 2]
@@ -404,6 +387,33 @@ def walls_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_
             err[3] = 1
 
 
+@njit(cache=True, inline="always")
+def _kick_predict_drift(i, pos, vel, omega, vel_pred, omega_pred, ax, ay, az, bx, by, bz, dt):
+    """Seed i's first half-step of velocity Verlet, given ``a dt/2`` and ``alpha dt/2``:
+    ``v += a dt/2``, the predicted ``v + a dt/2`` (and the same for ``w``), ``x += v dt``.
+    Returns the drift [m]. The one definition used by :func:`kick_drift` and the fused
+    drift of :func:`walls_and_kick`, so both give the same bits."""
+    vel[i, 0] += ax
+    vel[i, 1] += ay
+    vel[i, 2] += az
+    omega[i, 0] += bx
+    omega[i, 1] += by
+    omega[i, 2] += bz
+    vel_pred[i, 0] = vel[i, 0] + ax
+    vel_pred[i, 1] = vel[i, 1] + ay
+    vel_pred[i, 2] = vel[i, 2] + az
+    omega_pred[i, 0] = omega[i, 0] + bx
+    omega_pred[i, 1] = omega[i, 1] + by
+    omega_pred[i, 2] = omega[i, 2] + bz
+    sx = vel[i, 0] * dt
+    sy = vel[i, 1] * dt
+    sz = vel[i, 2] * dt
+    pos[i, 0] += sx
+    pos[i, 1] += sy
+    pos[i, 2] += sz
+    return sx, sy, sz
+
+
 @njit(cache=True, parallel=True)
 def kick_drift(pos, vel, omega, vel_pred, omega_pred, force, torque, inv_mass, inv_inertia, g, dt):
     """First half of velocity Verlet: ``v += a dt/2``, ``w += alpha dt/2``, ``x += v dt``.
@@ -418,24 +428,6 @@ def kick_drift(pos, vel, omega, vel_pred, omega_pred, force, torque, inv_mass, i
     for i in prange(pos.shape[0]):
         im = inv_mass[i]
         ii = inv_inertia[i]
-        ax = force[i, 0] * im * h
-        ay = force[i, 1] * im * h
-        az = (force[i, 2] * im - g) * h
-        bx = torque[i, 0] * ii * h
-        by = torque[i, 1] * ii * h
-        bz = torque[i, 2] * ii * h
-        vel[i, 0] += ax
-        vel[i, 1] += ay
-        vel[i, 2] += az
-        omega[i, 0] += bx
-        omega[i, 1] += by
-        omega[i, 2] += bz
-        vel_pred[i, 0] = vel[i, 0] + ax
-        vel_pred[i, 1] = vel[i, 1] + ay
-        vel_pred[i, 2] = vel[i, 2] + az
-        omega_pred[i, 0] = omega[i, 0] + bx
-        omega_pred[i, 1] = omega[i, 1] + by
-        omega_pred[i, 2] = omega[i, 2] + bz
-        pos[i, 0] += vel[i, 0] * dt
-        pos[i, 1] += vel[i, 1] * dt
-        pos[i, 2] += vel[i, 2] * dt
+        _kick_predict_drift(i, pos, vel, omega, vel_pred, omega_pred,
+                            force[i, 0] * im * h, force[i, 1] * im * h, (force[i, 2] * im - g) * h,
+                            torque[i, 0] * ii * h, torque[i, 1] * ii * h, torque[i, 2] * ii * h, dt)

@@ -100,10 +100,7 @@ class Engine:
         eng._pack_suction()
         eng.step_count = int(st["step_count"])
         eng._list_builds = int(st["list_builds"])
-        eng._on_new = np.zeros_like(eng.pair_on)
-        eng._nbr_new = np.zeros_like(eng.nbr)
-        eng._nnbr_new = np.zeros_like(eng.nnbr)
-        eng._xi_new = np.zeros_like(eng.pair_xi)
+        eng._allocate_scratch()
         return eng
 
     # -- the arrays as the kernels take them (integrate's module docstring) --
@@ -321,10 +318,14 @@ class Engine:
             on[:, :old] = self.pair_on
         self.nbr, self.nnbr, self.nup, self.mirror = nbr, nnbr, nup, mirror
         self.pair_xi, self.pair_f, self.pair_on = xi, pf, on
-        self._on_new = np.zeros_like(on)
-        self._nbr_new = np.zeros_like(nbr)
-        self._nnbr_new = np.zeros_like(nnbr)
-        self._xi_new = np.zeros_like(xi)
+        self._allocate_scratch()
+
+    def _allocate_scratch(self) -> None:
+        """The rebuild's scratch rows, shaped like the list."""
+        self._on_new = np.zeros_like(self.pair_on)
+        self._nbr_new = np.zeros_like(self.nbr)
+        self._nnbr_new = np.zeros_like(self.nnbr)
+        self._xi_new = np.zeros_like(self.pair_xi)
 
     def _rebuild(self) -> None:
         while True:
