@@ -202,22 +202,17 @@ def contact(scenario: ScenarioArg = None, set_: SetOpt = None, out: OutOpt = Pat
     out_dir = Path(out)
     out_dir.mkdir(parents=True, exist_ok=True)
     _print_reports(s)
-    reports = [r.as_dict() for r in s.contact_reports()]
-    if measure:
-        from .collision import measure_spread
+    from .collision import contact_study
 
-        for rep in reports:
-            pp = s.pair_parameters(rep["pair"])
-            m = measure_spread(rep["pair"], pp, s.seed.radius, s.seed_mass, s.run.timestep,
-                               s.contact.clamp_normal_force, phases)
-            rep["measured"] = m
-            console.print(
-                f"{rep['pair']}: measured at dt = {s.run.timestep:g} s: e = {m['restitution_mean']:.4f} "
-                f"(range {m['restitution_min']:.4f} to {m['restitution_max']:.4f} over {phases} contact "
-                f"starts within a step) vs theory {rep['restitution']:.4f}; tc = "
-                f"{m['contact_time_mean'] * 1e6:.2f} us vs {rep['contact_time'] * 1e6:.2f} us", highlight=False)
-    write_json(out_dir / "contact.json", {"clamp_normal_force": s.contact.clamp_normal_force,
-                                          "damping_mass": s.contact.damping_mass, "pairs": reports})
+    study = contact_study(s, measure, phases)
+    for rep in study["pairs"] if measure else []:
+        m = rep["measured"]
+        console.print(
+            f"{rep['pair']}: measured at dt = {s.run.timestep:g} s: e = {m['restitution_mean']:.4f} "
+            f"(range {m['restitution_min']:.4f} to {m['restitution_max']:.4f} over {phases} contact "
+            f"starts within a step) vs theory {rep['restitution']:.4f}; tc = "
+            f"{m['contact_time_mean'] * 1e6:.2f} us vs {rep['contact_time'] * 1e6:.2f} us", highlight=False)
+    write_json(out_dir / "contact.json", study)
     print(f"wrote {out_dir / 'contact.json'}")
 
 
@@ -274,7 +269,7 @@ def impact(scenario: ScenarioArg = None, set_: SetOpt = None,
            bifurcation_points: Annotated[int, typer.Option(help="Kv values in the bifurcation diagram (0: none)")] = 150) -> None:
     """One seed on the vibrating tray: takeoff velocity and impact phase against Kv, thresholds
     against e and mu, bifurcation diagram (closed form, exact event-driven map, DEM)."""
-    from .impact_study import bifurcation, impact_table, plot_impact, threshold_tables, write_rows
+    from .impact_study import run_impact_study
 
     s = _load(scenario, set_)
     if amplitude is not None and frequency is not None:
@@ -308,25 +303,11 @@ def impact(scenario: ScenarioArg = None, set_: SetOpt = None,
             bar.update(task, completed=frac, description=msg)
 
         try:
-            rows = impact_table(kvs, es, mus, amplitude, frequency, meth, scenario=s, dem_periods=dem_periods,
-                                progress=progress)
-            write_rows(out_dir / "impact.csv", rows)
-            f_thr = frequency if frequency is not None else s.vibration.frequency
-            by_e, by_mu = threshold_tables(e_for_mu=es[0], methods=meth if sim_thresholds else ("theory",),
-                                           frequency=f_thr, scenario=s, progress=progress)
+            run_impact_study(out_dir, kvs, es, mus, amplitude, frequency, meth, scenario=s, dem_periods=dem_periods,
+                             sim_thresholds=sim_thresholds, bifurcation_points=bifurcation_points,
+                             progress=progress)
         except SimulationError as err:
             _fail(str(err), 3)
-    write_rows(out_dir / "threshold_vs_restitution.csv", by_e)
-    write_rows(out_dir / "threshold_vs_mass_ratio.csv", by_mu)
-    import numpy as np
-
-    bif = np.empty((0, 2))
-    if bifurcation_points > 0 and "event" in meth:
-        f_bif = frequency if frequency is not None else s.vibration.frequency
-        grid = np.linspace(min(kvs), max(kvs), bifurcation_points)
-        bif = bifurcation(grid, es[0], f_bif, mus[0])
-        write_rows(out_dir / "bifurcation.csv", [{"kv": a, "phase_deg": b} for a, b in bif])
-    plot_impact(rows, by_e, by_mu, bif, out_dir)
     print(f"wrote {out_dir}")
 
 
@@ -424,6 +405,9 @@ def animate(run: Annotated[Path, typer.Argument(help="output folder of a simulat
 def show_scenario(scenario: ScenarioArg = None, set_: SetOpt = None) -> None:
     """Print the resolved scenario (every key, defaults filled in) as TOML."""
     print(dump_scenario(_load(scenario, set_)), end="")
+
+
+from . import cli_reproduce  # noqa: E402,F401  (registers reproduce)
 
 
 def main() -> None:  # pragma: no cover

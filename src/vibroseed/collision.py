@@ -124,3 +124,16 @@ def measure_spread(pair: str, pair_params, radius: float, mass: float, dt: float
         "contact_time_min": float(tc.min()),
         "contact_time_max": float(tc.max()),
     }
+
+
+def contact_study(s, measure: bool = False, phases: int = 16) -> dict:
+    """What ``contact.json`` holds: the force-law variant, the mass convention and, per pair,
+    the :class:`vibroseed.contact.PairReport` (and with ``measure`` the engine's collisions
+    over ``phases`` contact-start offsets, :func:`measure_spread`)."""
+    reports = [r.as_dict() for r in s.contact_reports()]
+    if measure:
+        for rep in reports:
+            rep["measured"] = measure_spread(rep["pair"], s.pair_parameters(rep["pair"]), s.seed.radius,
+                                             s.seed_mass, s.run.timestep, s.contact.clamp_normal_force, phases)
+    return {"clamp_normal_force": s.contact.clamp_normal_force, "damping_mass": s.contact.damping_mass,
+            "pairs": reports}

@@ -153,6 +153,38 @@ def bifurcation(kvs, restitution, frequency, mass_ratio=0.0, keep=60):
     return np.array(out).reshape(-1, 2)
 
 
+def run_impact_study(out: Path, kvs, restitutions, mass_ratios, amplitude=None, frequency=None,
+                     methods=("theory", "event"), scenario=None, dem_periods: int = 60,
+                     sim_thresholds: bool = True, bifurcation_points: int = 150, progress=None) -> list[Path]:
+    """The whole single-seed study into ``out``: ``impact.csv``, the two threshold tables,
+    ``bifurcation.csv`` (event map, when ``bifurcation_points`` > 0) and the figures.
+
+    ``amplitude`` or ``frequency`` is held fixed (neither: the scenario's amplitude); the
+    thresholds are found at the fixed (or the scenario's) frequency and at the first
+    restitution and mass ratio. Returns the figure files."""
+    from .scenario import Scenario
+
+    s = scenario if scenario is not None else Scenario()
+    if amplitude is None and frequency is None:
+        amplitude = s.vibration.amplitude
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    rows = impact_table(kvs, restitutions, mass_ratios, amplitude, frequency, methods, scenario=s,
+                        dem_periods=dem_periods, progress=progress)
+    write_rows(out / "impact.csv", rows)
+    f_fixed = frequency if frequency is not None else s.vibration.frequency
+    by_e, by_mu = threshold_tables(e_for_mu=restitutions[0], methods=methods if sim_thresholds else ("theory",),
+                                   frequency=f_fixed, scenario=s, progress=progress)
+    write_rows(out / "threshold_vs_restitution.csv", by_e)
+    write_rows(out / "threshold_vs_mass_ratio.csv", by_mu)
+    bif = np.empty((0, 2))
+    if bifurcation_points > 0 and "event" in methods:
+        grid = np.linspace(min(kvs), max(kvs), bifurcation_points)
+        bif = bifurcation(grid, restitutions[0], f_fixed, mass_ratios[0])
+        write_rows(out / "bifurcation.csv", [{"kv": a, "phase_deg": b} for a, b in bif])
+    return plot_impact(rows, by_e, by_mu, bif, out)
+
+
 def write_rows(path: Path, rows: list[dict]) -> None:
     """Rows of dicts as CSV (header from the first row)."""
     import csv

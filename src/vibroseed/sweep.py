@@ -455,7 +455,8 @@ def plot_transients(out: Path, rows: list[dict], periods: int = 12) -> list[Path
     a2.set_ylabel("H")
     a2.set_xlabel("time [vibration periods]")
     a1.set_title("transient from rest (paper Figs. 7–8)", fontsize=9)
-    a1.legend(fontsize=6, ncol=2)
+    if a1.get_legend_handles_labels()[1]:
+        a1.legend(fontsize=6, ncol=2)
     for ax in (a1, a2):
         ax.grid(alpha=0.3)
     fig.tight_layout()

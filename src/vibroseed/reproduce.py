@@ -1,0 +1,616 @@
+"""``vibroseed reproduce``: every analysis of the paper with the built-in scenario, then one report.
+
+Orchestration order (written once, here):
+
+1. **plan**: the stages and their settings (:data:`FULL` or :data:`QUICK`) are
+   written to ``OUT/reproduce.json``; a folder that holds another plan is
+   refused, so two plans never mix their results;
+2. **contact** (``OUT/contact/contact.json``): the contact report of every
+   pair and the engine's measured collisions at the scenario's step;
+3. **impact** (``OUT/impact/``, paper Figs. 3–6): one seed on the tray by
+   closed form and the exact event-driven map (the full plan adds the DEM);
+4. **sweeps**, each through the sweep engine (:func:`vibroseed.sweep.run_sweep`,
+   so each is resumable case by case and runs on dask.distributed):
+   ``transient`` (Figs. 7–8: the paper scenario from rest), ``frequency``
+   (G0, H0 and harmonics against the vibration frequency), ``layers`` (the
+   same against the number of seeds, the paper's layer-thickness remark) and
+   ``metering`` (Fig. 9: pass, multiple and miss index against frequency);
+5. **findings**: each statement the paper makes, beside what this run found
+   (:func:`findings`), written to ``OUT/findings.json``;
+6. **report**: ``OUT/report.html``, self-contained (:mod:`vibroseed.report`).
+
+A stage whose outputs are complete is skipped when the command is run again
+(the sweeps skip their finished cases), so an interrupted reproduction
+resumes where it stopped; the report is rebuilt from what is on disk.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from .scenario import Scenario, load_scenario, n_seeds
+
+#: Throughput assumed for the time estimate, particle-steps per second per core: from
+#: ``vibroseed bench`` and the paper runs on the 2-core development machine (simulate:
+#: 1.2e7 for one thread on a 1000-1600 seed bed; meter: the plate's suction kernel and
+#: its checks roughly halve it). Only the stated estimate uses them.
+RATE_SIMULATE_PER_CORE = 1.2e7
+RATE_METER_PER_CORE = 6.0e6
+#: Start-up of one sweep (cluster, worker imports, kernels from numba's cache) [s].
+SWEEP_OVERHEAD_S = 15.0
+
+
+class ReproduceError(ValueError):
+    """A bad reproduction request; the message says what to change."""
+
+
+@dataclass(frozen=True)
+class SweepStage:
+    """One stage run through :func:`vibroseed.sweep.run_sweep`."""
+
+    name: str
+    command: str  # "simulate" or "meter"
+    vary: tuple[str, ...]  # --vary specifications (none: one case)
+    set: tuple[str, ...] = ()  # overrides shared by the stage's cases
+    seeds: int = 1  # random seeds per point
+    title: str = ""
+
+
+@dataclass(frozen=True)
+class Plan:
+    """What a reproduction runs. :data:`FULL` and :data:`QUICK` are the two documented plans."""
+
+    mode: str
+    contact_phases: int  # contact-start offsets per measured collision
+    impact_kv: tuple[float, float, float]  # start, stop, step
+    impact_methods: tuple[str, ...]
+    impact_dem_periods: int
+    sweeps: tuple[SweepStage, ...]
+    notes: tuple[str, ...] = field(default=())
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+    def sweep(self, name: str) -> SweepStage | None:
+        return next((st for st in self.sweeps if st.name == name), None)
+
+
+#: The full reproduction: the paper's bed (1600 seeds on 56 mm x 56 mm) everywhere,
+#: three random seeds per G/H point, 100 holes per metering point, at both vacuum values the
+#: paper names (2 kPa for its Fig. 9, 3 kPa at its stated optimum).
+FULL = Plan(
+    mode="full",
+    contact_phases=16,
+    impact_kv=(1.0, 4.0, 0.05),
+    impact_methods=("theory", "event", "dem"),
+    impact_dem_periods=60,
+    sweeps=(
+        SweepStage("transient", "simulate", (), (), 3, "Figs. 7–8: G(t) and H(t) from rest, paper scenario"),
+        SweepStage("frequency", "simulate", ("vibration.frequency=10:15:0.5",), ("run.transient=\"auto\"",), 3,
+                   "G0, H0 and harmonics against the vibration frequency (4 mm)"),
+        SweepStage("layers", "simulate", ("bed.seeds=800,1600,2400,3200",), ("run.transient=\"auto\"",), 3,
+                   "G0 and H0 against the layer thickness (number of seeds on the patch)"),
+        SweepStage("metering", "meter", ("vibration.frequency=10:15:0.5", "suction.vacuum=2000,3000"),
+                   ("suction.holes_scored=100",), 1,
+                   "Fig. 9: pass, multiple and miss index against the vibration frequency"),
+    ),
+    notes=("every stage on the paper's bed: 1600 seeds, periodic 56 mm x 56 mm",
+           "impact: Kv 1.0-4.0 in steps of 0.05 by closed form, event-driven map and DEM",
+           "G/H studies: three random seeds per point, the periodic state found automatically",
+           "metering: 100 holes per point at 2 kPa (the paper's Fig. 9) and 3 kPa (its stated optimum)"),
+)
+
+#: The quick reproduction (under 15 minutes on 2 cores): a half-width patch (56 mm x 28 mm,
+#: the same layer thickness with half the seeds) for the G/H studies, one random seed per point,
+#: coarser frequency grids, 30 holes per metering point on the paper's full bed, 3 kPa only.
+QUICK = Plan(
+    mode="quick",
+    contact_phases=8,
+    impact_kv=(1.0, 4.0, 0.05),
+    impact_methods=("theory", "event"),
+    impact_dem_periods=60,
+    sweeps=(
+        SweepStage("transient", "simulate", (), (), 1, "Figs. 7–8: G(t) and H(t) from rest, paper scenario"),
+        SweepStage("frequency", "simulate", ("vibration.frequency=10:15:1.25",),
+                   ("bed.seeds=800", "tray.width=0.028", "run.transient=\"auto\""), 1,
+                   "G0, H0 and harmonics against the vibration frequency (4 mm)"),
+        SweepStage("layers", "simulate", ("bed.seeds=400,800,1200",),
+                   ("tray.width=0.028", "run.transient=\"auto\""), 1,
+                   "G0 and H0 against the layer thickness (number of seeds on the patch)"),
+        SweepStage("metering", "meter", ("vibration.frequency=10,11.5,13,14.5",), ("suction.holes_scored=30",), 1,
+                   "Fig. 9: pass, multiple and miss index against the vibration frequency"),
+    ),
+    notes=("transient: the paper scenario itself (1600 seeds, 56 mm x 56 mm)",
+           "G/H studies on half the patch (56 mm x 28 mm): the same layer with half the seeds; "
+           "one random seed per point; frequency 10-15 Hz in steps of 1.25 Hz",
+           "impact: closed form and event-driven map only (no DEM)",
+           "metering: 30 holes per point on the paper's bed, 10, 11.5, 13 and 14.5 Hz, 3 kPa "
+           "(95 % intervals about +-0.15 wide)"),
+)
+
+PLANS = {"full": FULL, "quick": QUICK}
+
+
+# ---------------------------------------------------------------- time estimate
+
+def _case_seconds(s: Scenario, command: str) -> float:
+    """Simulated time of one case [s]: settling plus vibration (metering: until the holes are scored)."""
+    transient = 0.8 if s.run.transient == "auto" else float(s.run.transient)
+    if command == "simulate":
+        return s.run.settle + transient + s.run.sample
+    sc = s.suction
+    rev_per_s = sc.plate_speed / 60.0
+    first = (sc.count_angle - sc.vacuum_start_angle) / 360.0 / rev_per_s
+    return s.run.settle + transient + first + sc.holes_scored / (sc.holes * rev_per_s)
+
+
+def stage_cases(plan: Plan, scenario_path: str | None = None, base: list[str] | None = None):
+    """Every sweep case of the plan as (stage, resolved scenario): validates them all, so a bad
+    plan or scenario fails before anything runs (the error names the stage and the case)."""
+    from .scenario import ScenarioError
+    from .sweep import expand
+
+    out = []
+    for st in plan.sweeps:
+        for c in expand(list(st.vary), st.seeds):
+            try:
+                out.append((st, load_scenario(scenario_path, [*(base or []), *st.set, *c.overrides])))
+            except ScenarioError as err:
+                raise ReproduceError(f"stage {st.name}, case {', '.join(c.overrides) or '(base)'}: {err}") from None
+    return out
+
+
+def estimate_seconds(plan: Plan, scenario_path: str | None = None, base: list[str] | None = None,
+                     cores: int = 2) -> float:
+    """Wall time the plan is expected to take [s]: every case's particle-steps over the assumed
+    per-core throughput (:data:`RATE_SIMULATE_PER_CORE`, :data:`RATE_METER_PER_CORE`), the
+    cases shared out over ``cores``, plus a start-up per sweep and about 30 s for the single-seed
+    stages (several minutes with the DEM)."""
+    total = 30.0 + (240.0 if "dem" in plan.impact_methods else 0.0)
+    per_stage: dict[str, list[float]] = {}
+    for st, s in stage_cases(plan, scenario_path, base):
+        steps = n_seeds(s) * _case_seconds(s, st.command) / s.run.timestep
+        rate = RATE_SIMULATE_PER_CORE if st.command == "simulate" else RATE_METER_PER_CORE
+        per_stage.setdefault(st.name, []).append(steps / rate)
+    for core_s in per_stage.values():
+        total += SWEEP_OVERHEAD_S + sum(core_s) / max(1, min(cores, len(core_s)))
+    return total
+
+
+# ---------------------------------------------------------------- stages
+
+Progress = Callable[[str, float, str], None]  # stage, fraction done, message
+
+
+def _write_json(path: Path, data) -> None:
+    from .output import write_json
+
+    write_json(path, data)
+
+
+def stage_done(out: Path, name: str) -> bool:
+    """Whether a stage's outputs are complete (a sweep: every case complete)."""
+    if name == "contact":
+        return (out / "contact" / "contact.json").is_file()
+    if name == "impact":
+        return (out / "impact" / "done.json").is_file()
+    res = out / name / "results.csv"
+    if not res.is_file():
+        return False
+    with open(res) as fh:
+        rows = list(csv.DictReader(fh))
+    return bool(rows) and all(r["status"] == "complete" for r in rows)
+
+
+def run_contact(out: Path, s: Scenario, plan: Plan) -> None:
+    from .collision import contact_study
+
+    (out / "contact").mkdir(parents=True, exist_ok=True)
+    _write_json(out / "contact" / "contact.json", contact_study(s, True, plan.contact_phases))
+
+
+def run_impact(out: Path, s: Scenario, plan: Plan, progress=None) -> None:
+    from .impact_study import run_impact_study
+
+    a, b, c = plan.impact_kv
+    kvs = [round(a + k * c, 12) for k in range(int(math.floor((b - a) / c + 1e-9)) + 1)]
+    run_impact_study(out / "impact", kvs, [0.5], [0.0], amplitude=s.vibration.amplitude,
+                     methods=plan.impact_methods, scenario=s, dem_periods=plan.impact_dem_periods,
+                     progress=progress)
+    _write_json(out / "impact" / "done.json", {"status": "complete", "kv": list(plan.impact_kv),
+                                                "methods": list(plan.impact_methods)})
+
+
+@dataclass
+class ReproduceResult:
+    out: Path
+    plan: Plan
+    stages_run: list[str] = field(default_factory=list)
+    stages_skipped: list[str] = field(default_factory=list)
+    failed: list[str] = field(default_factory=list)
+    interrupted: bool = False
+    report: Path | None = None
+    wall_s: float = 0.0
+
+
+def _check_plan(out: Path, plan: Plan, scenario_path: str | None, base: list[str]) -> None:
+    spec = {"plan": json.loads(json.dumps(plan.as_dict())), "scenario": Path(scenario_path).read_text() if scenario_path else None,
+            "set": list(base)}
+    f = out / "reproduce.json"
+    if f.is_file():
+        old = json.loads(f.read_text())
+        if {k: old.get(k) for k in spec} != spec:
+            raise ReproduceError(
+                f"{out} holds a reproduction with another plan or scenario ({old.get('plan', {}).get('mode')}); "
+                "give another --out (finished results are never overwritten)")
+        return
+    out.mkdir(parents=True, exist_ok=True)
+    _write_json(f, {**spec, "started": time.strftime("%Y-%m-%d %H:%M:%S")})
+
+
+def reproduce(out: str | Path, plan: Plan = QUICK, scenario_path: str | None = None,
+              base_overrides: list[str] | None = None, workers: int | None = None,
+              progress: Progress | None = None, sweep_progress=None) -> ReproduceResult:
+    """Run the plan into ``out`` (the orchestration above); returns what ran and the report path.
+
+    ``sweep_progress(stage, done, running, left, eta)`` follows the sweeps' cases."""
+    from .sweep import run_sweep
+
+    wall0 = time.perf_counter()
+    out = Path(out)
+    base = list(base_overrides or [])
+    if scenario_path is not None and not Path(scenario_path).is_file():
+        raise ReproduceError(f"scenario file {scenario_path!r} does not exist")
+    s = load_scenario(scenario_path, base)
+    stage_cases(plan, scenario_path, base)  # every case must be a valid scenario before anything runs
+    _check_plan(out, plan, scenario_path, base)
+    res = ReproduceResult(out, plan)
+    timing_file = out / "timing.json"
+    timing = json.loads(timing_file.read_text()) if timing_file.is_file() else {}
+
+    def note(name: str, t0: float) -> None:
+        timing[name] = timing.get(name, 0.0) + time.perf_counter() - t0
+        _write_json(timing_file, timing)
+
+    for name in ("contact", "impact"):
+        if stage_done(out, name):
+            res.stages_skipped.append(name)
+            continue
+        if progress is not None:
+            progress(name, 0.0, "running")
+        t0 = time.perf_counter()
+        if name == "contact":
+            run_contact(out, s, plan)
+        else:
+            run_impact(out, s, plan, (lambda fr, msg: progress("impact", fr, msg)) if progress else None)
+        note(name, t0)
+        res.stages_run.append(name)
+    for st in plan.sweeps:
+        if stage_done(out, st.name):
+            res.stages_skipped.append(st.name)
+            continue
+        if progress is not None:
+            progress(st.name, 0.0, st.title)
+        t0 = time.perf_counter()
+        cb = (lambda d, r, lft, eta, _n=st.name: sweep_progress(_n, d, r, lft, eta)) if sweep_progress else None
+        rep = run_sweep(st.command, list(st.vary), out / st.name, scenario_path, [*base, *st.set], st.seeds,
+                        workers=workers, progress=cb)
+        note(st.name, t0)
+        res.stages_run.append(st.name)
+        res.failed += [f"{st.name}/{f}" for f in rep.failed]
+        if rep.interrupted:
+            res.interrupted = True
+            break
+        from .sweep import plot_results
+
+        plot_results(out / st.name)
+    from .report import write_report
+
+    fnd = findings(out, plan)
+    _write_json(out / "findings.json", [f.as_dict() for f in fnd])
+    res.wall_s = time.perf_counter() - wall0
+    res.report = write_report(out, plan, fnd, s, timing)
+    return res
+
+
+# ---------------------------------------------------------------- findings
+
+@dataclass(frozen=True)
+class Finding:
+    """One statement of the paper beside what this run found."""
+
+    topic: str
+    paper: str
+    run: str
+    verdict: str  # "agrees", "partly", "differs" or "not run"
+    why: str = ""
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def read_rows(path: Path) -> list[dict]:
+    if not path.is_file():
+        return []
+    with open(path) as fh:
+        return list(csv.DictReader(fh))
+
+
+def num(x) -> float:
+    try:
+        return float(x)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def _summaries(folder: Path) -> list[dict]:
+    rows = [r for r in read_rows(folder / "results.csv") if r.get("status") == "complete"]
+    out = []
+    for r in rows:
+        f = folder / r["case"] / "summary.json"
+        if f.is_file():
+            out.append(json.loads(f.read_text()))
+    return out
+
+
+def pooled(rows: list[dict], key: str, metric: str) -> list[tuple[float, float, float, int]]:
+    """(x, mean, sd, n) of ``metric`` per value of ``key``, random seeds pooled, sorted by x."""
+    groups: dict[float, list[float]] = {}
+    for r in rows:
+        if r.get("status") != "complete":
+            continue
+        y = num(r.get(metric))
+        if y == y:
+            groups.setdefault(num(r[key]), []).append(y)
+    return [(x, float(np.mean(v)), float(np.std(v, ddof=1)) if len(v) > 1 else 0.0, len(v))
+            for x, v in sorted(groups.items())]
+
+
+def _trend(points) -> tuple[float, str]:
+    """Spearman rank correlation of (x, y) and a word for it."""
+    from scipy.stats import spearmanr
+
+    if len(points) < 3:
+        return math.nan, "too few points"
+    rho = float(spearmanr([p[0] for p in points], [p[1] for p in points]).statistic)
+    word = "rises" if rho >= 0.8 else "falls" if rho <= -0.8 else "does not change monotonically"
+    return rho, word
+
+
+def findings(out: Path, plan: Plan) -> list[Finding]:
+    """Every statement the paper makes that this reproduction tests, with the run's answer.
+
+    Nothing here is tuned: each verdict compares the paper's words with numbers read from
+    the stage outputs on disk; a stage that has not run gives "not run"."""
+    out = Path(out)
+    fs: list[Finding] = []
+    fs += _contact_findings(out)
+    fs += _impact_findings(out)
+    fs += _transient_findings(out)
+    fs += _frequency_findings(out)
+    fs += _layer_findings(out)
+    fs += _metering_findings(out)
+    return fs
+
+
+def _contact_findings(out: Path) -> list[Finding]:
+    f = out / "contact" / "contact.json"
+    paper = ("Seed–seed: kn 15000 N/m, cn 0.236 N s/m, restitution e = 0.5; seed–tray: kn 30000 N/m, "
+             "cn 0.3338 N s/m, e = 0.5; step 0.01 ms (Section 3).")
+    if not f.is_file():
+        return [Finding("contact parameters", paper, "", "not run")]
+    pairs = {p["pair"]: p for p in json.loads(f.read_text())["pairs"]}
+    ss, sw = pairs.get("seed_seed"), pairs.get("seed_wall")
+    out_f = []
+    if ss:
+        m = ss.get("measured", {})
+        run = (f"With the true effective mass m/2 of two equal seeds the paper's cn gives e = "
+               f"{ss['restitution']:.3f} (closed form); e = {ss['restitution_whole_seed_mass']:.3f} only with the "
+               f"whole seed mass m. The engine at the paper's step measures e = {m.get('restitution_mean', math.nan):.3f}"
+               f" (range {m.get('restitution_min', math.nan):.3f}–{m.get('restitution_max', math.nan):.3f} over "
+               f"where in a step the contact begins).")
+        verdict = "agrees" if abs(ss["restitution"] - 0.5) < 0.02 else "differs"
+        out_f.append(Finding("seed–seed restitution", paper, run, verdict,
+                             "The paper's damping follows from e = 0.5 with the whole seed mass; a seed–seed "
+                             "contact oscillates with the reduced mass m/2, so the same cn damps it more. "
+                             "vibroseed keeps the paper's cn (the default) and shows the real e."
+                             if verdict == "differs" else ""))
+    if sw:
+        m = sw.get("measured", {})
+        run = (f"Closed form e = {sw['restitution']:.3f}, contact time {sw['contact_time'] * 1e6:.1f} µs = "
+               f"{sw['steps_per_contact']:.1f} steps; measured at the step e = "
+               f"{m.get('restitution_mean', math.nan):.3f} (range {m.get('restitution_min', math.nan):.3f}–"
+               f"{m.get('restitution_max', math.nan):.3f}); advised step {sw['advised_timestep'] * 1e6:.2f} µs.")
+        few = sw["steps_per_contact"] < 10
+        verdict = "partly" if few and abs(sw["restitution"] - 0.5) < 0.02 else (
+            "agrees" if abs(sw["restitution"] - 0.5) < 0.02 else "differs")
+        out_f.append(Finding("seed–tray restitution and the step", paper, run, verdict,
+                             "The parameters give e = 0.5 exactly, but 0.01 ms resolves a contact in only about "
+                             "8 steps, so each collision's restitution depends on where in a step it begins."
+                             if few else ""))
+    return out_f
+
+
+def _impact_findings(out: Path) -> list[Finding]:
+    rows = read_rows(out / "impact" / "impact.csv")
+    by_e = read_rows(out / "impact" / "threshold_vs_restitution.csv")
+    by_mu = read_rows(out / "impact" / "threshold_vs_mass_ratio.csv")
+    p34 = ("Figs. 3–4: at the beginning of the periodic collision the phase angle is δ = 0; with increasing "
+           "vibration intensity δ tends to 90° and the velocity after collision is reduced.")
+    p5 = "Fig. 5: the Kv needed for periodic collision increases as e decreases."
+    p6 = "Fig. 6: the Kv needed for periodic collision increases linearly with the mass ratio μ."
+    if not rows:
+        return [Finding("single seed: phase and velocity", p34, "", "not run"),
+                Finding("threshold against e", p5, "", "not run"),
+                Finding("threshold against μ", p6, "", "not run")]
+    per1 = [r for r in rows if r.get("period_theory") == "1"]
+    fs = []
+    if per1:
+        from . import impact as I
+
+        e = num(per1[0]["restitution"])
+        lo, hi = I.threshold_kv(e), I.flip_kv(e)
+        kv = [num(r["kv"]) for r in per1]
+        ph = [num(r["phase_theory_deg"]) for r in per1]
+        v = [num(r["v_after_theory"]) for r in per1]
+        ev = [num(r.get("phase_event_deg")) for r in per1 if r.get("period_event") == "1"]
+        ph_flip = math.degrees(I.impact_phase(hi * (1 - 1e-9), e))
+        run = (f"e = {e:g}, μ = 0, amplitude fixed: the period-1 orbit exists for Kv {lo:.3f}–{hi:.3f} (closed form"
+               + (f"; the event-driven map finds it at {len(ev)} of the {len(per1)} grid points there" if ev else "")
+               + f"). Its impact phase rises from 0° at the threshold to {ph_flip:.1f}° at the period-doubling "
+               f"limit (grid: {ph[0]:.1f}° at Kv {kv[0]:.2f}, {ph[-1]:.1f}° at {kv[-1]:.2f}); the takeoff velocity "
+               f"falls from {v[0]:.3f} to {v[-1]:.3f} m/s (v = g/(2f): one flight lasts one period, and Kv rises "
+               "with f). The closed form's phase tends to 90° only as Kv grows without bound, where the orbit is "
+               "unstable; the event map there shows period doubling and chaos (bifurcation diagram).")
+        rising, falling = ph[-1] > ph[0], v[-1] < v[0]
+        verdict = "partly" if rising and falling else "differs"
+        fs.append(Finding("single seed: phase and velocity", p34, run, verdict,
+                          "Phase and velocity follow the paper's trends, but the stable period-1 orbit ends at "
+                          f"δ = {ph_flip:.0f}°, not 90°: the 90° limit belongs to the unstable branch."
+                          if verdict == "partly" else "The trends of the closed form do not match the paper's."))
+    else:
+        fs.append(Finding("single seed: phase and velocity", p34, "no period-1 point on the Kv grid", "differs"))
+    if by_e:
+        es = [num(r["restitution"]) for r in by_e]
+        th = [num(r["kv_threshold"]) for r in by_e]
+        mono = all(b < a for a, b in zip(th, th[1:]))
+        ev = [num(r.get("kv_threshold_event")) for r in by_e]
+        dev = max((abs(a - b) / b for a, b in zip(ev, th) if a == a), default=math.nan)
+        run = (f"Threshold Kv {th[0]:.3f} at e = {es[0]:g} falling to {th[-1]:.3f} at e = {es[-1]:g} (closed form); "
+               f"the event-driven map's bisection agrees within {100 * dev:.1f} %.")
+        fs.append(Finding("threshold against e", p5, run, "agrees" if mono else "differs"))
+    if by_mu:
+        mu = np.array([num(r["mass_ratio"]) for r in by_mu])
+        th = np.array([num(r["kv_threshold"]) for r in by_mu])
+        slope, icpt = np.polyfit(mu, th, 1)
+        resid = float(np.max(np.abs(th - (slope * mu + icpt))))
+        run = (f"Closed form: Kv = {icpt:.4f} + {slope:.4f} μ over μ = {mu[0]:g}–{mu[-1]:g}, largest deviation from "
+               f"the line {resid:.2e}; the event-driven map's thresholds follow it.")
+        fs.append(Finding("threshold against μ", p6, run, "agrees" if resid < 1e-6 * th.max() and slope > 0
+                          else "differs"))
+    return fs
+
+
+def _transient_findings(out: Path) -> list[Finding]:
+    paper = "Figs. 7–8: starting from rest, the seeds enter the approximately stable periodic state after 5–8 periods."
+    sums = _summaries(out / "transient")
+    p_hs = "Section 4: the initial thickness of the seed layer h_s ≈ 3.8 (measured)."
+    if not sums:
+        return [Finding("transient to the periodic state", paper, "", "not run"),
+                Finding("layer thickness h_s", p_hs, "", "not run")]
+    tp = [s_["transient_periods"] if s_["transient_periods"] is not None else "not reached" for s_ in sums]
+    got = [t for t in tp if t != "not reached"]
+    run = (f"The periodic state (G's period-to-period change below run.periodic_tolerance for "
+           f"run.periodic_confirm periods in a row) is reached after {', '.join(str(t) for t in tp)} periods "
+           f"({len(sums)} random seed{'s' if len(sums) > 1 else ''}); H follows the same course (figure).")
+    if not got:
+        verdict = "differs"
+    elif all(5 <= t <= 8 for t in got):
+        verdict = "agrees"
+    elif all(3 <= t <= 10 for t in got):
+        verdict = "partly"
+    else:
+        verdict = "differs"
+    why = ("" if verdict == "agrees" else
+           "The paper does not state how it judged 'approximately stable'; vibroseed applies a stated "
+           "cycle-by-cycle criterion. The transient's length also depends on how the bed was settled "
+           "before vibration, which the paper does not describe.")
+    fs = [Finding("transient to the periodic state", paper, run, verdict, why)]
+    hs = [s_["h_s"] for s_ in sums]
+    run = (f"The settled bed has h_s = {np.mean(hs):.3f} (eq. 4 at rest; {sums[0]['n_seeds']} seeds"
+           f"{_patch(out)}).")
+    fs.append(Finding("layer thickness h_s", p_hs, run, "agrees" if abs(np.mean(hs) - 3.8) < 0.2 else "differs",
+                      "" if abs(np.mean(hs) - 3.8) < 0.2 else "The bed's seed count sets h_s; the paper gives "
+                      "only the measured value, not the count."))
+    return fs
+
+
+def _patch(out: Path) -> str:
+    """' on L mm x W mm' of the transient stage's first case (from its resolved scenario)."""
+    rows = [r for r in read_rows(out / "transient" / "results.csv") if r.get("status") == "complete"]
+    f = out / "transient" / rows[0]["case"] / "scenario.toml" if rows else None
+    if f is None or not f.is_file():
+        return ""
+    s = load_scenario(f)
+    return f" on {s.tray.length * 1e3:g} mm x {s.tray.width * 1e3:g} mm, {s.tray.sides} sides"
+
+
+def _frequency_findings(out: Path) -> list[Finding]:
+    paper = ("Section 3 and conclusion: G and H depend on the vibration parameters; the discrete degree "
+             "(expansion) increases with the vibration intensity.")
+    rows = read_rows(out / "frequency" / "results.csv")
+    pts = pooled(rows, "vibration.frequency", "H0")
+    if not pts:
+        return [Finding("expansion against frequency", paper, "", "not run")]
+    gpts = pooled(rows, "vibration.frequency", "G0")
+    kv = pooled(rows, "vibration.frequency", "kv")
+    rho, word = _trend(pts)
+    run = (f"Over {pts[0][0]:g}–{pts[-1][0]:g} Hz (Kv {kv[0][1]:.2f}–{kv[-1][1]:.2f}) H0 goes "
+           f"{pts[0][1]:.3f} → {pts[-1][1]:.3f} and G0 {1e3 * gpts[0][1]:.2f} → {1e3 * gpts[-1][1]:.2f} mm; "
+           f"H0 {word} with frequency (Spearman ρ = {rho:.2f}).")
+    return [Finding("expansion against frequency", paper, run, "agrees" if rho >= 0.8 else "differs",
+                    "" if rho >= 0.8 else "See the regime markers in the figures: the bed may change regime "
+                    "(period doubling) inside the range.")]
+
+
+def _layer_findings(out: Path) -> list[Finding]:
+    paper = ("Conclusion: the seed layer thickness has a significant influence on the motion; the seeds in a "
+             "thinner layer are easier to separate.")
+    rows = read_rows(out / "layers" / "results.csv")
+    pts = pooled(rows, "bed.seeds", "H0")
+    if not pts:
+        return [Finding("layer thickness", paper, "", "not run")]
+    hs = pooled(rows, "bed.seeds", "h_s")
+    rho, word = _trend(pts)
+    run = (f"h_s {hs[0][1]:.2f} → {hs[-1][1]:.2f} ({pts[0][0]:g} → {pts[-1][0]:g} seeds): H0 "
+           f"{pts[0][1]:.3f} → {pts[-1][1]:.3f}, i.e. the relative expansion {word} with thickness "
+           f"(Spearman ρ = {rho:.2f}).")
+    return [Finding("layer thickness", paper, run, "agrees" if rho <= -0.8 else "differs",
+                    "" if rho <= -0.8 else "H0 is the expansion relative to the resting thickness; a thicker "
+                    "layer's top seeds may still fly higher in absolute terms.")]
+
+
+def _metering_findings(out: Path) -> list[Finding]:
+    paper = ("Fig. 9 and Section 4: the pass index rises with frequency to its best at 10.5 Hz (4 mm, 3 kPa, "
+             "15 r/min), above 96 %, then falls as the seeds are tossed higher.")
+    rows = [r for r in read_rows(out / "metering" / "results.csv") if r.get("status") == "complete"]
+    if not rows:
+        return [Finding("pass index against frequency", paper, "", "not run")]
+    vac = sorted({num(r.get("suction.vacuum", 3000)) for r in rows}) if "suction.vacuum" in rows[0] else [None]
+    fs = []
+    for v in vac:
+        sel = [r for r in rows if v is None or num(r["suction.vacuum"]) == v]
+        sel.sort(key=lambda r: num(r["vibration.frequency"]))
+        f = [num(r["vibration.frequency"]) for r in sel]
+        p = [num(r["pass_index"]) for r in sel]
+        k = int(np.argmax(p))
+        lo, hi = num(sel[k].get("pass_index_lo")), num(sel[k].get("pass_index_hi"))
+        holes = int(num(sel[k]["holes_scored"]))
+        rise_fall = 0 < k < len(p) - 1
+        label = f" at {v / 1000:g} kPa" if v is not None else ""
+        run = (f"{label.strip() or 'At the scenario vacuum'}: pass index "
+               + ", ".join(f"{a:g} Hz {b:.2f}" for a, b in zip(f, p))
+               + f"; best {p[k]:.2f} (95 % CI {lo:.2f}–{hi:.2f}, {holes} holes) at {f[k]:g} Hz.")
+        near = abs(f[k] - 10.5) <= 1.0
+        high = hi >= 0.96
+        verdict = "agrees" if rise_fall and near and high else ("partly" if rise_fall or high else "differs")
+        why = ("" if verdict == "agrees" else
+               "The optimum's position follows from the bed's expansion H(f) against the plate's clearance above "
+               "the resting bed (suction.clearance, a geometry the paper does not give) and from the suction "
+               "law's reach; nothing is tuned towards the paper's 10.5 Hz. "
+               + ("Too few holes per point: the intervals overlap. " if hi - lo > 0.2 else ""))
+        fs.append(Finding(f"pass index against frequency{label}", paper, run, verdict, why))
+    return fs
+
+
+def plan_with(plan: Plan, **changes) -> Plan:
+    """A copy of ``plan`` with fields changed (tests use tiny plans)."""
+    return replace(plan, **changes)
