@@ -170,9 +170,20 @@ def simulate(scenario: ScenarioArg = None, set_: SetOpt = None, out: OutOpt = Pa
              force: ForceOpt = False, threads: ThreadsOpt = None,
              plots: Annotated[bool, typer.Option(help="write figures")] = True,
              checkpoint_every: CheckpointOpt = None, resume: ResumeOpt = False,
-             vtk_every: VtkOpt = None, trajectory_every: TrajOpt = None) -> None:
+             vtk_every: VtkOpt = None, trajectory_every: TrajOpt = None,
+             engine: Annotated[str, typer.Option(help="builtin (vibroseed's engine) or lammps (the installed "
+                                                      "LAMMPS, through the 'export-lammps' deck)")] = "builtin",
+             mpi: Annotated[Optional[int], typer.Option("--mpi", help="with --engine lammps: run LAMMPS on N MPI "
+                                                        "ranks (mpirun -np N)")] = None) -> None:
     """The bed under vibration: G(t), H(t), their means and harmonics."""
     from .simulate import run_simulation, save_simulation
+
+    if engine != "builtin" or mpi is not None:  # the LAMMPS bridge (cli_lammps.py)
+        from .cli_lammps import simulate_lammps
+
+        return simulate_lammps(scenario, set_, out, force, plots, engine, mpi, threads=threads,
+                               checkpoint_every=checkpoint_every, resume=resume, vtk_every=vtk_every,
+                               trajectory_every=trajectory_every)
 
     s, out_dir = _start_run(scenario, set_, out, force, threads, resume, "simulate", checkpoint_every)
     res = _with_progress(_run_options(run_simulation, s, out_dir, checkpoint_every, resume, vtk_every,
@@ -408,6 +419,9 @@ def show_scenario(scenario: ScenarioArg = None, set_: SetOpt = None) -> None:
 
 
 from . import cli_reproduce  # noqa: E402,F401  (registers reproduce)
+
+
+from . import cli_lammps  # noqa: E402,F401  (registers export-lammps)
 
 
 def main() -> None:  # pragma: no cover

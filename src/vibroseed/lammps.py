@@ -1,0 +1,811 @@
+"""The LAMMPS bridge: an equivalent LAMMPS input deck for a scenario, its run, its results read back.
+
+``vibroseed export-lammps`` writes, for one scenario, a folder with
+
+* ``in.vibroseed``: the deck (``units si``);
+* ``seeds.data``: the seeds exactly as :func:`vibroseed.bed.insert_seeds` places them
+  (same radii, masses, positions and velocities for the scenario's ``run.random_seed``);
+* ``deck.json``: the protocol plan the read-back needs (sample steps, seeds' total mass, ...).
+
+``vibroseed simulate --engine lammps [--mpi N]`` runs that deck through the installed LAMMPS
+(``lmp``, ``lmp_serial`` or ``lmp_mpi``; ``mpirun -np N`` for ``--mpi``) and turns its log into
+the same ``series.csv`` / ``summary.json`` / figures as the built-in engine.
+
+The mapping (vibroseed's law in :mod:`vibroseed.engine.forces`, LAMMPS 29 Sep 2021,
+``pair_style granular`` and ``fix wall/gran granular``):
+
+================================  ==============================================================
+vibroseed (per pair type)          LAMMPS
+================================  ==============================================================
+``f_n = kn delta - cn v_n``         ``hooke kn cn`` + ``damping velocity`` (eta_n = cn, no mass
+                                    or overlap scaling)
+``clamp_normal_force = true``       ``limit_damping`` (f_n clamped at >= 0)
+``f_t = -(kt xi + ct v_t)``         ``tangential linear_history kt ct/cn mu`` (LAMMPS takes the
+                                    tangential damping as a ratio to the normal one)
+``|f_t| <= mu |f_n|``               the same criterion (``Fncrit = |Fntot|`` for ``hooke``)
+no rolling or twisting resistance   ``rolling none twisting none``
+floor ``z = A sin(2 pi f t)``       ``fix wall/gran ... zplane -A NULL wiggle z A 1/f`` created a
+                                    quarter period before t = 0 (see below)
+side walls moving with the tray     ``xplane 0 Lx`` / ``yplane 0 Ly`` with the same ``wiggle z``
+periodic sides                      ``boundary p p fm``
+seeds ``m``, ``I = 2/5 m r^2``      ``atom_style sphere`` (diameter and density per seed)
+velocity Verlet, gravity 9.81       ``fix nve/sphere``, ``fix gravity 9.81 vector 0 0 -1``
+neighbour skin ``run.skin r_max``   ``neighbor skin bin``, ``neigh_modify delay 0 every 1 check yes``
+================================  ==============================================================
+
+Known differences of the two codes' discretisations (same parameters, same law):
+
+* LAMMPS' dashpots see the half-step velocity ``v(t - dt/2)`` (plain velocity Verlet);
+  vibroseed's see the predicted ``v(t)``. At the paper's step (about 8 steps per contact)
+  this changes the restitution the same ``cn`` gives (measured, not assumed: see
+  :func:`measure_restitution` and ``benchmarks/README.md``).
+* When a contact slides, LAMMPS resets the spring to ``kt xi = -(mu |f_n| t + ct v_t)``;
+  vibroseed to ``kt |xi| = mu |f_n|`` (Cundall-Strack without the dashpot term).
+* LAMMPS' seed-seed torque arm is ``r - delta/2``; vibroseed's ``r``.
+
+The floor's phase: LAMMPS' ``wiggle`` moves a wall as ``lo + A (1 - cos w tau)`` with ``tau``
+counted from the step the fix is created, and a time-dependent fix forbids ``reset_timestep``.
+The deck therefore creates the vibrating floor at ``lo = -A`` ``n_q = round(T / (4 dt))`` steps
+before the vibration clock's t = 0, while the seeds still rest on the static floor (the
+vibrating floor acts on an empty group until t = 0), so that from t = 0 the floor is exactly
+at ``A sin(w t + eps)`` with ``eps = w (n_q dt - T/4)`` (stated in ``deck.json``; zero when
+``T/(4 dt)`` is whole). The price: the settled bed rests ``n_q`` steps longer than in
+vibroseed, and the seeds' floor springs restart from zero when the floor is swapped.
+
+Sampling: the deck prints, at the step at or before each phase-locked sample time (vibroseed's
+rule), the seeds' mean z, vz, az, vx, vy, |v|^2, the lowest seed's z, vz, az and the sum of
+fz; the read-back interpolates within the step with ``z + v tau + a tau^2 / 2`` exactly as
+:func:`vibroseed.simulate.run_simulation` does.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+import shutil
+import subprocess
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__
+from .bed import SETTLE_CHECK, check_timestep, insert_seeds, seed_sizes
+from .metrics import harmonics, period_mismatch, periodic_onset, samples_per_period
+from .population import bed_collisions, classify_regime
+from .scenario import GRAVITY, Scenario, max_radius, n_seeds
+
+DECK_NAME = "in.vibroseed"
+DATA_NAME = "seeds.data"
+PLAN_NAME = "deck.json"
+LOG_NAME = "log.lammps"
+EXECUTABLES = ("lmp", "lmp_serial", "lmp_mpi")
+ENV_EXECUTABLE = "VIBROSEED_LAMMPS"
+INSTALL_HINT = "install it with 'apt-get install -y lammps' (Debian's build includes GRANULAR)"
+#: Styles the deck uses; ``lmp -h`` must list them all.
+REQUIRED_STYLES = {"atom": "sphere", "pair": "granular", "fix": ("wall/gran", "nve/sphere", "gravity")}
+
+
+class LammpsError(RuntimeError):
+    """LAMMPS missing, unsuitable, failing, or a scenario the bridge cannot express."""
+
+
+# ---------------------------------------------------------------------------
+# finding LAMMPS
+
+
+def find_lammps(exe: str | None = None) -> str:
+    """Path of the LAMMPS executable: ``exe``, else ``$VIBROSEED_LAMMPS``, else the first of
+    ``lmp``, ``lmp_serial``, ``lmp_mpi`` on PATH."""
+    wanted = exe or os.environ.get(ENV_EXECUTABLE)
+    if wanted:
+        path = shutil.which(wanted)
+        if path is None:
+            src = "--lammps" if exe else f"${ENV_EXECUTABLE}"
+            raise LammpsError(f"{src} = {wanted!r}: no such executable; {INSTALL_HINT}")
+        return path
+    for name in EXECUTABLES:
+        path = shutil.which(name)
+        if path:
+            return path
+    raise LammpsError(f"LAMMPS not found: none of {', '.join(EXECUTABLES)} is on PATH (or set "
+                      f"${ENV_EXECUTABLE} to its path); {INSTALL_HINT}")
+
+
+def lammps_info(exe: str) -> dict:
+    """Version, installed packages and the styles the deck needs, from ``exe -h``."""
+    try:
+        out = subprocess.run([exe, "-h"], capture_output=True, text=True, timeout=60,
+                             env=_lammps_env()).stdout
+    except (OSError, subprocess.TimeoutExpired) as err:
+        raise LammpsError(f"LAMMPS executable {exe!r} does not run: {err}") from None
+    m = re.search(r"LAMMPS\s*-\s*(.+?)\n", out) or re.search(r"Simulator\s*-\s*(.+?)\n", out)
+    version = m.group(1).strip() if m else "unknown"
+    pk = re.search(r"Installed packages:\s*\n\s*\n(.*?)\n\s*\n", out, re.S)
+    packages = pk.group(1).split() if pk else []
+
+    def styles(title: str) -> set[str]:
+        sec = re.search(rf"\* {title} styles:?\s*\n\s*\n(.*?)\n\s*\n", out, re.S)
+        return set(sec.group(1).split()) if sec else set()
+
+    return {"executable": exe, "version": version, "packages": packages,
+            "atom_styles": styles("Atom"), "pair_styles": styles("Pair"), "fix_styles": styles("Fix")}
+
+
+def require_granular(exe: str) -> dict:
+    """``lammps_info`` of ``exe``, or a :class:`LammpsError` naming what is missing."""
+    info = lammps_info(exe)
+    missing = []
+    if "GRANULAR" not in info["packages"]:
+        missing.append("package GRANULAR")
+    if REQUIRED_STYLES["atom"] not in info["atom_styles"]:
+        missing.append("atom_style sphere")
+    if REQUIRED_STYLES["pair"] not in info["pair_styles"]:
+        missing.append("pair_style granular")
+    missing += [f"fix {f}" for f in REQUIRED_STYLES["fix"] if f not in info["fix_styles"]]
+    if missing:
+        raise LammpsError(
+            f"LAMMPS at {exe} ({info['version']}) lacks {', '.join(missing)} (installed packages: "
+            f"{' '.join(info['packages']) or 'none listed'}); the bridge needs the GRANULAR package: "
+            f"{INSTALL_HINT}, or build LAMMPS with -D PKG_GRANULAR=on")
+    return info
+
+
+def _lammps_env() -> dict:
+    env = dict(os.environ)
+    env.setdefault("OMP_NUM_THREADS", "1")
+    # Open MPI refuses to start as root (containers, CI) unless told it may
+    env.setdefault("OMPI_ALLOW_RUN_AS_ROOT", "1")
+    env.setdefault("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
+    return env
+
+
+def lammps_command(deck_dir: Path, mpi: int | None = None, exe: str | None = None,
+                   log_name: str = LOG_NAME) -> list[str]:
+    """The command line that runs ``deck_dir/in.vibroseed`` (``mpirun -np N`` for ``mpi``)."""
+    lmp = find_lammps(exe)
+    cmd = [lmp, "-in", DECK_NAME, "-log", log_name, "-screen", "none", "-nocite"]
+    if mpi is not None:
+        if mpi < 1:
+            raise LammpsError(f"--mpi {mpi}: must be >= 1 MPI ranks")
+        launcher = shutil.which("mpirun") or shutil.which("mpiexec")
+        if launcher is None:
+            raise LammpsError(f"--mpi {mpi}: neither mpirun nor mpiexec is on PATH (install Open MPI: "
+                              "apt-get install -y openmpi-bin, which 'apt-get install lammps' brings)")
+        cmd = [launcher, "-np", str(mpi), *cmd]
+    return cmd
+
+
+# ---------------------------------------------------------------------------
+# the deck
+
+
+@dataclass(frozen=True)
+class Plan:
+    """The protocol both codes follow, in steps (what ``deck.json`` records)."""
+
+    protocol: str            # "simulate" or "bench"
+    n_seeds: int
+    total_mass: float        # kg
+    dt: float
+    settle_chunk: int        # steps between kinetic-energy checks
+    settle_max_steps: int
+    settle_threshold: float  # J per seed
+    quarter_steps: int       # n_q
+    phase_error_rad: float   # eps of the floor's phase at t = 0
+    samples_per_period: int
+    sample_interval: float   # s
+    sample_steps: list       # vibration steps (from t = 0) of the samples
+    first_period: int | None  # fixed transient: first window period; None: 'auto'
+    window_periods: int
+    max_periods: int
+    bench_period_steps: int = 0
+    bench_repeats: int = 0
+
+    def as_dict(self) -> dict:
+        d = dict(self.__dict__)
+        d["status"] = "complete"
+        d["vibroseed_version"] = __version__
+        return d
+
+
+def unsupported(s: Scenario) -> list[str]:
+    """Scenario keys the bridge cannot express in LAMMPS, each with what is allowed."""
+    bad = []
+    if s.tray.mass is not None:
+        bad.append(f"tray.mass = {s.tray.mass}: the bridge supports the prescribed tray only "
+                   "(allowed: tray.mass unset, z = A sin(2 pi f t))")
+    for pair in ("seed_seed", "seed_wall"):
+        kn, cn, kt, ct, mu = s.pair_parameters(pair)
+        if cn == 0.0 and ct > 0.0:
+            bad.append(f"contact.{pair}.ct = {ct} with cn = 0: LAMMPS gives the tangential damping as a "
+                       "ratio to the normal damping (allowed: cn > 0, or ct = 0)")
+        if kt == 0.0:
+            bad.append(f"contact.{pair}.kt = 0: linear_history needs kt > 0 (allowed: kt > 0)")
+    return bad
+
+
+def make_plan(s: Scenario, protocol: str = "simulate", bench_repeats: int = 3) -> Plan:
+    """The step plan of :func:`vibroseed.simulate.run_simulation` (or of the benchmark)."""
+    if protocol not in ("simulate", "bench"):
+        raise ValueError(f"protocol = {protocol!r}: allowed 'simulate', 'bench'")
+    from .simulate import _window_plan
+
+    f, dt = s.vibration.frequency, s.run.timestep
+    spp = samples_per_period(s.run.sample_rate, f)
+    dts = 1.0 / (f * spp)
+    first, n_window = _window_plan(s)
+    max_periods = (first + n_window) if first is not None else math.ceil(s.run.transient_max * f) + n_window
+    t = np.arange(max_periods * spp) * dts
+    steps = [int(math.floor(tk / dt + 1e-9)) for tk in t]
+    quarter = int(round(1.0 / (4.0 * f * dt)))
+    eps = 2 * math.pi * f * (quarter * dt - 1.0 / (4.0 * f))
+    rng = np.random.default_rng(s.run.random_seed)
+    _, mass = seed_sizes(s, rng)
+    return Plan(protocol=protocol, n_seeds=n_seeds(s), total_mass=float(np.sum(mass)), dt=dt,
+                settle_chunk=max(1, int(round(SETTLE_CHECK / dt))),
+                settle_max_steps=int(math.ceil(s.run.settle / dt)),
+                settle_threshold=s.run.settle_energy_ratio * s.seed_mass * GRAVITY * s.seed.radius,
+                quarter_steps=quarter, phase_error_rad=eps, samples_per_period=spp, sample_interval=dts,
+                sample_steps=steps, first_period=first, window_periods=n_window, max_periods=max_periods,
+                bench_period_steps=int(round(1.0 / (f * dt))) if protocol == "bench" else 0,
+                bench_repeats=bench_repeats if protocol == "bench" else 0)
+
+
+def _g(x: float) -> str:
+    """A float as LAMMPS reads it back bit for bit."""
+    return repr(float(x))
+
+
+def write_data(path: Path, s: Scenario, pos, vel, radius, mass, omega=None) -> None:
+    """A LAMMPS data file (``atom_style sphere``: id type diameter density x y z)."""
+    n = len(radius)
+    rmax = max_radius(s)
+    a = s.vibration.amplitude
+    lx, ly = s.tray.length, s.tray.width
+    pos = np.array(pos, dtype=float)
+    if s.tray.sides == "periodic":
+        pos[:, 0] = np.mod(pos[:, 0], lx)
+        pos[:, 1] = np.mod(pos[:, 1], ly)
+    zlo = -(a + 2.0 * rmax)
+    zhi = max(float(np.max(pos[:, 2])) + 2.0 * rmax, 4.0 * rmax)
+    density = np.asarray(mass) / (4.0 / 3.0 * math.pi * np.asarray(radius) ** 3)
+    om = np.zeros((n, 3)) if omega is None else np.asarray(omega, dtype=float)
+    lines = [f"vibroseed seeds: {n} spheres, SI units (scenario run.random_seed = {s.run.random_seed})", "",
+             f"{n} atoms", "1 atom types", "",
+             f"0.0 {_g(lx)} xlo xhi", f"0.0 {_g(ly)} ylo yhi", f"{_g(zlo)} {_g(zhi)} zlo zhi", "",
+             "Atoms # sphere", ""]
+    lines += [f"{i + 1} 1 {_g(2 * radius[i])} {_g(density[i])} {_g(pos[i, 0])} {_g(pos[i, 1])} {_g(pos[i, 2])}"
+              for i in range(n)]
+    lines += ["", "Velocities", ""]
+    lines += [f"{i + 1} {_g(vel[i][0])} {_g(vel[i][1])} {_g(vel[i][2])} {_g(om[i, 0])} {_g(om[i, 1])} {_g(om[i, 2])}"
+              for i in range(n)]
+    path.write_text("\n".join(lines) + "\n")
+
+
+def _granular_args(pp, clamp: bool) -> str:
+    kn, cn, kt, ct, mu = pp
+    xt = ct / cn if cn > 0 else 0.0
+    return (f"hooke {_g(kn)} {_g(cn)} tangential linear_history {_g(kt)} {_g(xt)} {_g(mu)} "
+            f"damping velocity rolling none twisting none" + (" limit_damping" if clamp else ""))
+
+
+def deck_text(s: Scenario, plan: Plan) -> str:
+    """The LAMMPS input deck for a scenario and its plan (see the module docstring)."""
+    f, a, dt = s.vibration.frequency, s.vibration.amplitude, s.run.timestep
+    periodic = s.tray.sides == "periodic"
+    clamp = s.contact.clamp_normal_force
+    ss, sw = s.pair_parameters("seed_seed"), s.pair_parameters("seed_wall")
+    skin = s.run.skin * max_radius(s)
+    wall = _granular_args(sw, clamp)
+    L = [f"# vibroseed {__version__}: LAMMPS deck (generated by 'vibroseed export-lammps'; do not edit)",
+         f"# {plan.n_seeds} seeds; tray {s.tray.length} m x {s.tray.width} m, sides {s.tray.sides}; "
+         f"z_floor = A sin(2 pi f t), A = {a} m, f = {f} Hz (Kv = {s.vibration.vibration_intensity:.6g})",
+         f"# contact law: paper eq. 1, clamp_normal_force = {str(clamp).lower()}; protocol: {plan.protocol}",
+         "# run: lmp -in in.vibroseed  (or mpirun -np N lmp -in in.vibroseed); reads seeds.data",
+         "",
+         "units si",
+         "atom_style sphere",
+         "dimension 3",
+         f"boundary {'p p' if periodic else 'f f'} fm",
+         "comm_modify vel yes",
+         f"read_data {DATA_NAME}",
+         "",
+         f"timestep {_g(dt)}",
+         f"neighbor {_g(skin)} bin",
+         "neigh_modify delay 0 every 1 check yes",
+         "",
+         "# seed-seed: f_n = kn delta - cn v_n; f_t = -(kt xi + ct v_t), |f_t| <= mu |f_n| (ratio ct/cn)",
+         "pair_style granular",
+         f"pair_coeff 1 1 {_granular_args(ss, clamp)}",
+         "",
+         f"fix gravity all gravity {_g(GRAVITY)} vector 0 0 -1",
+         "fix integrate all nve/sphere",
+         "",
+         "# the tray at rest while the bed settles (seed-wall pair parameters)",
+         f"fix floor all wall/gran granular {wall} zplane 0.0 NULL"]
+    if not periodic:
+        L += [f"fix side_x all wall/gran granular {wall} xplane 0.0 {_g(s.tray.length)}",
+              f"fix side_y all wall/gran granular {wall} yplane 0.0 {_g(s.tray.width)}"]
+    L += ["",
+          "# sampled quantities (z, v, a of every seed; a includes gravity)",
+          "variable az atom fz/mass",
+          "variable v2 atom vx*vx+vy*vy+vz*vz",
+          "compute ke all ke",
+          "compute rke all erotate/sphere",
+          "compute mean all reduce ave z vz v_az vx vy v_v2",
+          "compute low all reduce min z vz v_az replace 2 1 replace 3 1",
+          "compute fsum all reduce sum fz",
+          f"variable ke_seed equal (c_ke+c_rke)/{plan.n_seeds}",
+          "thermo_style custom step c_mean[1] c_mean[2] c_mean[3] c_mean[4] c_mean[5] c_mean[6] "
+          "c_low[1] c_low[2] c_low[3] c_fsum v_ke_seed",
+          "thermo_modify format float %.17g norm no lost error",
+          "",
+          f"# settling: kinetic energy per seed below {plan.settle_threshold!r} J "
+          f"(run.settle_energy_ratio x m g r) at two consecutive checks {plan.settle_chunk} steps apart,",
+          f"# within run.settle = {s.run.settle} s ({plan.settle_max_steps} steps)",
+          f"thermo {plan.settle_chunk}",
+          "variable below equal 0",
+          "run 0",
+          "label settle_loop"]
+    full, rest = divmod(plan.settle_max_steps, plan.settle_chunk)
+    L += [f"variable chunk loop {full}",
+          f"run {plan.settle_chunk} pre no post no",
+          f'if "${{ke_seed}} < {plan.settle_threshold!r}" then "variable below equal $(v_below+1)" '
+          'else "variable below equal 0"',
+          'if "${below} >= 2" then "jump SELF settled"',
+          "next chunk",
+          "jump SELF settle_loop"]
+    if rest:
+        L += [f"run {rest} pre no post no",
+              f'if "${{ke_seed}} < {plan.settle_threshold!r}" then "variable below equal $(v_below+1)" '
+              'else "variable below equal 0"',
+              'if "${below} >= 2" then "jump SELF settled"']
+    L += [f'print "VIBROSEED unsettled step $(step) ke_seed $(v_ke_seed:%.17g) threshold {plan.settle_threshold!r}"',
+          "quit 3",
+          "label settled",
+          'print "VIBROSEED settled step $(step) zmean $(c_mean[1]:%.17g) zmin $(c_low[1]:%.17g) '
+          'ke_seed $(v_ke_seed:%.17g)"',
+          "",
+          "# the vibrating tray: wiggle moves a wall as lo + A (1 - cos w tau) from its creation, so it is",
+          f"# created at lo = -A {plan.quarter_steps} steps (a quarter period) before t = 0, acting on nobody",
+          "# until then; from t = 0 the floor is at A sin(w t) (phase error "
+          f"{plan.phase_error_rad:.3g} rad)",
+          "group tray empty",
+          f"fix floor_vib tray wall/gran granular {wall} zplane {_g(-a)} NULL wiggle z {_g(a)} {_g(1.0 / f)}"]
+    if not periodic:
+        L += [f"fix side_x_vib tray wall/gran granular {wall} xplane 0.0 {_g(s.tray.length)} "
+              f"wiggle z {_g(a)} {_g(1.0 / f)}",
+              f"fix side_y_vib tray wall/gran granular {wall} yplane 0.0 {_g(s.tray.width)} "
+              f"wiggle z {_g(a)} {_g(1.0 / f)}"]
+    L += [f"thermo {plan.quarter_steps}",
+          f"run {plan.quarter_steps}",
+          "unfix floor"]
+    if not periodic:
+        L += ["unfix side_x", "unfix side_y"]
+    L += ["group tray union tray all",
+          "variable v0 equal $(step)",
+          'print "VIBROSEED vibration start step ${v0}"']
+    if plan.protocol == "simulate":
+        q = plan.sample_interval / dt
+        last = plan.sample_steps[-1]
+        L += ["",
+              f"# phase-locked samples: {plan.samples_per_period} per period, at the step at or before "
+              f"t_k = k {plan.sample_interval!r} s",
+              f"variable q equal {q!r}",
+              'variable next_sample equal "v_v0 + floor(ceil((step - v_v0 + 1 - 1e-9)/v_q)*v_q + 1e-9)"',
+              "thermo v_next_sample",
+              f"run {last}",
+              'print "VIBROSEED vibration end step $(step)"']
+    else:
+        L += ["",
+              f"# benchmark: one period of warm-up, then {plan.bench_repeats} timed periods "
+              "(their Loop times)",
+              f"thermo {plan.bench_period_steps}",
+              f"run {plan.bench_period_steps}",
+              f'print "VIBROSEED timed runs follow: {plan.bench_repeats} x {plan.bench_period_steps} steps"']
+        L += [f"run {plan.bench_period_steps}"] * plan.bench_repeats
+        L += ['print "VIBROSEED timed runs end"']
+    return "\n".join(L) + "\n"
+
+
+def export_deck(s: Scenario, out_dir: str | Path, protocol: str = "simulate", bench_repeats: int = 3,
+                state: dict | None = None) -> Plan:
+    """Write ``in.vibroseed``, ``seeds.data`` and ``deck.json`` for ``s`` into ``out_dir``.
+
+    ``state`` (``pos``, ``vel``, ``omega``, ``radius``, ``mass``) replaces the inserted seeds,
+    e.g. a bed vibroseed has settled (the benchmark times both codes on the same bed).
+    """
+    bad = unsupported(s)
+    if bad:
+        raise LammpsError("the scenario cannot be expressed in LAMMPS:\n  " + "\n  ".join(bad))
+    check_timestep(s)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    plan = make_plan(s, protocol, bench_repeats)
+    if state is None:
+        rng = np.random.default_rng(s.run.random_seed)
+        radius, mass = seed_sizes(s, rng)
+        pos, vel = insert_seeds(s, radius, rng)
+        write_data(out / DATA_NAME, s, pos, vel, radius, mass)
+    else:
+        write_data(out / DATA_NAME, s, state["pos"], state["vel"], state["radius"], state["mass"],
+                   state.get("omega"))
+    (out / DECK_NAME).write_text(deck_text(s, plan))
+    from .output import write_json
+
+    write_json(out / PLAN_NAME, plan.as_dict())
+    return plan
+
+
+def normalised_deck(text: str) -> str:
+    """A deck for comparison: the version line dropped, trailing blanks stripped."""
+    lines = [ln.rstrip() for ln in text.splitlines()]
+    lines = [re.sub(r"^# vibroseed \S+:", "# vibroseed VERSION:", ln) for ln in lines]
+    while lines and not lines[-1]:
+        lines.pop()
+    return "\n".join(lines) + "\n"
+
+
+# ---------------------------------------------------------------------------
+# running and reading back
+
+
+_LOOP = re.compile(r"^Loop time of (\S+) on (\d+) procs for (\d+) steps with (\d+) atoms")
+
+
+def parse_log(text: str) -> dict:
+    """Thermo blocks (header, rows), ``VIBROSEED`` markers (in order) and Loop times of a log."""
+    blocks, markers, loops = [], [], []
+    cur = None
+    for line in text.splitlines():
+        if line.startswith("VIBROSEED "):
+            markers.append((len(blocks), line[len("VIBROSEED "):].strip()))
+            continue
+        m = _LOOP.match(line)
+        if m:
+            loops.append({"seconds": float(m.group(1)), "procs": int(m.group(2)), "steps": int(m.group(3)),
+                          "atoms": int(m.group(4)), "after_block": len(blocks)})
+            cur = None
+            continue
+        parts = line.split()
+        if parts and parts[0] == "Step":
+            cur = {"header": parts, "rows": []}
+            blocks.append(cur)
+            continue
+        if cur is not None and parts:
+            try:
+                cur["rows"].append([float(x) for x in parts])
+            except ValueError:
+                if len(cur["rows"]) or not line.startswith(("WARNING", "  ")):
+                    cur = None
+    return {"blocks": blocks, "markers": markers, "loops": loops}
+
+
+def _marker(log: dict, word: str) -> tuple[int, dict]:
+    for idx, text in log["markers"]:
+        parts = text.split()
+        if parts and " ".join(parts[:2]).startswith(word):
+            vals = {}
+            for k in range(len(parts) - 1):
+                try:
+                    vals[parts[k]] = float(parts[k + 1])
+                except ValueError:
+                    pass
+            return idx, vals
+    raise KeyError(word)
+
+
+def timed_loops(log_text: str) -> list[dict]:
+    """The Loop-time records of a benchmark deck's timed runs (after its marker)."""
+    log = parse_log(log_text)
+    try:
+        start, _ = _marker(log, "timed runs")
+    except KeyError:
+        raise LammpsError("the LAMMPS log has no timed runs (did the deck finish?)") from None
+    return [lp for lp in log["loops"] if lp["after_block"] > start]
+
+
+def run_deck(deck_dir: str | Path, mpi: int | None = None, exe: str | None = None,
+             progress=None, timeout: float | None = None) -> str:
+    """Run the deck in ``deck_dir``; returns the log text. ``progress(frac, msg)`` is fed from the log."""
+    d = Path(deck_dir)
+    require_granular(find_lammps(exe))
+    cmd = lammps_command(d, mpi, exe)
+    plan = json.loads((d / PLAN_NAME).read_text())
+    log_path = d / LOG_NAME
+    if log_path.exists():
+        log_path.unlink()
+    err_path = d / "lammps.stderr"
+    t0 = time.perf_counter()
+    with open(d / "lammps.stdout", "w") as so, open(err_path, "w") as se:
+        proc = subprocess.Popen(cmd, cwd=d, stdout=so, stderr=se, env=_lammps_env())
+        try:
+            while proc.poll() is None:
+                time.sleep(0.5)
+                if timeout is not None and time.perf_counter() - t0 > timeout:
+                    proc.kill()
+                    raise LammpsError(f"LAMMPS ran longer than {timeout} s; killed")
+                if progress is not None and log_path.exists():
+                    _report(log_path, plan, progress)
+        except KeyboardInterrupt:
+            proc.kill()
+            raise
+    text = log_path.read_text() if log_path.exists() else ""
+    if proc.returncode == 3 and "VIBROSEED unsettled" in text:
+        _, vals = _marker(parse_log(text), "unsettled")
+        from .engine import SimulationError
+
+        raise SimulationError(
+            f"the bed did not settle in LAMMPS within run.settle: kinetic energy per seed "
+            f"{vals.get('ke_seed', float('nan')):.3g} J is above {plan['settle_threshold']:.3g} J. "
+            "Increase run.settle or run.settle_energy_ratio.")
+    if proc.returncode != 0:
+        errs = [ln for ln in (text + "\n" + err_path.read_text()).splitlines() if "ERROR" in ln]
+        raise LammpsError(f"LAMMPS ({' '.join(cmd)}) failed with exit status {proc.returncode}"
+                          + (f": {errs[0].strip()}" if errs else f"; see {log_path} and {err_path}"))
+    return text
+
+
+def _report(log_path: Path, plan: dict, progress) -> None:
+    try:
+        text = log_path.read_text()
+    except OSError:
+        return
+    if "VIBROSEED vibration start" not in text:
+        progress(0.0, "LAMMPS: settling")
+        return
+    tail = text.rsplit("VIBROSEED vibration start", 1)[1]
+    rows = sum(1 for ln in tail.splitlines() if ln[:1] == " " and ln.split() and ln.split()[0].isdigit())
+    n = max(1, len(plan["sample_steps"]))
+    progress(min(1.0, rows / n), f"LAMMPS: sample {rows}/{n}")
+
+
+def read_samples(log_text: str, plan: dict, radius: float) -> dict:
+    """The phase-locked series from a ``simulate`` deck's log, interpolated within the step."""
+    log = parse_log(log_text)
+    try:
+        _, settled = _marker(log, "settled step")
+        vstart, vs = _marker(log, "vibration start")
+    except KeyError:
+        raise LammpsError("the LAMMPS log lacks the settling or vibration markers: the run did not finish") from None
+    v0 = int(vs["step"])
+    blocks = [b for b in log["blocks"][vstart:] if b["rows"]]
+    if not blocks:
+        raise LammpsError("the LAMMPS log has no samples after the vibration start")
+    head = blocks[0]["header"]
+    rows = np.array(blocks[0]["rows"])
+    col = {name: k for k, name in enumerate(head)}
+    by_step = {int(r[0]): r for r in rows}
+    dt, dts = plan["dt"], plan["sample_interval"]
+    steps = plan["sample_steps"]
+    n = len(steps)
+    out = {k: np.empty(n) for k in ("G", "hv", "tz", "ff", "vm", "temp")}
+    for k, st in enumerate(steps):
+        r = by_step.get(v0 + st)
+        if r is None:
+            if k == 0:
+                raise LammpsError(f"sample 0 (step {v0}) missing from the LAMMPS log")
+            out_n = k
+            break
+        tau = k * dts - st * dt
+        zm, vzm, azm = r[col["c_mean[1]"]], r[col["c_mean[2]"]], r[col["c_mean[3]"]]
+        vxm, vym, v2m = r[col["c_mean[4]"]], r[col["c_mean[5]"]], r[col["c_mean[6]"]]
+        zl, vzl, azl = r[col["c_low[1]"]], r[col["c_low[2]"]], r[col["c_low[3]"]]
+        G = zm + vzm * tau + 0.5 * azm * tau * tau
+        zmin = zl + vzl * tau + 0.5 * azl * tau * tau
+        out["G"][k] = G
+        out["hv"][k] = (G - zmin + radius) / radius
+        out["ff"][k] = r[col["c_fsum"]] + plan["total_mass"] * GRAVITY
+        out["vm"][k] = vzm + azm * tau
+        out["temp"][k] = (v2m - (vxm * vxm + vym * vym + vzm * vzm)) / 3.0
+    else:
+        out_n = n
+    out = {k: v[:out_n] for k, v in out.items()}
+    # sample 0's tray force as vibroseed's: from the last step before t = 0 (the static floor), not
+    # from the vibration run's set-up, which evaluates it with the floor already moving
+    before = [b for b in log["blocks"][:vstart] if b["rows"]]
+    if before and out_n and int(before[-1]["rows"][-1][0]) == v0:
+        out["ff"][0] = before[-1]["rows"][-1][col["c_fsum"]] + plan["total_mass"] * GRAVITY
+    h_s = (settled["zmean"] - settled["zmin"] + radius) / radius
+    settle_steps = int(settled["step"])
+    return {"series": out, "h_s": h_s, "settle_steps": settle_steps, "vibration_start_step": v0,
+            "loops": log["loops"], "samples": out_n}
+
+
+def summarise(s: Scenario, t, G, hv, tz, ff, vm, temp, h_s: float, settle_time: float, settle_steps: int,
+              vib_steps: int, wall: float, total_mass: float, status: str = "complete") -> tuple[dict, tuple]:
+    """The summary and analysed window of :func:`vibroseed.simulate.run_simulation` for given series.
+
+    Mirrors that function's post-processing line for line (a test checks both give the same
+    numbers for a vibroseed run), with its choice of the window: a fixed transient, or with
+    ``'auto'`` the period at which the periodic state was first detected while running.
+    """
+    from .simulate import _window_plan
+
+    f = s.vibration.frequency
+    r = s.seed.radius
+    spp = samples_per_period(s.run.sample_rate, f)
+    first, n_window = _window_plan(s)
+    max_periods = (first + n_window) if first is not None else math.ceil(s.run.transient_max * f) + n_window
+    n = len(t)
+    if first is None:  # as detected period by period while running
+        for periods_done in range(1, n // spp + 1):
+            k = periods_done * spp
+            if periodic_onset([period_mismatch(G[:k], spp, 1e-3 * r)], s.run.periodic_tolerance,
+                              s.run.periodic_confirm) is not None or periods_done >= max_periods - n_window:
+                first = periods_done
+                break
+    n_max = (first + n_window) * spp if first is not None else n
+    n = min(n, n_max)
+    t, G, hv, tz, ff, vm, temp = (np.asarray(x)[:n] for x in (t, G, hv, tz, ff, vm, temp))
+    H = hv / h_s
+    summary: dict = {
+        "status": status,
+        "vibroseed_version": __version__,
+        "n_seeds": n_seeds(s),
+        "frequency": f,
+        "amplitude": s.vibration.amplitude,
+        "kv": s.vibration.vibration_intensity,
+        "h_s": h_s,
+        "settle_time_s": settle_time,
+        "samples_per_period": spp,
+        "sample_rate_used": f * spp,
+        "random_seed": s.run.random_seed,
+        "timestep": s.run.timestep,
+        "clamp_normal_force": s.contact.clamp_normal_force,
+        "wall_time_s": wall,
+        "particle_steps_per_second": (settle_steps + vib_steps) * n_seeds(s) / wall if wall > 0 else None,
+        "warnings": [w for rep in s.contact_reports() for w in rep.warnings],
+    }
+    mis_G = period_mismatch(G, spp, 1e-3 * r)
+    detected = periodic_onset([mis_G], s.run.periodic_tolerance, s.run.periodic_confirm)
+    summary["transient_periods"] = detected
+    summary["periodic_state_reached"] = detected is not None
+    summary["period_mismatch_G"] = mis_G.tolist()
+    summary["period_mismatch_H"] = period_mismatch(H, spp, 1e-3).tolist()
+    window = (0, 0)
+    if first is not None and n >= (first + n_window) * spp:
+        window = (first * spp, (first + n_window) * spp)
+        w0, w1 = window
+        G0, Gh = harmonics(G[w0:w1], spp, f)
+        H0, Hh = harmonics(H[w0:w1], spp, f)
+        summary.update({"G0": G0, "H0": H0, "G_harmonics": [h.as_dict() for h in Gh],
+                        "H_harmonics": [h.as_dict() for h in Hh], "window_start_s": float(t[w0]),
+                        "window_periods": n_window, "window_duration_s": n_window / f})
+        a_w = s.vibration.amplitude * 2 * math.pi * f
+        kv = s.vibration.vibration_intensity
+        bc = bed_collisions(ff[w0:w1], vm[w0:w1], total_mass * GRAVITY, spp)
+        harm_G = {h.label: h.amplitude for h in Gh}
+        sub = harm_G["f/2"] / harm_G["f"] if harm_G["f"] > 0 else 0.0
+        t_ratio = float(np.mean(temp[w0:w1])) / (a_w**2 / 3.0) if a_w > 0 else 0.0
+        summary.update(bc.as_summary())
+        summary.update({
+            "granular_temperature": float(np.mean(temp[w0:w1])),
+            "temperature_ratio": t_ratio,
+            "subharmonic_ratio_G": sub,
+            "regime": classify_regime(len(bc.takeoff_phase_deg), sub, t_ratio),
+            "inelastic_takeoff_phase_deg": math.degrees(math.asin(1.0 / kv)) if kv > 1 else None,
+            "inelastic_takeoff_velocity": a_w * math.sqrt(1.0 - 1.0 / kv**2) if kv > 1 else None,
+        })
+        if detected is None:
+            summary["warnings"].append(
+                "no periodic state was detected (run.periodic_tolerance "
+                f"{s.run.periodic_tolerance}); the spectra describe a bed that still changes")
+        elif detected > first:
+            summary["warnings"].append(
+                f"the periodic state began after {detected} periods, but sampling began after "
+                f"{first}: increase run.transient or use transient = 'auto'")
+    else:
+        summary.update({"G0": None, "H0": None, "G_harmonics": None, "H_harmonics": None})
+    return summary, window, (t, G, H, hv, tz, ff, vm)
+
+
+def run_simulation_lammps(s: Scenario, work_dir: str | Path, mpi: int | None = None, exe: str | None = None,
+                          progress=None):
+    """Export the deck into ``work_dir``, run it, and return a :class:`~vibroseed.simulate.SimulationResult`."""
+    from .simulate import SimulationResult
+
+    wall0 = time.perf_counter()
+    info = require_granular(find_lammps(exe))
+    d = Path(work_dir)
+    plan = export_deck(s, d)
+    text = run_deck(d, mpi, exe, progress)
+    pd = json.loads((d / PLAN_NAME).read_text())
+    got = read_samples(text, pd, s.seed.radius)
+    ser = got["series"]
+    n = len(ser["G"])
+    spp = plan.samples_per_period
+    t = np.arange(n) * plan.sample_interval
+    tz = s.vibration.amplitude * np.sin(2 * math.pi * s.vibration.frequency * t)
+    vib_steps = plan.sample_steps[n - 1] if n else 0
+    wall = time.perf_counter() - wall0
+    settle_steps = got["settle_steps"]
+    summary, window, (t, G, H, hv, tz, ff, vm) = summarise(
+        s, t, ser["G"], ser["hv"], tz, ser["ff"], ser["vm"], ser["temp"], got["h_s"], settle_steps * plan.dt,
+        settle_steps, vib_steps, wall, plan.total_mass)
+    vib_loop = [lp for lp in got["loops"] if lp["steps"] == plan.sample_steps[-1]]
+    summary.update({
+        "engine": "lammps",
+        "lammps_version": info["version"],
+        "lammps_executable": info["executable"],
+        "mpi_ranks": mpi or 1,
+        "lammps_vibration_loop_time_s": vib_loop[-1]["seconds"] if vib_loop else None,
+        "lammps_quarter_period_rest_steps": plan.quarter_steps,
+        "lammps_floor_phase_error_rad": plan.phase_error_rad,
+    })
+    return SimulationResult(t, G, H, hv, tz, summary["h_s"], spp, window, summary, ff, vm)
+
+
+# ---------------------------------------------------------------------------
+# the mapping, measured: one collision in LAMMPS
+
+
+def collision_deck(s: Scenario, pair: str, phases: int, speed: float) -> str:
+    """Deck of ``phases`` independent normal collisions (seed on the floor, or two seeds head on),
+    gravity off, each starting a different fraction of a step later (as
+    :func:`vibroseed.collision.measure_spread`)."""
+    r, m, dt = s.seed.radius, s.seed_mass, s.run.timestep
+    clamp = s.contact.clamp_normal_force
+    pp = s.pair_parameters(pair)
+    pitch = 6 * r
+    lx = pitch * phases
+    lines = ["units si", "atom_style sphere", "atom_modify map array", "boundary p p f", "comm_modify vel yes",
+             f"region box block 0 {_g(lx)} 0 {_g(pitch)} {_g(-r)} {_g(20 * r)}", "create_box 1 box"]
+    for k in range(phases):
+        ph = (k + 0.5) / phases
+        x = (k + 0.5) * pitch
+        if pair == "seed_wall":
+            lines.append(f"create_atoms 1 single {_g(x)} {_g(pitch / 2)} {_g(r + speed * dt * (10 + ph))}")
+        else:
+            gap = 0.5 * speed * dt * (10 + ph)
+            lines.append(f"create_atoms 1 single {_g(x - r - gap)} {_g(pitch / 2)} {_g(10 * r)}")
+            lines.append(f"create_atoms 1 single {_g(x + r + gap)} {_g(pitch / 2)} {_g(10 * r)}")
+    lines += [f"set type 1 diameter {_g(2 * r)}", f"set type 1 mass {_g(m)}", f"timestep {_g(dt)}",
+              "pair_style granular", f"pair_coeff 1 1 {_granular_args(pp, clamp)}",
+              f"neighbor {_g(0.3 * r)} bin", "neigh_modify delay 0 every 1 check yes"]
+    if pair == "seed_wall":
+        lines += ["velocity all set 0 0 " + _g(-speed),
+                  f"fix floor all wall/gran granular {_granular_args(pp, clamp)} zplane 0.0 NULL"]
+    else:
+        lines += ["variable odd atom (id%2)==1", "group left variable odd", "group right subtract all left",
+                  f"velocity left set {_g(0.5 * speed)} 0 0", f"velocity right set {_g(-0.5 * speed)} 0 0"]
+    mass_eff = m if pair == "seed_wall" else m / 2
+    tc = math.pi / math.sqrt(pp[0] / mass_eff)
+    lines += ["fix integrate all nve/sphere", f"run {10 + 10 + int(10 * tc / dt)}",
+              "write_dump all custom final.dump id x y z vx vy vz modify sort id format float %.17g"]
+    return "\n".join(lines) + "\n"
+
+
+def measure_restitution(s: Scenario, pair: str = "seed_wall", phases: int = 16, speed: float = 0.5,
+                        work_dir: str | Path | None = None, exe: str | None = None) -> dict:
+    """Restitution of one normal collision in LAMMPS with the deck's mapping, over ``phases``
+    contact-start offsets within a step (separation over approach speed)."""
+    import tempfile
+
+    if pair not in ("seed_wall", "seed_seed"):
+        raise ValueError(f"pair = {pair!r}: allowed 'seed_wall', 'seed_seed'")
+    lmp = find_lammps(exe)
+    require_granular(lmp)
+    with tempfile.TemporaryDirectory() as tmp:
+        d = Path(work_dir) if work_dir is not None else Path(tmp)
+        d.mkdir(parents=True, exist_ok=True)
+        (d / "in.collision").write_text(collision_deck(s, pair, phases, speed))
+        res = subprocess.run([lmp, "-in", "in.collision", "-log", "none", "-screen", "none", "-nocite"],
+                             cwd=d, capture_output=True, text=True, env=_lammps_env())
+        if res.returncode != 0:
+            raise LammpsError(f"LAMMPS collision run failed: {(res.stdout + res.stderr)[-500:]}")
+        lines = (d / "final.dump").read_text().splitlines()
+        k = lines.index(next(ln for ln in lines if ln.startswith("ITEM: ATOMS")))
+        data = np.array([[float(x) for x in ln.split()] for ln in lines[k + 1:]])
+    data = data[np.argsort(data[:, 0])]
+    if pair == "seed_wall":
+        e = data[:, 6] / speed
+    else:
+        e = (data[1::2, 4] - data[0::2, 4]) / speed
+    return {"pair": pair, "timestep": s.run.timestep, "impact_speed": speed, "phases": phases,
+            "restitution_mean": float(np.mean(e)), "restitution_min": float(np.min(e)),
+            "restitution_max": float(np.max(e))}
