@@ -160,6 +160,8 @@ def _lammps_env() -> dict:
     # Open MPI refuses to start as root (containers, CI) unless told it may
     env.setdefault("OMPI_ALLOW_RUN_AS_ROOT", "1")
     env.setdefault("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
+    # ... and more ranks than it counts cores on a small CI machine
+    env.setdefault("OMPI_MCA_rmaps_base_oversubscribe", "1")
     return env
 
 
