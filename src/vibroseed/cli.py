@@ -421,6 +421,9 @@ def show_scenario(scenario: ScenarioArg = None, set_: SetOpt = None) -> None:
 from . import cli_reproduce  # noqa: E402,F401  (registers reproduce)
 
 
+from . import cli_design  # noqa: E402,F401  (registers optimize, calibrate, repose)
+
+
 from . import cli_lammps  # noqa: E402,F401  (registers export-lammps)
 
 
