@@ -184,7 +184,8 @@ def repose(scenario: ScenarioArg = None, set_: SetOpt = None,
            force: ForceOpt = False,
            threads: Annotated[Optional[int], typer.Option("--threads", help="numba threads")] = None,
            plots: Annotated[bool, typer.Option(help="write figures")] = True) -> None:
-    """Angle of repose: a column of seeds collapses into a heap on a rough floor; its slope is fitted."""
+    """Angle of repose: seeds poured into a rough cylinder on a rough floor, the cylinder lifted slowly,
+    the heap's flank fitted (bed.seeds seeds, the scenario's contact law)."""
     from .repose import run_repose, save_repose
 
     s, out_dir = _start_run(scenario, set_, out, force, threads, kind="repose")

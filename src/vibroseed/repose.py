@@ -8,10 +8,11 @@ Order of operations (written once, here):
    floor, as nothing in the contact law resists rolling;
 2. *cylinder*: a rough wall of seeds (rings of pitch 2.05 r, stacked 2.05 r
    apart) around a cylinder of inner radius R_c in the middle of the box,
-   filled with ``bed.seeds`` seeds (the scenario's sizes and contact law) in a
-   jittered hexagonal stacking of solid fraction ~0.64, as high as the
-   cylinder is wide (pi R_c^2 2 R_c = N V_seed / ``PACKING``); they settle at
-   rest (``run.settle_energy_ratio``, at most ``run.settle``);
+   filled with ``bed.seeds`` seeds (the scenario's sizes and contact law) placed
+   at random (solid fraction ``FILL_FRACTION``), which fall and settle into a
+   random packing about as high as the cylinder is wide (pi R_c^2 2 R_c =
+   N V_seed / ``PACKING``), until at rest (``run.settle_energy_ratio``, at most
+   ``run.settle``);
 3. *lift*: the cylinder rises at ``LIFT_SPEED`` (quasi-static: far below
    sqrt(g H)) until its lowest ring clears the column; the seeds flow out
    onto the rough floor until they are at rest again (at most
@@ -53,9 +54,8 @@ BASE_MASS_FACTOR = 1.0e4   # pinned (floor and cylinder) seeds: this many times 
 PIN_EVERY = 20             # steps between restoring the pinned seeds
 BASE_PITCH = 2.1           # floor-layer pitch in radii
 WALL_PITCH = 2.05          # cylinder-wall pitch (around and up) in radii
-FILL_PITCH = 2.1           # column fill: hexagonal layers of this pitch [radii] ...
-FILL_LAYER = 1.7           # ... stacked this far apart [radii] (solid fraction ~0.645)
-PACKING = 0.645            # the fill's solid fraction (sets the cylinder's radius)
+FILL_FRACTION = 0.3        # solid fraction of the random loose fill, poured into the cylinder
+PACKING = 0.6              # solid fraction of the settled column (sets the cylinder's radius)
 ASPECT = 1.0               # column height / diameter
 LIFT_SPEED = 0.05          # m/s, the cylinder's lift
 COLLAPSE_MAX = 2.0         # s after the lift, longest wait for the heap to come to rest
@@ -127,23 +127,50 @@ def cylinder_wall(rc: float, r: float, z0: float, height: float) -> np.ndarray:
     return np.vstack(pts)
 
 
-def column_fill(n: int, rc: float, rmax: float, z0: float, rng: np.random.Generator) -> np.ndarray:
-    """n centres in a cylinder of radius ``rc`` around the origin from height ``z0`` up: jittered
-    hexagonal layers (pitch FILL_PITCH rmax, FILL_LAYER rmax apart, ABC-shifted), never overlapping."""
-    a = FILL_PITCH * rmax
-    pts: list[np.ndarray] = []
-    count, j = 0, 0
-    while count < n:
-        xy = hex_layer(2 * rc, 2 * rc, a, site=j % 3) - rc
-        xy = xy[np.hypot(xy[:, 0], xy[:, 1]) <= rc - 1.05 * rmax]
-        if len(xy) == 0:
-            raise SimulationError(f"the cylinder (radius {rc:.3g} m) is narrower than a seed: use more seeds")
-        z = np.full(len(xy), z0 + j * FILL_LAYER * rmax)
-        pts.append(np.column_stack([xy, z]))
-        count += len(xy)
-        j += 1
-    pos = np.vstack(pts)[:n]
-    return pos + rng.uniform(-0.03 * rmax, 0.03 * rmax, size=pos.shape)
+def column_fill(n: int, rc: float, rmax: float, z0: float, rng: np.random.Generator,
+                fraction: float = FILL_FRACTION) -> np.ndarray:
+    """n random non-overlapping centres in a cylinder of radius ``rc`` around the origin from
+    height ``z0`` up, at solid fraction ``fraction`` (random sequential addition: uniform
+    candidates, each kept if it is at least 2 rmax from every kept one; a cell grid of side
+    2 rmax finds the neighbours). A random, loose fill that settles into a random packing."""
+    rin = rc - 1.05 * rmax
+    if rin <= 0:
+        raise SimulationError(f"the cylinder (radius {rc:.3g} m) is narrower than a seed: use more seeds")
+    height = n * (4.0 / 3.0 * math.pi * rmax**3) / (fraction * math.pi * rin**2)
+    d2 = (2.0 * rmax) ** 2
+    cell = 2.0 * rmax
+    grid: dict[tuple[int, int, int], list[int]] = {}
+    pts: list[tuple[float, float, float]] = []
+    tries = 0
+    while len(pts) < n:
+        tries += 1
+        if tries > 200 * n:
+            raise SimulationError(f"could not place {n} seeds in the cylinder at solid fraction {fraction}")
+        rr = rin * math.sqrt(rng.uniform())
+        a = rng.uniform(0.0, 2 * math.pi)
+        x, y, z = rr * math.cos(a), rr * math.sin(a), rng.uniform(0.0, height)
+        key = (int(math.floor(x / cell)), int(math.floor(y / cell)), int(math.floor(z / cell)))
+        ok = True
+        for dx in (-1, 0, 1):
+            for dy in (-1, 0, 1):
+                for dz in (-1, 0, 1):
+                    for j in grid.get((key[0] + dx, key[1] + dy, key[2] + dz), ()):
+                        px, py, pz = pts[j]
+                        if (px - x) ** 2 + (py - y) ** 2 + (pz - z) ** 2 < d2:
+                            ok = False
+                            break
+                    if not ok:
+                        break
+                if not ok:
+                    break
+            if not ok:
+                break
+        if ok:
+            grid.setdefault(key, []).append(len(pts))
+            pts.append((x, y, z))
+    pos = np.array(pts)
+    pos[:, 2] += z0
+    return pos[np.argsort(pos[:, 2])]
 
 
 def _params(s: Scenario, side: float) -> np.ndarray:
@@ -239,8 +266,10 @@ def fit_flank(rho: np.ndarray, top: np.ndarray, min_height: float = 0.0,
     i_out = below_lo[0] if len(below_lo) else len(med)
     sel = np.isfinite(top) & (np.arange(len(med)) >= i_in - 1)[None, :] & (np.arange(len(med)) < i_out)[None, :]
     rr = np.broadcast_to(rho, top.shape)
+    if sel.sum() < 3 or np.ptp(rr[sel]) == 0:  # a flat heap: its whole surface beyond the top
+        sel = np.isfinite(top) & (np.arange(len(med)) >= i_top)[None, :]
     if sel.sum() < 3 or np.ptp(rr[sel]) == 0:
-        raise SimulationError("the heap's flank holds too few surface points: use more seeds (bed.seeds)")
+        raise SimulationError("the heap's surface holds too few points for a slope: use more seeds (bed.seeds)")
     coef = np.polyfit(rr[sel], top[sel], 1)  # slope, intercept
     angles = []
     for k in range(top.shape[0]):
