@@ -177,3 +177,21 @@ def test_bridge_end_to_end(tmp_path):
     # a second run into the same folder is refused
     again = runner.invoke(app, args)
     assert again.exit_code == 2 and "--force" in again.output
+
+
+def test_benchmark_deck_times_the_vibration_runs(tmp_path):
+    """The benchmark's deck: a bed vibroseed settled, no settling, warm-up, then the timed runs,
+    whose Loop times the benchmark reads."""
+    from vibroseed.bed import build_bed
+    from vibroseed.lammps import run_deck, timed_loops
+
+    s = load_scenario(None, TINY)
+    eng = build_bed(s)
+    state = {k: getattr(eng, k) for k in ("pos", "vel", "omega", "radius", "mass")}
+    plan = export_deck(s, tmp_path, "bench", 2, state=state, bench_steps=50, bench_warmup=30, settled=True)
+    text = (tmp_path / "in.vibroseed").read_text()
+    assert plan.settle_max_steps == 0 and "jump SELF settled" in text
+    assert text.count("run 50\n") == 2 and "run 30\n" in text
+    _lammps_or_skip()
+    loops = timed_loops(run_deck(tmp_path))
+    assert [lp["steps"] for lp in loops] == [50, 50] and all(lp["atoms"] == 80 for lp in loops)

@@ -204,7 +204,8 @@ class Plan:
     first_period: int | None  # fixed transient: first window period; None: 'auto'
     window_periods: int
     max_periods: int
-    bench_period_steps: int = 0
+    bench_steps: int = 0
+    bench_warmup: int = 0
     bench_repeats: int = 0
 
     def as_dict(self) -> dict:
@@ -230,8 +231,11 @@ def unsupported(s: Scenario) -> list[str]:
     return bad
 
 
-def make_plan(s: Scenario, protocol: str = "simulate", bench_repeats: int = 3) -> Plan:
-    """The step plan of :func:`vibroseed.simulate.run_simulation` (or of the benchmark)."""
+def make_plan(s: Scenario, protocol: str = "simulate", bench_repeats: int = 3, bench_steps: int | None = None,
+              bench_warmup: int | None = None, settled: bool = False) -> Plan:
+    """The step plan of :func:`vibroseed.simulate.run_simulation` (or of the benchmark: ``bench_warmup``
+    steps, default one period, then ``bench_repeats`` timed runs of ``bench_steps``, default one period;
+    ``settled``: the seeds given are settled already, no settling)."""
     if protocol not in ("simulate", "bench"):
         raise ValueError(f"protocol = {protocol!r}: allowed 'simulate', 'bench'")
     from .simulate import _window_plan
@@ -247,13 +251,15 @@ def make_plan(s: Scenario, protocol: str = "simulate", bench_repeats: int = 3) -
     eps = 2 * math.pi * f * (quarter * dt - 1.0 / (4.0 * f))
     rng = np.random.default_rng(s.run.random_seed)
     _, mass = seed_sizes(s, rng)
+    period = int(round(1.0 / (f * dt)))
     return Plan(protocol=protocol, n_seeds=n_seeds(s), total_mass=float(np.sum(mass)), dt=dt,
                 settle_chunk=max(1, int(round(SETTLE_CHECK / dt))),
-                settle_max_steps=int(math.ceil(s.run.settle / dt)),
+                settle_max_steps=0 if settled else int(math.ceil(s.run.settle / dt)),
                 settle_threshold=s.run.settle_energy_ratio * s.seed_mass * GRAVITY * s.seed.radius,
                 quarter_steps=quarter, phase_error_rad=eps, samples_per_period=spp, sample_interval=dts,
                 sample_steps=steps, first_period=first, window_periods=n_window, max_periods=max_periods,
-                bench_period_steps=int(round(1.0 / (f * dt))) if protocol == "bench" else 0,
+                bench_steps=(bench_steps or period) if protocol == "bench" else 0,
+                bench_warmup=(period if bench_warmup is None else bench_warmup) if protocol == "bench" else 0,
                 bench_repeats=bench_repeats if protocol == "bench" else 0)
 
 
@@ -354,6 +360,8 @@ def deck_text(s: Scenario, plan: Plan) -> str:
           "run 0",
           "label settle_loop"]
     full, rest = divmod(plan.settle_max_steps, plan.settle_chunk)
+    if plan.settle_max_steps == 0:  # the bed arrives settled (the benchmark's shared bed)
+        L += ['jump SELF settled']
     L += [f"variable chunk loop {full}",
           f"run {plan.settle_chunk} pre no post no",
           f'if "${{ke_seed}} < {plan.settle_threshold!r}" then "variable below equal $(v_below+1)" '
@@ -404,18 +412,20 @@ def deck_text(s: Scenario, plan: Plan) -> str:
               'print "VIBROSEED vibration end step $(step)"']
     else:
         L += ["",
-              f"# benchmark: one period of warm-up, then {plan.bench_repeats} timed periods "
-              "(their Loop times)",
-              f"thermo {plan.bench_period_steps}",
-              f"run {plan.bench_period_steps}",
-              f'print "VIBROSEED timed runs follow: {plan.bench_repeats} x {plan.bench_period_steps} steps"']
-        L += [f"run {plan.bench_period_steps}"] * plan.bench_repeats
+              f"# benchmark: {plan.bench_warmup} steps of warm-up, then {plan.bench_repeats} timed runs of "
+              f"{plan.bench_steps} steps (their Loop times)",
+              f"thermo {max(plan.bench_steps, plan.bench_warmup)}"]
+        if plan.bench_warmup:
+            L += [f"run {plan.bench_warmup}"]
+        L += [f'print "VIBROSEED timed runs follow: {plan.bench_repeats} x {plan.bench_steps} steps"']
+        L += [f"run {plan.bench_steps}"] * plan.bench_repeats
         L += ['print "VIBROSEED timed runs end"']
     return "\n".join(L) + "\n"
 
 
 def export_deck(s: Scenario, out_dir: str | Path, protocol: str = "simulate", bench_repeats: int = 3,
-                state: dict | None = None) -> Plan:
+                state: dict | None = None, bench_steps: int | None = None, bench_warmup: int | None = None,
+                settled: bool = False) -> Plan:
     """Write ``in.vibroseed``, ``seeds.data`` and ``deck.json`` for ``s`` into ``out_dir``.
 
     ``state`` (``pos``, ``vel``, ``omega``, ``radius``, ``mass``) replaces the inserted seeds,
@@ -427,7 +437,7 @@ def export_deck(s: Scenario, out_dir: str | Path, protocol: str = "simulate", be
     check_timestep(s)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    plan = make_plan(s, protocol, bench_repeats)
+    plan = make_plan(s, protocol, bench_repeats, bench_steps, bench_warmup, settled)
     if state is None:
         rng = np.random.default_rng(s.run.random_seed)
         radius, mass = seed_sizes(s, rng)

@@ -1,0 +1,220 @@
+"""vibroseed against LAMMPS on the identical bed: throughput, then physics.
+
+    python benchmarks/compare_lammps.py [--cases tray-1k,tray-8k,tray-32k] [--threads 1,2]
+        [--steps N] [--warmup N] [--repeats 3] [--physics-seeds 3] [--physics-transient 0.6]
+        [--physics-sample 0.4] [--no-speed] [--no-physics] [--json FILE]
+
+Speed. For each case (``vibroseed.bench``: tray-1k is 1000 seeds on the periodic 56 mm x 56 mm
+patch, the paper's parameters, 10.5 Hz, 4 mm, 10 us; tray-8k and tray-32k the same layer with
+the side scaled by sqrt(N/1000)) vibroseed builds and settles the bed once. That settled bed
+(positions, velocities, spins) is exported to LAMMPS (``vibroseed.lammps``: pair_style
+granular hooke + damping velocity + linear_history, fix wall/gran ... wiggle z), so both codes
+start from the same state. Each code then starts the vibration, runs ``--warmup`` steps
+untimed, and times ``--repeats`` runs of ``--steps`` steps; the median is reported:
+vibroseed with 1 and 2 numba threads (compilation excluded: the warm-up compiles), LAMMPS on 1
+and 2 MPI ranks, timed by its log's ``Loop time`` of each timed ``run`` (start-up, reading the
+data and the untimed runs excluded). Both run one after the other in this invocation. Printed:
+particle-steps per second of each and their ratio.
+
+Physics. For ``--physics-seeds`` random seeds (run.random_seed = 1..K) the tray-1k scenario
+runs the full simulate protocol (insert, settle, vibrate, phase-locked samples, FFT) in each
+code (vibroseed with 2 threads, LAMMPS with ``simulate --engine lammps``'s path on 2 ranks),
+with ``--physics-transient`` s of transient and ``--physics-sample`` s sampled (rounded up to
+whole, even periods; the paper's protocol is 0.8 s and 2 s: pass those for the full one).
+Printed per code: mean and standard deviation over the seeds of G0, H0, the amplitude of H at
+the vibration frequency and the transient periods; then the difference of the means against
+the seed-to-seed spread (the two codes' standard deviations combined).
+
+Installing LAMMPS is part of this benchmark's set-up: see benchmarks/README.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numba
+import numpy as np
+
+from vibroseed.bed import build_bed, settle
+from vibroseed.bench import CASES, bench_scenario
+from vibroseed.engine import SineTray
+from vibroseed.lammps import (export_deck, find_lammps, require_granular, run_deck, run_simulation_lammps,
+                              timed_loops)
+from vibroseed.simulate import run_simulation
+
+
+def speed(case: str, threads: list[int], steps: int | None, warmup: int | None, repeats: int, work: Path,
+          log) -> list[dict]:
+    n = CASES[case]
+    s = bench_scenario(n)
+    period = int(round(1.0 / (s.vibration.frequency * s.run.timestep)))
+    nsteps = steps or period
+    nwarm = period if warmup is None else warmup
+    numba.set_num_threads(max(threads))
+    log(f"{case}: building and settling {n} seeds (vibroseed) ...")
+    eng = build_bed(s)
+    settle(eng, s)
+    state = {k: getattr(eng, k).copy() for k in ("pos", "vel", "omega", "radius", "mass")}
+    recs = []
+    # vibroseed: the tray starts, warm-up (compiles), then timed runs per thread count (as vibroseed.bench)
+    eng.set_tray(SineTray(s.vibration.amplitude, s.vibration.frequency))
+    eng.run(max(nwarm, 1))
+    for th in threads:
+        numba.set_num_threads(th)
+        eng.run(20)
+        walls = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            eng.run(nsteps)
+            walls.append(time.perf_counter() - t0)
+        rec = {"case": case, "seeds": n, "code": "vibroseed", "threads": th, "steps": nsteps, "repeats": repeats,
+               "wall_s": statistics.median(walls), "walls_s": walls}
+        rec["particle_steps_per_second"] = n * nsteps / rec["wall_s"]
+        log(f"{case}: vibroseed {th} thread(s): {rec['particle_steps_per_second']:.3e} particle-steps/s")
+        recs.append(rec)
+    # LAMMPS: the same settled bed, the same protocol, 1 and 2 MPI ranks
+    deck = work / f"{case}-lammps"
+    export_deck(s, deck, "bench", repeats, state=state, bench_steps=nsteps, bench_warmup=nwarm, settled=True)
+    for ranks in threads:
+        log(f"{case}: LAMMPS on {ranks} rank(s) ...")
+        text = run_deck(deck, mpi=ranks if ranks > 1 else None)
+        loops = timed_loops(text)
+        if len(loops) != repeats or any(lp["steps"] != nsteps or lp["procs"] != ranks for lp in loops):
+            raise RuntimeError(f"unexpected LAMMPS timed runs: {loops}")
+        walls = [lp["seconds"] for lp in loops]
+        rec = {"case": case, "seeds": n, "code": "lammps", "threads": ranks, "steps": nsteps, "repeats": repeats,
+               "wall_s": statistics.median(walls), "walls_s": walls}
+        rec["particle_steps_per_second"] = n * nsteps / rec["wall_s"]
+        log(f"{case}: LAMMPS {ranks} rank(s): {rec['particle_steps_per_second']:.3e} particle-steps/s")
+        recs.append(rec)
+    return recs
+
+
+def physics(seeds: int, transient: float, sample: float, work: Path, log) -> dict:
+    out = {"vibroseed": [], "lammps": []}
+    for k in range(1, seeds + 1):
+        s = bench_scenario(1000, [f"run.random_seed={k}", f"run.transient={transient}", f"run.sample={sample}"])
+        numba.set_num_threads(min(2, numba.config.NUMBA_NUM_THREADS))
+        t0 = time.perf_counter()
+        v = run_simulation(s).summary
+        log(f"physics seed {k}: vibroseed done in {time.perf_counter() - t0:.0f} s")
+        t0 = time.perf_counter()
+        lm = run_simulation_lammps(s, work / f"physics-seed{k}", mpi=2).summary
+        log(f"physics seed {k}: LAMMPS done in {time.perf_counter() - t0:.0f} s")
+        for code, sm in (("vibroseed", v), ("lammps", lm)):
+            h1 = next((h["amplitude"] for h in sm["H_harmonics"] if h["label"] == "f"), None) if sm["H_harmonics"] else None
+            out[code].append({"seed": k, "G0": sm["G0"], "H0": sm["H0"], "H1": h1, "h_s": sm["h_s"],
+                              "transient_periods": sm["transient_periods"]})
+    return out
+
+
+def mapping(log) -> list[dict]:
+    """Restitution of one normal collision in each code and in contact theory, per pair and law,
+    at the benchmark's step (16 contact-start offsets within a step)."""
+    from vibroseed.collision import measure_spread
+    from vibroseed.lammps import measure_restitution
+
+    rows = []
+    for clamp in (False, True):
+        s = bench_scenario(1000, [f"contact.clamp_normal_force={str(clamp).lower()}"])
+        theory = {r.pair: r.restitution for r in s.contact_reports()}
+        for pair in ("seed_wall", "seed_seed"):
+            lm = measure_restitution(s, pair, phases=16)
+            v = measure_spread(pair, s.pair_parameters(pair), s.seed.radius, s.seed_mass, s.run.timestep, clamp, 16)
+            rows.append({"pair": pair, "clamped": clamp, "theory": theory[pair], "lammps": lm, "vibroseed": v})
+    return rows
+
+
+def _stats(vals):
+    vals = [x for x in vals if x is not None]
+    if not vals:
+        return None, None, 0
+    return float(np.mean(vals)), (float(np.std(vals, ddof=1)) if len(vals) > 1 else float("nan")), len(vals)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--cases", default="tray-1k,tray-8k,tray-32k")
+    ap.add_argument("--threads", default="1,2", help="numba threads / MPI ranks")
+    ap.add_argument("--steps", type=int, default=None, help="timed steps per repeat (default: one period)")
+    ap.add_argument("--warmup", type=int, default=None, help="untimed steps after the tray starts (default: one period)")
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--physics-seeds", type=int, default=3)
+    ap.add_argument("--physics-transient", type=float, default=0.6, help="s (the paper: 0.8)")
+    ap.add_argument("--physics-sample", type=float, default=0.4, help="s (the paper: 2)")
+    ap.add_argument("--no-mapping", action="store_true", help="skip the restitution check of the mapping")
+    ap.add_argument("--no-speed", action="store_true")
+    ap.add_argument("--no-physics", action="store_true")
+    ap.add_argument("--json", default=None, help="also write the records to this file")
+    ap.add_argument("--work", default=None, help="folder for the LAMMPS decks and logs (default: a temporary one)")
+    a = ap.parse_args()
+    log = lambda m: print(m, file=sys.stderr, flush=True)  # noqa: E731
+    exe = find_lammps()
+    info = require_granular(exe)
+    threads = [int(t) for t in a.threads.split(",") if t.strip()]
+    if max(threads) > numba.config.NUMBA_NUM_THREADS:
+        sys.exit(f"--threads {a.threads}: numba allows at most {numba.config.NUMBA_NUM_THREADS}")
+    tmp = tempfile.TemporaryDirectory()
+    work = Path(a.work) if a.work else Path(tmp.name)
+    work.mkdir(parents=True, exist_ok=True)
+    print(f"LAMMPS: {info['executable']} ({info['version']}); numba {numba.__version__}; "
+          f"{os.cpu_count()} cores; load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    result = {"lammps": info["version"], "mapping": None, "speed": [], "physics": None}
+    if not a.no_mapping:
+        result["mapping"] = mapping(log)
+        print("\nthe mapping: restitution of one normal collision at 0.5 m/s, dt = 10 us, mean (min-max) over "
+              "16 contact starts within a step")
+        print(f"{'pair':10s} {'law':9s} {'closed form':>11s} {'LAMMPS':>22s} {'vibroseed':>22s}")
+        for r in result["mapping"]:
+            lm, v = r["lammps"], r["vibroseed"]
+            print(f"{r['pair']:10s} {'clamped' if r['clamped'] else 'eq. 1':9s} {r['theory']:11.4f} "
+                  f"{lm['restitution_mean']:7.4f} ({lm['restitution_min']:.3f}-{lm['restitution_max']:.3f}) "
+                  f"{v['restitution_mean']:7.4f} ({v['restitution_min']:.3f}-{v['restitution_max']:.3f})")
+    if not a.no_speed:
+        for case in [c.strip() for c in a.cases.split(",") if c.strip()]:
+            if case not in CASES:
+                sys.exit(f"--cases: {case!r} is not one of {', '.join(CASES)}")
+            result["speed"] += speed(case, threads, a.steps, a.warmup, a.repeats, work, log)
+        print(f"\n{'case':9s} {'seeds':>6s} {'threads/ranks':>13s} {'vibroseed p-steps/s':>20s} "
+              f"{'LAMMPS p-steps/s':>17s} {'ratio':>6s}")
+        for case in dict.fromkeys(r["case"] for r in result["speed"]):
+            for th in threads:
+                v = next(r for r in result["speed"] if r["case"] == case and r["code"] == "vibroseed" and r["threads"] == th)
+                lm = next(r for r in result["speed"] if r["case"] == case and r["code"] == "lammps" and r["threads"] == th)
+                print(f"{case:9s} {v['seeds']:6d} {th:13d} {v['particle_steps_per_second']:20.3e} "
+                      f"{lm['particle_steps_per_second']:17.3e} {v['particle_steps_per_second'] / lm['particle_steps_per_second']:6.2f}")
+        print(f"(median of {a.repeats} timed runs of {result['speed'][0]['steps']} steps each; ratio = vibroseed / LAMMPS)")
+    if not a.no_physics and a.physics_seeds > 0:
+        ph = physics(a.physics_seeds, a.physics_transient, a.physics_sample, work, log)
+        result["physics"] = ph
+        print(f"\nphysics, tray-1k, {a.physics_seeds} random seeds, transient {a.physics_transient} s, "
+              f"sample {a.physics_sample} s (mean +- std over seeds)")
+        print(f"{'quantity':18s} {'vibroseed':>22s} {'LAMMPS':>22s} {'difference':>11s} {'spread':>9s} {'diff/spread':>11s}")
+        for key, label, scale in (("G0", "G0 [mm]", 1e3), ("H0", "H0 [-]", 1.0), ("H1", "H at f, amp [-]", 1.0),
+                                  ("transient_periods", "transient periods", 1.0), ("h_s", "h_s [-]", 1.0)):
+            mv, sv, nv = _stats([r[key] for r in ph["vibroseed"]])
+            ml, sl, nl = _stats([r[key] for r in ph["lammps"]])
+            if mv is None or ml is None:
+                print(f"{label:18s} {'(not reached)':>22s}")
+                continue
+            spread = math.sqrt(sv**2 + sl**2) if nv > 1 and nl > 1 else float("nan")
+            d = ml - mv
+            print(f"{label:18s} {mv * scale:11.4g} +- {sv * scale:<7.3g} {ml * scale:11.4g} +- {sl * scale:<7.3g} "
+                  f"{d * scale:11.3g} {spread * scale:9.3g} {abs(d) / spread if spread > 0 else float('nan'):11.2f}"
+                  + (f"   (reached in {nv}/{a.physics_seeds} and {nl}/{a.physics_seeds} runs)"
+                     if min(nv, nl) < a.physics_seeds else ""))
+    print(f"load after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    if a.json:
+        Path(a.json).write_text(json.dumps(result, indent=2))
+
+
+if __name__ == "__main__":
+    main()
