@@ -195,3 +195,31 @@ def test_benchmark_deck_times_the_vibration_runs(tmp_path):
     _lammps_or_skip()
     loops = timed_loops(run_deck(tmp_path))
     assert [lp["steps"] for lp in loops] == [50, 50] and all(lp["atoms"] == 80 for lp in loops)
+
+
+def test_lammps_tangential_spring_and_dashpot_are_vibroseeds():
+    """The tangential mapping (kt, ct as ct/cn of the normal damping), measured: a seed resting
+    on the floor under gravity, pushed sideways so gently that it sticks (spring force ~3e-5 N
+    against a friction limit of 6e-5 N), rocks on the contact's damped tangential spring and
+    ends rolling at 5/7 of its push. Both codes follow the same motion: at a 0.1 us step the
+    discretisations differ by ~1e-4 of it (measured), the tolerance is 1e-3."""
+    from vibroseed.engine import Engine
+    from vibroseed.engine import params as P
+    from vibroseed.lammps import single_seed
+
+    _lammps_or_skip()
+    s = load_scenario(None, [])
+    r, m, pp = s.seed.radius, s.seed_mass, s.pair_parameters("seed_wall")
+    dt, v0, steps = 1e-7, 1e-4, 1500
+    z0 = r - m * 9.81 / pp[0]
+    p = P.pack(dt=dt, gravity=9.81, lx=0.05, ly=0.05, periodic=True, clamp=False, max_overlap=0.5, skin=1e-4,
+               seed_seed=pp, seed_wall=pp)
+    eng = Engine(np.array([[0.025, 0.025, z0]]), np.array([[v0, 0.0, 0.0]]), np.array([r]), np.array([m]), p)
+    eng.run(steps)
+    vel, om = single_seed(pp, r, m, dt, z0, (v0, 0.0, 0.0), steps, gravity=9.81)
+    assert vel[0] == pytest.approx(eng.vel[0, 0], rel=1e-3)
+    assert om[1] == pytest.approx(eng.omega[0, 1], rel=1e-3)
+    assert abs(eng.vel[0, 0] - v0) > 0.1 * v0  # the contact did act: the seed is far from its push
+    # with the tangential dashpot dropped, the motion differs by far more than the tolerance
+    vel0, _ = single_seed((pp[0], pp[1], pp[2], 0.0, pp[4]), r, m, dt, z0, (v0, 0.0, 0.0), steps, gravity=9.81)
+    assert abs(vel0[0] - eng.vel[0, 0]) > 1e-2 * abs(eng.vel[0, 0])

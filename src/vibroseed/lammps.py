@@ -821,3 +821,33 @@ def measure_restitution(s: Scenario, pair: str = "seed_wall", phases: int = 16, 
     return {"pair": pair, "timestep": s.run.timestep, "impact_speed": speed, "phases": phases,
             "restitution_mean": float(np.mean(e)), "restitution_min": float(np.min(e)),
             "restitution_max": float(np.max(e))}
+
+
+def single_seed(pair_params, radius: float, mass: float, dt: float, z0: float, vel, steps: int,
+                gravity: float = 0.0, clamp: bool = False, exe: str | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """One seed on the LAMMPS floor (the ``fix wall/gran`` of the deck, ``pair_params`` =
+    (kn, cn, kt, ct, mu)): its velocity and spin after ``steps`` steps from height ``z0``
+    with velocity ``vel`` (for checks of the tangential mapping against vibroseed's engine)."""
+    import tempfile
+
+    lmp = find_lammps(exe)
+    r = radius
+    lines = ["units si", "atom_style sphere", "boundary p p f", "comm_modify vel yes",
+             f"region box block 0 {_g(40 * r)} 0 {_g(40 * r)} {_g(-r)} {_g(40 * r)}", "create_box 1 box",
+             f"create_atoms 1 single {_g(20 * r)} {_g(20 * r)} {_g(z0)}", f"set type 1 diameter {_g(2 * r)}",
+             f"set type 1 mass {_g(mass)}", f"velocity all set {_g(vel[0])} {_g(vel[1])} {_g(vel[2])}",
+             f"timestep {_g(dt)}", "pair_style granular", f"pair_coeff 1 1 {_granular_args(pair_params, clamp)}",
+             f"fix floor all wall/gran granular {_granular_args(pair_params, clamp)} zplane 0.0 NULL",
+             "fix integrate all nve/sphere"]
+    if gravity:
+        lines.append(f"fix gravity all gravity {_g(gravity)} vector 0 0 -1")
+    lines += [f"run {int(steps)}",
+              "write_dump all custom final.dump id vx vy vz omegax omegay omegaz modify format float %.17g"]
+    with tempfile.TemporaryDirectory() as d:
+        Path(d, "in.seed").write_text("\n".join(lines) + "\n")
+        res = subprocess.run([lmp, "-in", "in.seed", "-log", "none", "-screen", "none", "-nocite"], cwd=d,
+                             capture_output=True, text=True, env=_lammps_env())
+        if res.returncode != 0:
+            raise LammpsError(f"LAMMPS single-seed run failed: {(res.stdout + res.stderr)[-500:]}")
+        row = [float(x) for x in Path(d, "final.dump").read_text().splitlines()[-1].split()]
+    return np.array(row[1:4]), np.array(row[4:7])
