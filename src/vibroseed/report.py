@@ -26,7 +26,7 @@ th{background:#f0f0f0}td.n{text-align:right;font-variant-numeric:tabular-nums}
 img{max-width:100%;border:1px solid #ddd;margin:.5em 0}
 .warn{background:#fff3cd;border-left:4px solid #e0a800;padding:.4em .8em;margin:.3em 0}
 pre{background:#f6f8fa;padding:.8em;overflow-x:auto;font-size:.85em}
-.small{color:#555;font-size:.9em}
+.small{color:#555;font-size:.9em}.tw{overflow-x:auto}
 """
 
 
@@ -65,7 +65,7 @@ def table(rows: list[dict], columns: list[tuple[str, str]]) -> str:
             cls = " class='n'" if num(v) == num(v) else ""
             cells.append(f"<td{cls}>{fmt(v)}</td>")
         body.append("<tr>" + "".join(cells) + "</tr>")
-    return f"<table><tr>{head}</tr>{''.join(body)}</table>"
+    return f"<div class='tw'><table><tr>{head}</tr>{''.join(body)}</table></div>"
 
 
 # ---------------------------------------------------------------- figures made for the report

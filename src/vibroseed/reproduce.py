@@ -280,38 +280,41 @@ def reproduce(out: str | Path, plan: Plan = QUICK, scenario_path: str | None = N
         timing[name] = timing.get(name, 0.0) + time.perf_counter() - t0
         _write_json(timing_file, timing)
 
-    for name in ("contact", "impact"):
-        if stage_done(out, name):
-            res.stages_skipped.append(name)
-            continue
-        if progress is not None:
-            progress(name, 0.0, "running")
-        t0 = time.perf_counter()
-        if name == "contact":
-            run_contact(out, s, plan)
-        else:
-            run_impact(out, s, plan, (lambda fr, msg: progress("impact", fr, msg)) if progress else None)
-        note(name, t0)
-        res.stages_run.append(name)
-    for st in plan.sweeps:
-        if stage_done(out, st.name):
-            res.stages_skipped.append(st.name)
-            continue
-        if progress is not None:
-            progress(st.name, 0.0, st.title)
-        t0 = time.perf_counter()
-        cb = (lambda d, r, lft, eta, _n=st.name: sweep_progress(_n, d, r, lft, eta)) if sweep_progress else None
-        rep = run_sweep(st.command, list(st.vary), out / st.name, scenario_path, [*base, *st.set], st.seeds,
-                        workers=workers, progress=cb)
-        note(st.name, t0)
-        res.stages_run.append(st.name)
-        res.failed += [f"{st.name}/{f}" for f in rep.failed]
-        if rep.interrupted:
-            res.interrupted = True
-            break
-        from .sweep import plot_results
+    try:
+        for name in ("contact", "impact"):
+            if stage_done(out, name):
+                res.stages_skipped.append(name)
+                continue
+            if progress is not None:
+                progress(name, 0.0, "running")
+            t0 = time.perf_counter()
+            if name == "contact":
+                run_contact(out, s, plan)
+            else:
+                run_impact(out, s, plan, (lambda fr, msg: progress("impact", fr, msg)) if progress else None)
+            note(name, t0)
+            res.stages_run.append(name)
+        for st in plan.sweeps:
+            if stage_done(out, st.name):
+                res.stages_skipped.append(st.name)
+                continue
+            if progress is not None:
+                progress(st.name, 0.0, st.title)
+            t0 = time.perf_counter()
+            cb = (lambda d, r, lft, eta, _n=st.name: sweep_progress(_n, d, r, lft, eta)) if sweep_progress else None
+            rep = run_sweep(st.command, list(st.vary), out / st.name, scenario_path, [*base, *st.set], st.seeds,
+                            workers=workers, progress=cb)
+            note(st.name, t0)
+            res.stages_run.append(st.name)
+            res.failed += [f"{st.name}/{f}" for f in rep.failed]
+            if rep.interrupted:
+                res.interrupted = True
+                break
+            from .sweep import plot_results
 
-        plot_results(out / st.name)
+            plot_results(out / st.name)
+    except KeyboardInterrupt:  # the stage under way is incomplete and runs again next time
+        res.interrupted = True
     from .report import write_report
 
     fnd = findings(out, plan)
@@ -511,14 +514,7 @@ def _transient_findings(out: Path) -> list[Finding]:
     run = (f"The periodic state (G's period-to-period change below run.periodic_tolerance for "
            f"run.periodic_confirm periods in a row) is reached after {', '.join(str(t) for t in tp)} periods "
            f"({len(sums)} random seed{'s' if len(sums) > 1 else ''}); H follows the same course (figure).")
-    if not got:
-        verdict = "differs"
-    elif all(5 <= t <= 8 for t in got):
-        verdict = "agrees"
-    elif all(3 <= t <= 10 for t in got):
-        verdict = "partly"
-    else:
-        verdict = "differs"
+    verdict = "agrees" if got and len(got) == len(tp) and all(5 <= t <= 8 for t in got) else "differs"
     why = ("" if verdict == "agrees" else
            "The paper does not state how it judged 'approximately stable'; vibroseed applies a stated "
            "cycle-by-cycle criterion. The transient's length also depends on how the bed was settled "
@@ -573,9 +569,13 @@ def _layer_findings(out: Path) -> list[Finding]:
     run = (f"h_s {hs[0][1]:.2f} → {hs[-1][1]:.2f} ({pts[0][0]:g} → {pts[-1][0]:g} seeds): H0 "
            f"{pts[0][1]:.3f} → {pts[-1][1]:.3f}, i.e. the relative expansion {word} with thickness "
            f"(Spearman ρ = {rho:.2f}).")
+    n_seeds = max(p[3] for p in pts)
+    why = ("H0 is the expansion relative to the resting thickness h_s, so the top seeds of a thicker layer "
+           "may fly as high in absolute terms while H0 changes little. "
+           + ("With one random seed per point the spread between beds is unknown; the full plan runs three."
+              if n_seeds < 2 else ""))
     return [Finding("layer thickness", paper, run, "agrees" if rho <= -0.8 else "differs",
-                    "" if rho <= -0.8 else "H0 is the expansion relative to the resting thickness; a thicker "
-                    "layer's top seeds may still fly higher in absolute terms.")]
+                    "" if rho <= -0.8 else why)]
 
 
 def _metering_findings(out: Path) -> list[Finding]:
@@ -599,7 +599,10 @@ def _metering_findings(out: Path) -> list[Finding]:
         run = (f"{label.strip() or 'At the scenario vacuum'}: pass index "
                + ", ".join(f"{a:g} Hz {b:.2f}" for a, b in zip(f, p))
                + f"; best {p[k]:.2f} (95 % CI {lo:.2f}–{hi:.2f}, {holes} holes) at {f[k]:g} Hz.")
-        near = abs(f[k] - 10.5) <= 1.0
+        # the paper's optimum is matched when the best point is the grid point nearest 10.5 Hz
+        # (or within 0.5 Hz of it): a coarse grid cannot place the optimum more finely
+        nearest = min(f, key=lambda x: abs(x - 10.5))
+        near = f[k] == nearest or abs(f[k] - 10.5) <= 0.5
         high = hi >= 0.96
         verdict = "agrees" if rise_fall and near and high else ("partly" if rise_fall or high else "differs")
         why = ("" if verdict == "agrees" else
