@@ -223,3 +223,15 @@ def test_lammps_tangential_spring_and_dashpot_are_vibroseeds():
     # with the tangential dashpot dropped, the motion differs by far more than the tolerance
     vel0, _ = single_seed((pp[0], pp[1], pp[2], 0.0, pp[4]), r, m, dt, z0, (v0, 0.0, 0.0), steps, gravity=9.81)
     assert abs(vel0[0] - eng.vel[0, 0]) > 1e-2 * abs(eng.vel[0, 0])
+
+
+def test_log_reader():
+    from vibroseed.lammps import parse_log
+
+    log = ("print \"VIBROSEED vibration start step ${v0}\"\nVIBROSEED vibration start step 100\n"
+           "   Step c_mean[1] \n       100 0.5 \nWARNING: something (src/x.cpp:1)\n       101 0.25 \n"
+           "Loop time of 1.5 on 2 procs for 1 steps with 80 atoms\n\n       7 junk\n")
+    p = parse_log(log)
+    assert p["markers"] == [(0, "vibration start step 100")]
+    assert p["blocks"][0]["rows"] == [[100.0, 0.5], [101.0, 0.25]]
+    assert p["loops"] == [{"seconds": 1.5, "procs": 2, "steps": 1, "atoms": 80, "after_block": 1}]

@@ -492,7 +492,7 @@ def parse_log(text: str) -> dict:
             try:
                 cur["rows"].append([float(x) for x in parts])
             except ValueError:
-                if len(cur["rows"]) or not line.startswith(("WARNING", "  ")):
+                if not line.startswith("WARNING"):  # a warning may interrupt a block's rows
                     cur = None
     return {"blocks": blocks, "markers": markers, "loops": loops}
 
