@@ -86,7 +86,6 @@ def test_optimize_finds_the_known_optimum_of_a_noisy_objective(tmp_path):
     assert abs(f - x_opt[0]) < 1.0 and abs(v - x_opt[1]) < 700
     lo, hi = best["ci95"]
     assert lo < best["value"] < hi and 0.04 < hi - lo < 0.08
-    # a random search of the same size does no better on average than this (sanity of the sampler)
     rows = list(csv.DictReader(open(tmp_path / "trials.csv")))
     assert len(rows) == 40 and {r["state"] for r in rows} == {"COMPLETE"}
     for name in ("pass_index_vs_frequency.png", "pass_index_vs_vacuum.png", "pass_index_map_frequency_vacuum.png",
@@ -173,6 +172,12 @@ def test_optimize_bad_space_fails_before_anything_runs(tmp_path):
     with pytest.raises(OptimizeError, match="bed.seeds.*synthetic evaluator takes only"):
         run_optimize(SyntheticMeter(), spec, tmp_path, trials=2)
     assert not (tmp_path / "study.db").exists()
+
+
+def test_optimize_unknown_metric_is_named(tmp_path):
+    spec = Spec([parse_param(SPACE[0])], objective="pass_rate", evaluator="synthetic")
+    with pytest.raises(OptimizeError, match="pass_rate: the evaluations give no such metric; they give.*pass_index"):
+        run_optimize(SyntheticMeter(), spec, tmp_path, trials=2)
 
 
 def test_cli_optimize_synthetic(tmp_path):

@@ -39,10 +39,16 @@ def test_surface_fit_recovers_a_known_cone():
 
 
 def test_repose_angle_rises_with_friction(tmp_path):
-    low = run_repose(load_scenario(None, [*HEAP, "contact.seed_seed.friction=0"])).summary
-    # the high-friction heap through the command line (writes summary.json, profile.csv, heap.png)
-    res = CliRunner().invoke(app, ["repose", "--out", str(tmp_path), "--threads", "1",
-                                   *sum((["--set", x] for x in [*HEAP, "contact.seed_seed.friction=0.5"]), [])])
+    import numba
+
+    threads = numba.get_num_threads()
+    try:
+        # the high-friction heap through the command line (writes summary.json, profile.csv, heap.png)
+        res = CliRunner().invoke(app, ["repose", "--out", str(tmp_path), "--threads", "1",
+                                       *sum((["--set", x] for x in [*HEAP, "contact.seed_seed.friction=0.5"]), [])])
+        low = run_repose(load_scenario(None, [*HEAP, "contact.seed_seed.friction=0"])).summary
+    finally:
+        numba.set_num_threads(threads)
     assert res.exit_code == 0, res.output
     high = json.loads((tmp_path / "summary.json").read_text())
     assert high["status"] == "complete" and high["heap_at_rest"]
@@ -76,13 +82,16 @@ def test_dem_evaluator_runs_a_case_once(tmp_path):
 
 def test_design_study_example_runs(tmp_path):
     data = tmp_path / "measured.csv"
-    rows = [line for line in (EXAMPLE.parent / "measured.csv").read_text().splitlines()
-            if line.strip() and not line.startswith("#")]
-    data.write_text("\n".join(rows[:2]) + "\n")  # the header and the paper's point
+    # the example's table is read as in the study (it must parse); the smoke run fits one point of
+    # it on the tiny bed's plate speed
+    from vibroseed.calibrate import read_measurements
+
+    assert read_measurements(EXAMPLE.parent / "measured.csv")[0].point["vibration.frequency"] == 10.5
+    data.write_text("vibration.frequency,holes,pass,label\n10.5,250,240,paper's optimum (illustrative)\n")
     env = {**os.environ, "OUT": str(tmp_path / "study"), "DATA": str(data), "TRIALS": "2", "CONFIRM": "0",
            "CAL_ARGS": "--grid 1 --max-evals 2 --scan 0", "OPT_ARGS": "--startup 2",
            "VARY1": "vibration.frequency=10:12", "VARY2": "suction.vacuum=2500:3500"}
-    extra = sum((["--set", s] for s in METERING_TINY), []) + ["--workers", "1"]
+    extra = sum((["--set", s] for s in METERING_TINY), []) + ["--workers", "1", "--threads-per-case", "1"]
     res = subprocess.run(["bash", str(EXAMPLE), *extra], env=env, capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stderr[-3000:]
     fit = json.loads((tmp_path / "study" / "calibrate" / "fit.json").read_text())

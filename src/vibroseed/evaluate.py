@@ -268,7 +268,8 @@ class SyntheticMeter:
     :func:`poisson_pickup`. With ``holes`` set, each point's counts are drawn
     from the multinomial distribution with a generator seeded by the point's
     values and ``seed`` (same point, same counts); ``holes = None`` returns the
-    exact probabilities (no ``holes_scored``).
+    exact probabilities (no ``holes_scored``). Keyword arguments replace the defaults,
+    ``__`` standing for the dot (``SyntheticMeter(synthetic__kv_optimum=2.5)``).
     """
 
     DEFAULTS = {"vibration.frequency": 10.5, "vibration.amplitude": 4e-3, "suction.vacuum": 3000.0,

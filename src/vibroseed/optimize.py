@@ -303,9 +303,16 @@ def run_optimize(evaluator, spec: Spec, out: str | Path, trials: int, batch: int
                 m = pool(results[j * spec.repeats:(j + 1) * spec.repeats])
                 rep.ran += 1
                 value = m.get(spec.objective)
+                missing = [name for name in (spec.objective, *(c.metric for c in spec.constraints))
+                           if name not in m]
+                if m.get("status") == "complete" and missing:
+                    numeric = sorted(k for k, v in m.items() if isinstance(v, (int, float))
+                                     and not isinstance(v, bool))
+                    raise OptimizeError(f"--objective/--constraint {', '.join(missing)}: the evaluations give "
+                                        f"no such metric; they give {', '.join(numeric)}")
                 if m.get("status") == "complete" and value is None:
-                    m = {"status": "failed", "error": f"the evaluation gave no {spec.objective} "
-                         f"(metrics: {', '.join(k for k in m if not k.endswith('_ci95'))})"}
+                    m = {"status": "failed", "error": f"the evaluation gave no value of {spec.objective} "
+                         "(e.g. no hole scored)"}
                 _store_metrics(t, m)
                 if m.get("status") != "complete":
                     t.set_user_attr("error", str(m.get("error", m.get("status")))[:500])
