@@ -167,8 +167,12 @@ def calibrate(scenario: ScenarioArg = None, set_: SetOpt = None,
         finally:
             ev.close()
     for key, p in sm["parameters"].items():
-        console.print(f"{key} = {p['value']:.5g} ± {p['std_error']:.2g} (95 % {p['ci95'][0]:.4g} to "
-                      f"{p['ci95'][1]:.4g})", highlight=False)
+        if p["std_error"] == p["std_error"]:  # not NaN
+            console.print(f"{key} = {p['value']:.5g} ± {p['std_error']:.2g} (95 % {p['ci95'][0]:.4g} to "
+                          f"{p['ci95'][1]:.4g})", highlight=False)
+        else:
+            console.print(f"{key} = {p['value']:.5g} (uncertainty not determined: see the warnings)",
+                          highlight=False)
     pv = sm["p_value"]
     console.print(f"deviance {sm['deviance']:.2f} on {sm['dof']} degrees of freedom"
                   + (f" (p = {pv:.3g})" if pv is not None else "") + f"; {sm['n_evaluations']} misfit evaluations",
