@@ -74,8 +74,7 @@ import numpy as np
 
 from . import __version__
 from .bed import SETTLE_CHECK, check_timestep, insert_seeds, seed_sizes
-from .metrics import harmonics, period_mismatch, periodic_onset, samples_per_period
-from .population import bed_collisions, classify_regime
+from .metrics import period_mismatch, periodic_onset, samples_per_period
 from .scenario import GRAVITY, Scenario, max_radius, n_seeds
 
 DECK_NAME = "in.vibroseed"
@@ -632,11 +631,12 @@ def summarise(s: Scenario, t, G, hv, tz, ff, vm, temp, h_s: float, settle_time: 
               vib_steps: int, wall: float, total_mass: float, status: str = "complete") -> tuple[dict, tuple]:
     """The summary and analysed window of :func:`vibroseed.simulate.run_simulation` for given series.
 
-    Mirrors that function's post-processing line for line (a test checks both give the same
-    numbers for a vibroseed run), with its choice of the window: a fixed transient, or with
-    ``'auto'`` the period at which the periodic state was first detected while running.
+    The window is chosen as that function chooses it: a fixed transient, or with ``'auto'`` the
+    period at which the periodic state was first detected while running; the analysis itself is
+    :func:`vibroseed.simulate.analyse`, the one both engines use (a test checks that both give
+    the same numbers for a vibroseed run).
     """
-    from .simulate import _window_plan
+    from .simulate import _window_plan, analyse
 
     f = s.vibration.frequency
     r = s.seed.radius
@@ -655,64 +655,8 @@ def summarise(s: Scenario, t, G, hv, tz, ff, vm, temp, h_s: float, settle_time: 
     n = min(n, n_max)
     t, G, hv, tz, ff, vm, temp = (np.asarray(x)[:n] for x in (t, G, hv, tz, ff, vm, temp))
     H = hv / h_s
-    summary: dict = {
-        "status": status,
-        "vibroseed_version": __version__,
-        "n_seeds": n_seeds(s),
-        "frequency": f,
-        "amplitude": s.vibration.amplitude,
-        "kv": s.vibration.vibration_intensity,
-        "h_s": h_s,
-        "settle_time_s": settle_time,
-        "samples_per_period": spp,
-        "sample_rate_used": f * spp,
-        "random_seed": s.run.random_seed,
-        "timestep": s.run.timestep,
-        "clamp_normal_force": s.contact.clamp_normal_force,
-        "wall_time_s": wall,
-        "particle_steps_per_second": (settle_steps + vib_steps) * n_seeds(s) / wall if wall > 0 else None,
-        "warnings": [w for rep in s.contact_reports() for w in rep.warnings],
-    }
-    mis_G = period_mismatch(G, spp, 1e-3 * r)
-    detected = periodic_onset([mis_G], s.run.periodic_tolerance, s.run.periodic_confirm)
-    summary["transient_periods"] = detected
-    summary["periodic_state_reached"] = detected is not None
-    summary["period_mismatch_G"] = mis_G.tolist()
-    summary["period_mismatch_H"] = period_mismatch(H, spp, 1e-3).tolist()
-    window = (0, 0)
-    if first is not None and n >= (first + n_window) * spp:
-        window = (first * spp, (first + n_window) * spp)
-        w0, w1 = window
-        G0, Gh = harmonics(G[w0:w1], spp, f)
-        H0, Hh = harmonics(H[w0:w1], spp, f)
-        summary.update({"G0": G0, "H0": H0, "G_harmonics": [h.as_dict() for h in Gh],
-                        "H_harmonics": [h.as_dict() for h in Hh], "window_start_s": float(t[w0]),
-                        "window_periods": n_window, "window_duration_s": n_window / f})
-        a_w = s.vibration.amplitude * 2 * math.pi * f
-        kv = s.vibration.vibration_intensity
-        bc = bed_collisions(ff[w0:w1], vm[w0:w1], total_mass * GRAVITY, spp)
-        harm_G = {h.label: h.amplitude for h in Gh}
-        sub = harm_G["f/2"] / harm_G["f"] if harm_G["f"] > 0 else 0.0
-        t_ratio = float(np.mean(temp[w0:w1])) / (a_w**2 / 3.0) if a_w > 0 else 0.0
-        summary.update(bc.as_summary())
-        summary.update({
-            "granular_temperature": float(np.mean(temp[w0:w1])),
-            "temperature_ratio": t_ratio,
-            "subharmonic_ratio_G": sub,
-            "regime": classify_regime(len(bc.takeoff_phase_deg), sub, t_ratio),
-            "inelastic_takeoff_phase_deg": math.degrees(math.asin(1.0 / kv)) if kv > 1 else None,
-            "inelastic_takeoff_velocity": a_w * math.sqrt(1.0 - 1.0 / kv**2) if kv > 1 else None,
-        })
-        if detected is None:
-            summary["warnings"].append(
-                "no periodic state was detected (run.periodic_tolerance "
-                f"{s.run.periodic_tolerance}); the spectra describe a bed that still changes")
-        elif detected > first:
-            summary["warnings"].append(
-                f"the periodic state began after {detected} periods, but sampling began after "
-                f"{first}: increase run.transient or use transient = 'auto'")
-    else:
-        summary.update({"G0": None, "H0": None, "G_harmonics": None, "H_harmonics": None})
+    summary, window = analyse(s, t, G, hv, tz, ff, vm, temp, h_s, first, n_window, settle_time, settle_steps,
+                              vib_steps, wall, total_mass, status)
     return summary, window, (t, G, H, hv, tz, ff, vm)
 
 

@@ -179,6 +179,30 @@ def run_simulation(s: Scenario, progress: Progress | None = None, checkpoint: st
     H = hv / h_s
     wall = wall_before + time.perf_counter() - wall0
 
+    summary, window = analyse(s, t, G, hv, tray_z, floor_force, v_mean, temp[:n], h_s, first, n_window, settle_time,
+                              settle_steps, vib_steps, wall, float(np.sum(eng.mass)), status)
+    return SimulationResult(t, G, H, hv, tray_z, h_s, spp, window, summary, floor_force, v_mean)
+
+
+def analyse(s: Scenario, t, G, hv, tray_z, floor_force, v_mean, temp, h_s: float, first: int | None,
+            n_window: int, settle_time: float, settle_steps: int, vib_steps: int, wall: float,
+            total_mass: float, status: str = "complete") -> tuple[dict, tuple[int, int]]:
+    """The summary and the analysed window ``(start, stop)`` [samples] of a vibration run's series.
+
+    ``t`` [s], ``G`` [m], ``hv`` (eq. 4), ``tray_z`` [m], ``floor_force`` [N], ``v_mean`` [m/s]
+    and ``temp`` [m^2/s^2] are sampled at whole fractions of the period from the start of
+    vibration; ``first`` is the period at which the window starts (None: no window), ``n_window``
+    its length in periods. H = h_v / h_s (eq. 3); the periodic state is detected cycle by cycle
+    (:func:`vibroseed.metrics.periodic_onset`); G0, H0 and their harmonics by the FFT of the
+    window (:func:`vibroseed.metrics.harmonics`); the bed's collision with the tray and its regime
+    by :mod:`vibroseed.population`. One implementation for every engine (the built-in one and
+    the LAMMPS bridge's read-back).
+    """
+    f = s.vibration.frequency
+    r = s.seed.radius
+    spp = samples_per_period(s.run.sample_rate, f)
+    n = len(t)
+    H = hv / h_s
     summary: dict = {
         "status": status,
         "vibroseed_version": __version__,
@@ -191,7 +215,7 @@ def run_simulation(s: Scenario, progress: Progress | None = None, checkpoint: st
         "samples_per_period": spp,
         "sample_rate_used": f * spp,
         "random_seed": s.run.random_seed,
-        "timestep": dt,
+        "timestep": s.run.timestep,
         "clamp_normal_force": s.contact.clamp_normal_force,
         "wall_time_s": wall,
         "particle_steps_per_second": (settle_steps + vib_steps) * n_seeds(s) / wall if wall > 0 else None,
@@ -219,7 +243,7 @@ def run_simulation(s: Scenario, progress: Progress | None = None, checkpoint: st
         a_w = s.vibration.amplitude * 2 * math.pi * f
         kv = s.vibration.vibration_intensity
         bc = bed_collisions(floor_force[window[0]:window[1]], v_mean[window[0]:window[1]],
-                            float(np.sum(eng.mass)) * GRAVITY, spp)
+                            total_mass * GRAVITY, spp)
         harm_G = {h.label: h.amplitude for h in Gh}
         sub = harm_G["f/2"] / harm_G["f"] if harm_G["f"] > 0 else 0.0
         t_ratio = float(np.mean(temp[window[0]:window[1]])) / (a_w**2 / 3.0) if a_w > 0 else 0.0
@@ -237,7 +261,7 @@ def run_simulation(s: Scenario, progress: Progress | None = None, checkpoint: st
             fund = next(h for h in Th if abs(h.frequency - f) < 1e-9 * f)
             summary.update({
                 "tray_mass": s.tray.mass,
-                "mass_ratio": float(np.sum(eng.mass)) / s.tray.mass,
+                "mass_ratio": total_mass / s.tray.mass,
                 "tray_amplitude": fund.amplitude,
                 "tray_kv": fund.amplitude * (2 * math.pi * f) ** 2 / GRAVITY,
                 "tray_mean_z": float(np.mean(tray_z[window[0]:window[1]])),
@@ -252,7 +276,7 @@ def run_simulation(s: Scenario, progress: Progress | None = None, checkpoint: st
                 f"{first}: increase run.transient or use transient = 'auto'")
     else:
         summary.update({"G0": None, "H0": None, "G_harmonics": None, "H_harmonics": None})
-    return SimulationResult(t, G, H, hv, tray_z, h_s, spp, window, summary, floor_force, v_mean)
+    return summary, window
 
 
 def save_simulation(res: SimulationResult, s: Scenario, out_dir, plots: bool = True) -> None:
