@@ -50,7 +50,7 @@ from typing import Any
 import numpy as np
 
 from .evaluate import INDICES, EvaluationError
-from .output import write_json
+from .output import write_json, write_rows
 from .suction import wilson_interval
 
 COUNT_COLUMNS = {"pass": "pass_index", "multiple": "multiple_index", "miss": "miss_index"}
@@ -421,8 +421,9 @@ def run_calibration(evaluator, data: list[Measurement], params: list[FitParam], 
         "fd_step": fd_step, "warnings": warnings,
     }
     rows = prediction_rows(data, metrics)
-    _write_csv(out / "predictions.csv", rows)
-    _write_csv(out / "evaluations.csv", [{**dict(zip(keys, e["theta"])), "nll": e["nll"]} for e in fm.log])
+    write_rows(out / "predictions.csv", rows, empty_fields=("row",))
+    write_rows(out / "evaluations.csv", [{**dict(zip(keys, e["theta"])), "nll": e["nll"]} for e in fm.log],
+               empty_fields=("row",))
     scans = {}
     if scan > 0:
         for i, p in enumerate(params):
@@ -470,18 +471,6 @@ def prediction_rows(data: list[Measurement], metrics: list[dict]) -> list[dict]:
         row["nll"], row["deviance"], _ = point_nll(m, r)
         rows.append(row)
     return rows
-
-
-def _write_csv(path: Path, rows: list[dict]) -> None:
-    import os
-
-    fields = list(dict.fromkeys(k for r in rows for k in r)) or ["row"]
-    tmp = path.with_suffix(".csv.tmp")
-    with open(tmp, "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=fields, restval="")
-        w.writeheader()
-        w.writerows(rows)
-    os.replace(tmp, path)
 
 
 def plot_calibration(out: Path, rows: list[dict], data: list[Measurement], scans: dict, summary: dict) -> list[Path]:

@@ -63,4 +63,4 @@ def reproduce(scenario: ScenarioArg = None, set_: SetOpt = None, out: OutOpt = P
         console.print("[yellow]interrupted:[/] finished cases are saved; run the same command to resume")
         print(f"wrote {res.report} (partial)")
         raise typer.Exit(130)
-    print(f"wrote {res.report}")
+    print(f"wrote {res.report} ({res.wall_s / 60:.1f} min)")

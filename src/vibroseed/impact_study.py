@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from . import impact as I
+from .output import write_rows
 
 
 def kv_to_operating_point(kv: float, amplitude: float | None, frequency: float | None,
@@ -183,16 +184,6 @@ def run_impact_study(out: Path, kvs, restitutions, mass_ratios, amplitude=None, 
         bif = bifurcation(grid, restitutions[0], f_fixed, mass_ratios[0])
         write_rows(out / "bifurcation.csv", [{"kv": a, "phase_deg": b} for a, b in bif])
     return plot_impact(rows, by_e, by_mu, bif, out)
-
-
-def write_rows(path: Path, rows: list[dict]) -> None:
-    """Rows of dicts as CSV (header from the first row)."""
-    import csv
-
-    with open(path, "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
 
 
 def plot_impact(rows, by_e, by_mu, bif, out: Path) -> list[Path]:

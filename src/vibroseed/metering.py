@@ -344,20 +344,14 @@ def save_metering(res: MeteringResult, s: Scenario, out_dir, plots: bool = True)
     """``holes.csv`` (hole, pass, t_count, seeds_held, scored), ``bed.csv`` (t, G, H, and
     ``under_plate``: seeds whose centre lies within the plate's width, the pick-up strip),
     ``scenario.toml``, ``summary.json`` (atomically: marks the run finished), then figures."""
-    import csv
     from pathlib import Path
 
-    from .output import write_csv, write_json
+    from .output import write_csv, write_json, write_rows
     from .scenario import dump_scenario
 
     out = Path(out_dir)
     (out / "scenario.toml").write_text(dump_scenario(s))
-    tmp = out / "holes.csv.tmp"
-    with open(tmp, "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=["hole", "pass", "t_count", "seeds_held", "scored"])
-        w.writeheader()
-        w.writerows(res.holes)
-    tmp.replace(out / "holes.csv")
+    write_rows(out / "holes.csv", res.holes, fields=["hole", "pass", "t_count", "seeds_held", "scored"])
     if res.t is not None and len(res.t):
         write_csv(out / "bed.csv", {"t": res.t, "G": res.G, "H": res.H, "under_plate": res.under_plate})
     write_json(out / "summary.json", res.summary)

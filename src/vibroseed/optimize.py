@@ -26,10 +26,8 @@ fresh random seeds and reports that estimate beside it.
 
 from __future__ import annotations
 
-import csv
 import json
 import math
-import os
 import re
 import warnings
 from collections.abc import Callable
@@ -38,7 +36,7 @@ from pathlib import Path
 from typing import Any
 
 from .evaluate import INDICES, EvaluationError, pool
-from .output import write_json
+from .output import write_json, write_rows
 from .suction import wilson_interval
 
 
@@ -432,15 +430,7 @@ def trial_rows(study, spec: Spec) -> list[dict]:
 
 def write_trials_csv(study, spec: Spec, path: Path) -> Path:
     """``trials.csv`` (atomically): one row per trial, its parameters, state, value, metrics."""
-    rows = trial_rows(study, spec)
-    fields = list(dict.fromkeys(k for r in rows for k in r)) or ["number"]
-    tmp = path.with_suffix(".csv.tmp")
-    with open(tmp, "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=fields, restval="")
-        w.writeheader()
-        w.writerows(rows)
-    os.replace(tmp, path)
-    return path
+    return write_rows(path, trial_rows(study, spec), empty_fields=("number",))
 
 
 def write_importances(study, spec: Spec, out: Path) -> list[Path]:

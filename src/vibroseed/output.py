@@ -53,6 +53,25 @@ def write_json(path: Path, data: dict) -> None:
     os.replace(tmp, path)
 
 
+def write_rows(path: Path, rows: list[dict], fields: list[str] | None = None,
+               empty_fields: tuple[str, ...] = ()) -> Path:
+    """Write rows of dicts as CSV, atomically (temporary file, then rename).
+
+    The columns are ``fields``, or else every key any row has, in order of first appearance
+    (``empty_fields`` when there are no rows); a row without a column leaves it empty."""
+    import csv
+
+    names = list(fields) if fields is not None else (list(dict.fromkeys(k for r in rows for k in r))
+                                                     or list(empty_fields))
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    with open(tmp, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=names, restval="")
+        w.writeheader()
+        w.writerows(rows)
+    os.replace(tmp, path)
+    return path
+
+
 def write_csv(path: Path, columns: dict[str, np.ndarray]) -> None:
     """Write equal-length columns as CSV with a header line, atomically."""
     names = list(columns)

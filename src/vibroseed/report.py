@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .reproduce import Finding, Plan, num, pooled, read_rows
+from .reproduce import Finding, Plan, num, read_rows
 from .scenario import Scenario, dump_scenario
 
 VERDICT_COLOURS = {"agrees": "#d9f2d9", "partly": "#fff2cc", "differs": "#f8d7da", "not run": "#e9ecef"}
@@ -79,6 +79,18 @@ def _plt():
     return plt
 
 
+def _save(fig, out: Path, name: str) -> Path:
+    """Write a report figure to ``out/figures/name`` and close it."""
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    path = out / "figures" / name
+    path.parent.mkdir(exist_ok=True)
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
 def figure_transient(out: Path) -> Path | None:
     """Figs. 7–8: G and H against vibration periods from rest, the detected onset of the periodic
     state marked, the paper's 5–8 periods shaded."""
@@ -111,12 +123,7 @@ def figure_transient(out: Path) -> Path | None:
     a1.set_title("Figs. 7–8: centre of gravity G and volume expansion H from rest "
                  "(dashed: periodic state detected)", fontsize=9)
     a1.legend(fontsize=7, loc="upper right")
-    fig.tight_layout()
-    path = out / "figures" / "fig7_8_transient.png"
-    path.parent.mkdir(exist_ok=True)
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
+    return _save(fig, out, "fig7_8_transient.png")
 
 
 def figure_metering(out: Path) -> Path | None:
@@ -146,12 +153,7 @@ def figure_metering(out: Path) -> Path | None:
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, ncol=2)
     ax.set_title("Fig. 9: metering quality against frequency (Wilson 95 % intervals)", fontsize=9)
-    fig.tight_layout()
-    path = out / "figures" / "fig9_metering.png"
-    path.parent.mkdir(exist_ok=True)
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
+    return _save(fig, out, "fig9_metering.png")
 
 
 # ---------------------------------------------------------------- sections

@@ -31,7 +31,7 @@ import json
 import math
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -78,9 +78,6 @@ class Plan:
 
     def as_dict(self) -> dict:
         return asdict(self)
-
-    def sweep(self, name: str) -> SweepStage | None:
-        return next((st for st in self.sweeps if st.name == name), None)
 
 
 #: The full reproduction: the paper's bed (1600 seeds on 56 mm x 56 mm) everywhere,
@@ -612,8 +609,3 @@ def _metering_findings(out: Path) -> list[Finding]:
                + ("Too few holes per point: the intervals overlap. " if hi - lo > 0.2 else ""))
         fs.append(Finding(f"pass index against frequency{label}", paper, run, verdict, why))
     return fs
-
-
-def plan_with(plan: Plan, **changes) -> Plan:
-    """A copy of ``plan`` with fields changed (tests use tiny plans)."""
-    return replace(plan, **changes)

@@ -35,6 +35,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from .output import write_rows
 from .scenario import ScenarioError, load_scenario, parse_override
 
 #: Commands a sweep can run (``meter`` joins when it exists).
@@ -208,16 +209,8 @@ def case_row(case: Case, folder: Path) -> dict:
 
 def write_results(out: Path, cases: list[Case]) -> Path:
     """Rewrite ``results.csv`` (atomically) from every case folder."""
-    rows = [case_row(c, out / c.name) for c in cases]
-    fields = list(dict.fromkeys(k for r in rows for k in r))  # every column any case has, in order
-    path = out / "results.csv"
-    tmp = path.with_suffix(".csv.tmp")
-    with open(tmp, "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=fields, restval="")
-        w.writeheader()
-        w.writerows(rows)
-    os.replace(tmp, path)
-    return path
+    # every column any case has, in order
+    return write_rows(out / "results.csv", [case_row(c, out / c.name) for c in cases])
 
 
 @dataclass
