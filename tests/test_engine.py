@@ -245,3 +245,37 @@ def test_list_rows_are_partitioned_and_mirrored():
             assert e.pair_on[i, k] == e.pair_on[j, m]  # one contact flag, kept in both slots
             on += int(e.pair_on[i, k])
     assert on > 0
+
+
+@pytest.mark.parametrize("nblock", [1, 2, 3, 7, 400])
+def test_one_sweep_equals_the_two_passes(nblock):
+    # the production sweep (contacts, gather, kick and drift per seed, blocks with deferred seeds)
+    # against the two-pass reference: the same arithmetic in the same order, so the same bits,
+    # whatever the number of blocks (threads)
+    from vibroseed.engine.forces import contacts_and_kick, pair_forces, walls_and_kick
+
+    e = _dense_bed(steps=6000)  # walled, landed: some 350 contacts, rows of every length
+    assert len(e.contact_pairs()) > 100
+
+    def arrays():
+        st = e.state()
+        return {k: st[k].copy() for k in ("pos", "vel", "omega", "_vel_pred", "_omega_pred", "force", "torque",
+                                          "floor_fz", "wall_xi", "pair_on", "pair_xi", "pair_f", "err")}
+
+    def args(a):
+        return (a["pos"], a["vel"], a["omega"], a["_vel_pred"], a["_omega_pred"], e.radius, e.inv_mass,
+                e.inv_inertia, e.nbr, e.nnbr, e.nup, e.mirror, a["pair_on"])
+
+    dt = e.dt
+    for drift in (True, False):
+        ref, got = arrays(), arrays()
+        pair_forces(ref["pos"], ref["_vel_pred"], ref["_omega_pred"], e.radius, e.nbr, e.nup, e.mirror,
+                    ref["pair_on"], ref["pair_xi"], ref["pair_f"], e.params, dt, ref["err"])
+        tail = (e.params, e.tray_state[0], e.tray_state[1], 0.5 * dt, dt, drift, e.pos_build)
+        walls_and_kick(*args(ref), ref["pair_f"], ref["wall_xi"], ref["force"], ref["torque"], ref["floor_fz"],
+                       *tail, ref["err"], e.ext_force, e.ext_torque, False)
+        contacts_and_kick(*args(got), got["pair_xi"], got["pair_f"], got["wall_xi"], got["force"], got["torque"],
+                          got["floor_fz"], *tail, got["err"], e.ext_force, e.ext_torque, False,
+                          np.zeros(e.n, np.int64), nblock)
+        for k in ref:
+            assert np.array_equal(ref[k], got[k]), (drift, k)

@@ -24,7 +24,7 @@ EV_COLUMNS = 6
 
 
 @njit(cache=True)
-def tray_contact_events(seed, log, seeds, nl, p, step0, nsteps, nlog, tray_state, sx, err):
+def tray_contact_events(seed, log, seeds, nl, p, step0, nsteps, nlog, tray_state, sx, err, nblock):
     """Advance up to ``nsteps`` steps, logging seed ``seed``'s contacts with the tray in ``log``
     from row ``nlog`` on (rows start as NaN; a contact under way at the start is row ``nlog``,
     begun at ``step0`` with an unknown incoming velocity unless that row was begun before).
@@ -32,7 +32,8 @@ def tray_contact_events(seed, log, seeds, nl, p, step0, nsteps, nlog, tray_state
     Returns ``(steps_done, rows_complete, status)``; stops early when the log
     is full (after a contact ends) or the engine reports a status other than
     0 (the caller handles it as :meth:`Engine.run` does, then calls again).
-    ``seeds`` and ``nl`` are the array tuples of :mod:`vibroseed.engine.integrate`.
+    ``seeds`` and ``nl`` are the array tuples of :mod:`vibroseed.engine.integrate`, ``nblock``
+    as for ``advance``.
     """
     vel = seeds[1]
     floor_fz = seeds[10]
@@ -43,7 +44,7 @@ def tray_contact_events(seed, log, seeds, nl, p, step0, nsteps, nlog, tray_state
     v_prev = vel[seed, 2]
     tv_prev = tray_state[1]
     for s in range(nsteps):
-        done, status, _ = advance(seeds, nl, p, step0 + s, 1, tray_state, sx, err, False)
+        done, status, _ = advance(seeds, nl, p, step0 + s, 1, tray_state, sx, err, False, nblock)
         if status != STATUS_OK:
             return s + done, nlog, status
         touching = floor_fz[seed] != 0.0

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit, prange
 
 from . import params as P
@@ -120,6 +121,82 @@ PF_FX, PF_FY, PF_FZ, PF_CX, PF_CY, PF_CZ = 0, 1, 2, 3, 4, 5
 PF_COLUMNS = 6
 
 
+@njit(cache=True, inline="always")
+def _pair_row(i, pos, vel_pred, omega_pred, radius, nbr, nup, mirror, pair_on, pair_xi, pair_f, p, dt_hist, err):
+    """Row i of pass 1 (:func:`pair_forces`): seed i's contacts with its partners ``j > i``."""
+    clamp = p[P.CLAMP] > 0.0
+    periodic = p[P.PERIODIC] > 0.0
+    lx = p[P.LX]
+    ly = p[P.LY]
+    hx = 0.5 * lx
+    hy = 0.5 * ly
+    maxov = p[P.MAX_OVERLAP]
+    kn = p[P.SS_KN]
+    cn = p[P.SS_CN]
+    kt = p[P.SS_KT]
+    ct = p[P.SS_CT]
+    mu = p[P.SS_MU]
+    ri = radius[i]
+    for k in range(nup[i]):
+        j = nbr[i, k]
+        dx = pos[i, 0] - pos[j, 0]
+        dy = pos[i, 1] - pos[j, 1]
+        dz = pos[i, 2] - pos[j, 2]
+        if periodic:
+            if dx > hx:
+                dx -= lx
+            elif dx < -hx:
+                dx += lx
+            if dy > hy:
+                dy -= ly
+            elif dy < -hy:
+                dy += ly
+        rj = radius[j]
+        rs = ri + rj
+        r2 = dx * dx + dy * dy + dz * dz
+        if r2 >= rs * rs:
+            if pair_on[i, k]:  # the contact opened: its spring is forgotten
+                pair_on[i, k] = 0
+                pair_on[j, mirror[i, k]] = 0
+            continue
+        if not pair_on[i, k]:  # a new contact starts with a relaxed spring
+            pair_on[i, k] = 1
+            pair_on[j, mirror[i, k]] = 1
+            pair_xi[i, k, 0] = 0.0
+            pair_xi[i, k, 1] = 0.0
+            pair_xi[i, k, 2] = 0.0
+        d = math.sqrt(r2)
+        inv = 1.0 / d
+        ux = dx * inv
+        uy = dy * inv
+        uz = dz * inv
+        delta = rs - d
+        if delta > maxov * min(ri, rj):
+            err[0] = ERR_OVERLAP
+            err[1] = i
+            err[2] = j
+        # contact-point velocity of i relative to j: v_i - v_j - (r_i w_i + r_j w_j) x n
+        wx = ri * omega_pred[i, 0] + rj * omega_pred[j, 0]
+        wy = ri * omega_pred[i, 1] + rj * omega_pred[j, 1]
+        wz = ri * omega_pred[i, 2] + rj * omega_pred[j, 2]
+        vx = vel_pred[i, 0] - vel_pred[j, 0] - (wy * uz - wz * uy)
+        vy = vel_pred[i, 1] - vel_pred[j, 1] - (wz * ux - wx * uz)
+        vz = vel_pred[i, 2] - vel_pred[j, 2] - (wx * uy - wy * ux)
+        cfx, cfy, cfz, x0, x1, x2 = linear_viscoelastic(
+            ux, uy, uz, delta, vx, vy, vz,
+            pair_xi[i, k, 0], pair_xi[i, k, 1], pair_xi[i, k, 2],
+            kn, cn, kt, ct, mu, clamp, dt_hist)
+        pair_xi[i, k, 0] = x0
+        pair_xi[i, k, 1] = x1
+        pair_xi[i, k, 2] = x2
+        pair_f[k, i, PF_FX] = cfx
+        pair_f[k, i, PF_FY] = cfy
+        pair_f[k, i, PF_FZ] = cfz
+        pair_f[k, i, PF_CX] = uy * cfz - uz * cfy
+        pair_f[k, i, PF_CY] = uz * cfx - ux * cfz
+        pair_f[k, i, PF_CZ] = ux * cfy - uy * cfx
+
+
 @njit(cache=True, parallel=True)
 def pair_forces(pos, vel_pred, omega_pred, radius, nbr, nup, mirror, pair_on, pair_xi, pair_f, p, dt_hist, err):
     """Pass 1: evaluate each seed–seed contact once, in the row of its lower-numbered seed.
@@ -138,79 +215,155 @@ def pair_forces(pos, vel_pred, omega_pred, radius, nbr, nup, mirror, pair_on, pa
     bytes of its own pairs, which no other thread touches: no races. Only
     contacts write results, so a seed in flight costs a read of its row.
     """
-    n = pos.shape[0]
+    for i in prange(pos.shape[0]):
+        _pair_row(i, pos, vel_pred, omega_pred, radius, nbr, nup, mirror, pair_on, pair_xi, pair_f, p, dt_hist, err)
+
+
+@njit(cache=True, inline="always")
+def _gather_kick(i, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, nbr, nnbr, nup, mirror,
+                 pair_on, pair_f, wall_xi, force, torque, floor_fz, p, floor_z, floor_vz, kick, dt_hist,
+                 drift, pos_build, err, ext_force, ext_torque, has_ext):
+    """Seed i in pass 2 (:func:`walls_and_kick`): its total force and torque, walls, kick, drift."""
     clamp = p[P.CLAMP] > 0.0
-    periodic = p[P.PERIODIC] > 0.0
+    walls = p[P.PERIODIC] == 0.0
     lx = p[P.LX]
     ly = p[P.LY]
-    hx = 0.5 * lx
-    hy = 0.5 * ly
+    g = p[P.GRAVITY]
+    dt = p[P.DT]
+    h = 0.5 * dt
     maxov = p[P.MAX_OVERLAP]
-    kn = p[P.SS_KN]
-    cn = p[P.SS_CN]
-    kt = p[P.SS_KT]
-    ct = p[P.SS_CT]
-    mu = p[P.SS_MU]
-    for i in prange(n):
-        ri = radius[i]
-        for k in range(nup[i]):
+    half_skin2 = (0.5 * p[P.SKIN]) ** 2
+    fx = 0.0
+    fy = 0.0
+    fz = 0.0
+    tx = 0.0
+    ty = 0.0
+    tz = 0.0
+    nu = nup[i]
+    for k in range(nu):  # partners j > i: the result is in our slot
+        if pair_on[i, k]:
+            fx += pair_f[k, i, PF_FX]
+            fy += pair_f[k, i, PF_FY]
+            fz += pair_f[k, i, PF_FZ]
+            tx -= pair_f[k, i, PF_CX]
+            ty -= pair_f[k, i, PF_CY]
+            tz -= pair_f[k, i, PF_CZ]
+    for k in range(nu, nnbr[i]):  # partners j < i: stored by them, the force negated
+        if pair_on[i, k]:
             j = nbr[i, k]
-            dx = pos[i, 0] - pos[j, 0]
-            dy = pos[i, 1] - pos[j, 1]
-            dz = pos[i, 2] - pos[j, 2]
-            if periodic:
-                if dx > hx:
-                    dx -= lx
-                elif dx < -hx:
-                    dx += lx
-                if dy > hy:
-                    dy -= ly
-                elif dy < -hy:
-                    dy += ly
-            rj = radius[j]
-            rs = ri + rj
-            r2 = dx * dx + dy * dy + dz * dz
-            if r2 >= rs * rs:
-                if pair_on[i, k]:  # the contact opened: its spring is forgotten
-                    pair_on[i, k] = 0
-                    pair_on[j, mirror[i, k]] = 0
-                continue
-            if not pair_on[i, k]:  # a new contact starts with a relaxed spring
-                pair_on[i, k] = 1
-                pair_on[j, mirror[i, k]] = 1
-                pair_xi[i, k, 0] = 0.0
-                pair_xi[i, k, 1] = 0.0
-                pair_xi[i, k, 2] = 0.0
-            d = math.sqrt(r2)
-            inv = 1.0 / d
-            ux = dx * inv
-            uy = dy * inv
-            uz = dz * inv
-            delta = rs - d
-            if delta > maxov * min(ri, rj):
-                err[0] = ERR_OVERLAP
-                err[1] = i
-                err[2] = j
-            # contact-point velocity of i relative to j: v_i - v_j - (r_i w_i + r_j w_j) x n
-            wx = ri * omega_pred[i, 0] + rj * omega_pred[j, 0]
-            wy = ri * omega_pred[i, 1] + rj * omega_pred[j, 1]
-            wz = ri * omega_pred[i, 2] + rj * omega_pred[j, 2]
-            vx = vel_pred[i, 0] - vel_pred[j, 0] - (wy * uz - wz * uy)
-            vy = vel_pred[i, 1] - vel_pred[j, 1] - (wz * ux - wx * uz)
-            vz = vel_pred[i, 2] - vel_pred[j, 2] - (wx * uy - wy * ux)
-            cfx, cfy, cfz, x0, x1, x2 = linear_viscoelastic(
-                ux, uy, uz, delta, vx, vy, vz,
-                pair_xi[i, k, 0], pair_xi[i, k, 1], pair_xi[i, k, 2],
-                kn, cn, kt, ct, mu, clamp, dt_hist)
-            pair_xi[i, k, 0] = x0
-            pair_xi[i, k, 1] = x1
-            pair_xi[i, k, 2] = x2
-            pair_f[k, i, PF_FX] = cfx
-            pair_f[k, i, PF_FY] = cfy
-            pair_f[k, i, PF_FZ] = cfz
-            pair_f[k, i, PF_CX] = uy * cfz - uz * cfy
-            pair_f[k, i, PF_CY] = uz * cfx - ux * cfz
-            pair_f[k, i, PF_CZ] = ux * cfy - uy * cfx
+            m = mirror[i, k]
+            fx -= pair_f[m, j, PF_FX]
+            fy -= pair_f[m, j, PF_FY]
+            fz -= pair_f[m, j, PF_FZ]
+            tx -= pair_f[m, j, PF_CX]
+            ty -= pair_f[m, j, PF_CY]
+            tz -= pair_f[m, j, PF_CZ]
+    r = radius[i]
+    tx *= r
+    ty *= r
+    tz *= r
+    # floor (normal +z), moving with the tray
+    ffz = 0.0
+    delta = r - (pos[i, 2] - floor_z)
+    if delta > 0.0:
+        if delta > maxov * r:
+            err[0] = ERR_OVERLAP
+            err[1] = i
+            err[2] = -1
+        wfx, wfy, wfz, wtx, wty, wtz = _wall(
+            i, 0, 0.0, 0.0, 1.0, delta, vel_pred, omega_pred, r, floor_vz, wall_xi, p, clamp, dt_hist)
+        fx += wfx
+        fy += wfy
+        fz += wfz
+        tx += wtx
+        ty += wty
+        tz += wtz
+        ffz = wfz
+    elif wall_xi[0, i, 0] != 0.0 or wall_xi[0, i, 1] != 0.0 or wall_xi[0, i, 2] != 0.0:
+        wall_xi[0, i, 0] = 0.0
+        wall_xi[0, i, 1] = 0.0
+        wall_xi[0, i, 2] = 0.0
+    if walls:  # four side walls (normals inwards), moving vertically with the tray
+        for w in range(1, 5):
+            if w == 1:
+                ux, uy, delta = 1.0, 0.0, r - pos[i, 0]
+            elif w == 2:
+                ux, uy, delta = -1.0, 0.0, r - (lx - pos[i, 0])
+            elif w == 3:
+                ux, uy, delta = 0.0, 1.0, r - pos[i, 1]
+            else:
+                ux, uy, delta = 0.0, -1.0, r - (ly - pos[i, 1])
+            if delta > 0.0:
+                if delta > maxov * r:
+                    err[0] = ERR_OVERLAP
+                    err[1] = i
+                    err[2] = -1 - w
+                wfx, wfy, wfz, wtx, wty, wtz = _wall(
+                    i, w, ux, uy, 0.0, delta, vel_pred, omega_pred, r, floor_vz, wall_xi, p,
+                    clamp, dt_hist)
+                fx += wfx
+                fy += wfy
+                fz += wfz
+                tx += wtx
+                ty += wty
+                tz += wtz
+                ffz += wfz
+            elif wall_xi[w, i, 0] != 0.0 or wall_xi[w, i, 1] != 0.0 or wall_xi[w, i, 2] != 0.0:
+                wall_xi[w, i, 0] = 0.0
+                wall_xi[w, i, 1] = 0.0
+                wall_xi[w, i, 2] = 0.0
+    floor_fz[i] = ffz
+    if has_ext:
+        fx += ext_force[i, 0]
+        fy += ext_force[i, 1]
+        fz += ext_force[i, 2]
+        tx += ext_torque[i, 0]
+        ty += ext_torque[i, 1]
+        tz += ext_torque[i, 2]
+    if not drift:  # a fused step keeps them in registers: the next kick is made here
+        force[i, 0] = fx
+        force[i, 1] = fy
+        force[i, 2] = fz
+        torque[i, 0] = tx
+        torque[i, 1] = ty
+        torque[i, 2] = tz
+    im = inv_mass[i]
+    ii = inv_inertia[i]
+    ax = fx * im * kick
+    ay = fy * im * kick
+    az = (fz * im - g) * kick
+    bx = tx * ii * kick
+    by = ty * ii * kick
+    bz = tz * ii * kick
+    vel[i, 0] += ax
+    vel[i, 1] += ay
+    vel[i, 2] += az
+    omega[i, 0] += bx
+    omega[i, 1] += by
+    omega[i, 2] += bz
+    if not (math.isfinite(vel[i, 0] + vel[i, 1] + vel[i, 2] + pos[i, 0] + pos[i, 1] + pos[i, 2])):
+        err[0] = ERR_NAN
+        err[1] = i
+    if drift:  # the next step's first half: kick with the same a dt/2, predict, drift
+        sx, sy, sz = _kick_predict_drift(i, pos, vel, omega, vel_pred, omega_pred, ax, ay, az, bx, by, bz, dt)
+        ex = pos[i, 0] - pos_build[i, 0]
+        ey = pos[i, 1] - pos_build[i, 1]
+        ez = pos[i, 2] - pos_build[i, 2]
+    else:  # where the next drift would take the seed
+        ax = fx * im * h
+        ay = fy * im * h
+        az = (fz * im - g) * h
+        sx = (vel[i, 0] + ax) * dt
+        sy = (vel[i, 1] + ay) * dt
+        sz = (vel[i, 2] + az) * dt
+        ex = pos[i, 0] + sx - pos_build[i, 0]
+        ey = pos[i, 1] + sy - pos_build[i, 1]
+        ez = pos[i, 2] + sz - pos_build[i, 2]
+    if sx * sx + sy * sy + sz * sz > half_skin2:
+        err[0] = ERR_RUNAWAY
+        err[1] = i
+    if ex * ex + ey * ey + ez * ez > half_skin2:
+        err[3] = 1
 
 
 @njit(cache=True, parallel=True)
@@ -243,148 +396,62 @@ def walls_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_
     after its next drift) more than skin/2 from where the list was built, so
     the list is rebuilt before the next force evaluation.
     """
+    for i in prange(pos.shape[0]):
+        _gather_kick(i, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, nbr, nnbr,
+                     nup, mirror, pair_on, pair_f, wall_xi, force, torque, floor_fz, p, floor_z, floor_vz,
+                     kick, dt_hist, drift, pos_build, err, ext_force, ext_torque, has_ext)
+
+
+@njit(cache=True, parallel=True)
+def contacts_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, nbr, nnbr, nup, mirror,
+                      pair_on, pair_xi, pair_f, wall_xi, force, torque, floor_fz, p, floor_z, floor_vz, kick,
+                      dt_hist, drift, pos_build, err, ext_force, ext_torque, has_ext, deferred, nblock):
+    """Passes 1 and 2 in one sweep over the seeds: the same arithmetic, each seed's data touched once.
+
+    Seed i's forces are final as soon as row i of pass 1 is done: its
+    contacts with ``j > i`` are in row i, those with ``j < i`` in rows
+    already done; and no later row reads seed i (rows read only
+    higher-numbered partners). So row i is followed at once by seed i's
+    gather, kick and drift, while its data is still in cache; on a large bed
+    this halves the traffic to main memory (the step reads and writes the
+    bed once instead of twice).
+
+    The seeds are cut into ``nblock`` contiguous blocks (one per thread;
+    the caller passes the thread count), each swept by one thread, ``[lo, hi)`` (seeds are numbered in slabs, so blocks are slabs of the
+    bed). A seed with a partner below ``lo`` is *deferred*: another thread
+    evaluates that contact and reads its position, so its gather waits for
+    the second phase, after every thread's rows are done (its index is kept
+    in ``deferred[lo:]``, scratch of length N). Every seed's sum still runs
+    in row order, so the result is bit for bit that of :func:`pair_forces`
+    followed by :func:`walls_and_kick`, for any thread count.
+    """
     n = pos.shape[0]
-    clamp = p[P.CLAMP] > 0.0
-    walls = p[P.PERIODIC] == 0.0
-    lx = p[P.LX]
-    ly = p[P.LY]
-    g = p[P.GRAVITY]
-    dt = p[P.DT]
-    h = 0.5 * dt
-    maxov = p[P.MAX_OVERLAP]
-    half_skin2 = (0.5 * p[P.SKIN]) ** 2
-    for i in prange(n):
-        fx = 0.0
-        fy = 0.0
-        fz = 0.0
-        tx = 0.0
-        ty = 0.0
-        tz = 0.0
-        nu = nup[i]
-        for k in range(nu):  # partners j > i: the result is in our slot
-            if pair_on[i, k]:
-                fx += pair_f[k, i, PF_FX]
-                fy += pair_f[k, i, PF_FY]
-                fz += pair_f[k, i, PF_FZ]
-                tx -= pair_f[k, i, PF_CX]
-                ty -= pair_f[k, i, PF_CY]
-                tz -= pair_f[k, i, PF_CZ]
-        for k in range(nu, nnbr[i]):  # partners j < i: stored by them, the force negated
-            if pair_on[i, k]:
-                j = nbr[i, k]
-                m = mirror[i, k]
-                fx -= pair_f[m, j, PF_FX]
-                fy -= pair_f[m, j, PF_FY]
-                fz -= pair_f[m, j, PF_FZ]
-                tx -= pair_f[m, j, PF_CX]
-                ty -= pair_f[m, j, PF_CY]
-                tz -= pair_f[m, j, PF_CZ]
-        r = radius[i]
-        tx *= r
-        ty *= r
-        tz *= r
-        # floor (normal +z), moving with the tray
-        ffz = 0.0
-        delta = r - (pos[i, 2] - floor_z)
-        if delta > 0.0:
-            if delta > maxov * r:
-                err[0] = ERR_OVERLAP
-                err[1] = i
-                err[2] = -1
-            wfx, wfy, wfz, wtx, wty, wtz = _wall(
-                i, 0, 0.0, 0.0, 1.0, delta, vel_pred, omega_pred, r, floor_vz, wall_xi, p, clamp, dt_hist)
-            fx += wfx
-            fy += wfy
-            fz += wfz
-            tx += wtx
-            ty += wty
-            tz += wtz
-            ffz = wfz
-        elif wall_xi[0, i, 0] != 0.0 or wall_xi[0, i, 1] != 0.0 or wall_xi[0, i, 2] != 0.0:
-            wall_xi[0, i, 0] = 0.0
-            wall_xi[0, i, 1] = 0.0
-            wall_xi[0, i, 2] = 0.0
-        if walls:  # four side walls (normals inwards), moving vertically with the tray
-            for w in range(1, 5):
-                if w == 1:
-                    ux, uy, delta = 1.0, 0.0, r - pos[i, 0]
-                elif w == 2:
-                    ux, uy, delta = -1.0, 0.0, r - (lx - pos[i, 0])
-                elif w == 3:
-                    ux, uy, delta = 0.0, 1.0, r - pos[i, 1]
-                else:
-                    ux, uy, delta = 0.0, -1.0, r - (ly - pos[i, 1])
-                if delta > 0.0:
-                    if delta > maxov * r:
-                        err[0] = ERR_OVERLAP
-                        err[1] = i
-                        err[2] = -1 - w
-                    wfx, wfy, wfz, wtx, wty, wtz = _wall(
-                        i, w, ux, uy, 0.0, delta, vel_pred, omega_pred, r, floor_vz, wall_xi, p,
-                        clamp, dt_hist)
-                    fx += wfx
-                    fy += wfy
-                    fz += wfz
-                    tx += wtx
-                    ty += wty
-                    tz += wtz
-                    ffz += wfz
-                elif wall_xi[w, i, 0] != 0.0 or wall_xi[w, i, 1] != 0.0 or wall_xi[w, i, 2] != 0.0:
-                    wall_xi[w, i, 0] = 0.0
-                    wall_xi[w, i, 1] = 0.0
-                    wall_xi[w, i, 2] = 0.0
-        floor_fz[i] = ffz
-        if has_ext:
-            fx += ext_force[i, 0]
-            fy += ext_force[i, 1]
-            fz += ext_force[i, 2]
-            tx += ext_torque[i, 0]
-            ty += ext_torque[i, 1]
-            tz += ext_torque[i, 2]
-        if not drift:  # a fused step keeps them in registers: the next kick is made here
-            force[i, 0] = fx
-            force[i, 1] = fy
-            force[i, 2] = fz
-            torque[i, 0] = tx
-            torque[i, 1] = ty
-            torque[i, 2] = tz
-        im = inv_mass[i]
-        ii = inv_inertia[i]
-        ax = fx * im * kick
-        ay = fy * im * kick
-        az = (fz * im - g) * kick
-        bx = tx * ii * kick
-        by = ty * ii * kick
-        bz = tz * ii * kick
-        vel[i, 0] += ax
-        vel[i, 1] += ay
-        vel[i, 2] += az
-        omega[i, 0] += bx
-        omega[i, 1] += by
-        omega[i, 2] += bz
-        if not (math.isfinite(vel[i, 0] + vel[i, 1] + vel[i, 2] + pos[i, 0] + pos[i, 1] + pos[i, 2])):
-            err[0] = ERR_NAN
-            err[1] = i
-        if drift:  # the next step's first half: kick with the same a dt/2, predict, drift
-            sx, sy, sz = _kick_predict_drift(i, pos, vel, omega, vel_pred, omega_pred, ax, ay, az, bx, by, bz, dt)
-            ex = pos[i, 0] - pos_build[i, 0]
-            ey = pos[i, 1] - pos_build[i, 1]
-            ez = pos[i, 2] - pos_build[i, 2]
-        else:  # where the next drift would take the seed
-            ax = fx * im * h
-            ay = fy * im * h
-            az = (fz * im - g) * h
-            sx = (vel[i, 0] + ax) * dt
-            sy = (vel[i, 1] + ay) * dt
-            sz = (vel[i, 2] + az) * dt
-            ex = pos[i, 0] + sx - pos_build[i, 0]
-            ey = pos[i, 1] + sy - pos_build[i, 1]
-            ez = pos[i, 2] + sz - pos_build[i, 2]
-        if sx * sx + sy * sy + sz * sz > half_skin2:
-            err[0] = ERR_RUNAWAY
-            err[1] = i
-        if ex * ex + ey * ey + ez * ez > half_skin2:
-            err[3] = 1
+    nblock = max(1, min(nblock, n))
+    ndeferred = np.zeros(nblock, dtype=np.int64)
+    for b in prange(nblock):
+        lo = b * n // nblock
+        hi = (b + 1) * n // nblock
+        nd = 0
+        for i in range(lo, hi):
+            _pair_row(i, pos, vel_pred, omega_pred, radius, nbr, nup, mirror, pair_on, pair_xi, pair_f, p,
+                      dt_hist, err)
+            low = i
+            for k in range(nup[i], nnbr[i]):
+                low = min(low, nbr[i, k])
+            if low < lo:
+                deferred[lo + nd] = i
+                nd += 1
+            else:
+                _gather_kick(i, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, nbr,
+                             nnbr, nup, mirror, pair_on, pair_f, wall_xi, force, torque, floor_fz, p, floor_z,
+                             floor_vz, kick, dt_hist, drift, pos_build, err, ext_force, ext_torque, has_ext)
+        ndeferred[b] = nd
+    for b in prange(nblock):
+        lo = b * n // nblock
+        for q in range(ndeferred[b]):
+            _gather_kick(deferred[lo + q], pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia,
+                         nbr, nnbr, nup, mirror, pair_on, pair_f, wall_xi, force, torque, floor_fz, p, floor_z,
+                         floor_vz, kick, dt_hist, drift, pos_build, err, ext_force, ext_torque, has_ext)
 
 
 @njit(cache=True, inline="always")

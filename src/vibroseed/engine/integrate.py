@@ -7,26 +7,31 @@ One step (DESIGN §1.3, the paper's explicit central difference)::
     t += dt; tray height and velocity at t             _prescribed
       (dynamic tray: its own kick-drift, and predicted velocity, like a seed)
     suction plate and air flow, if any                 suction_forces
-    each seed-seed contact once                        pair_forces
-    per seed: gather contacts, walls, gravity;         walls_and_kick
-      v += a dt/2, then (not on the call's last step) the next step's
-      kick and drift for this seed
+    one sweep over the seeds, for each seed i:         contacts_and_kick
+      its contacts with seeds j > i (each contact once);
+      then its gathered contacts, walls, gravity; v += a dt/2,
+      then (not on the call's last step) the next step's kick and drift
     dynamic tray: a from drive, suspension and the     tray_acceleration
       seeds' reaction (a fixed-order sum); v += a dt/2
     if a seed is now over skin/2 from the list's       rebuild
       build position: rebuild (always after a drift)
 
-Fusing the next drift into the gather pass saves one pass over the seeds:
-the gather pass reads no other seed's position, so each seed can move as
-soon as its own forces are final. A call ends on a whole step (positions
+Fusing the contacts, the gather and the next drift into one sweep makes
+one pass over the seeds' memory per step: a seed's forces are final as
+soon as its own row is done, and no later row reads its position, so each
+seed can move at once (:func:`vibroseed.engine.forces.contacts_and_kick`;
+the two-pass form, :func:`~vibroseed.engine.forces.pair_forces` then
+:func:`~vibroseed.engine.forces.walls_and_kick`, gives the same bits and
+is kept as the reference the tests compare with). A call ends on a whole step (positions
 and velocities at the same time), so the engine's state between calls is
 the plain velocity-Verlet state.
 
 The arrays travel in two tuples: ``seeds = (pos, vel, omega, vel_pred,
 omega_pred, radius, inv_mass, inv_inertia, force, torque, floor_fz,
 wall_xi)`` and the neighbour list ``nl = (nbr, nnbr, nup, mirror,
-pair_on, pair_xi, pair_f, pos_build, nbr_new, nnbr_new, xi_new, on_new)`` (the
-last four are scratch for rebuilds). The tray's state ``tray_state = [z,
+pair_on, pair_xi, pair_f, pos_build, nbr_new, nnbr_new, xi_new, on_new,
+deferred)`` (``nbr_new`` to ``on_new`` are scratch for rebuilds, ``deferred``
+for the sweep's seeds left to its second phase). The tray's state ``tray_state = [z,
 v, a]`` is kept for every mode, so the floor's height is read the same way
 whether it is prescribed or dynamic. ``sx`` is the suction tuple ``(S,
 holes, grid_axial, grid_radial, grid_u_axial, grid_u_radial, ext_force,
@@ -44,7 +49,7 @@ from __future__ import annotations
 from numba import njit
 
 from . import params as P
-from .forces import kick_drift, pair_forces, walls_and_kick
+from .forces import contacts_and_kick, kick_drift
 from .neighbors import adopt_list, build_mirror, build_neighbor_list, wrap_positions
 from .suction import PLATE_NONE, S_TYPE, suction_forces
 from .tray import tray_acceleration, tray_kinematics
@@ -63,7 +68,7 @@ def rebuild(pos, radius, p, nl):
     but the periodic wrap, and the caller must grow the arrays. Returns -1
     if the rebuilt list is not symmetric (never expected).
     """
-    nbr, nnbr, nup, mirror, pair_on, pair_xi, pair_f, pos_build, nbr_new, nnbr_new, xi_new, on_new = nl
+    nbr, nnbr, nup, mirror, pair_on, pair_xi, pair_f, pos_build, nbr_new, nnbr_new, xi_new, on_new = nl[:12]
     if p[P.PERIODIC] > 0.0:
         wrap_positions(pos, p[P.LX], p[P.LY])
     most = build_neighbor_list(pos, radius, p[P.LX], p[P.LY], p[P.PERIODIC] > 0.0, p[P.SKIN],
@@ -107,19 +112,18 @@ def _suction(pos, vel_pred, omega_pred, radius, p, sx, t, dt_hist, err):
 
 
 @njit(cache=True)
-def _forces(seeds, nl, p, t, floor_z, floor_vz, kick, dt_hist, drift, sx, err):
+def _forces(seeds, nl, p, t, floor_z, floor_vz, kick, dt_hist, drift, sx, err, nblock):
     """Suction, pair pass and gather pass at the current positions (see the module docstring)."""
     pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, force, torque, floor_fz, wall_xi = seeds
     nbr, nnbr, nup, mirror, pair_on, pair_xi, pair_f, pos_build = nl[:8]
     ext = _suction(pos, vel_pred, omega_pred, radius, p, sx, t, dt_hist, err)
-    pair_forces(pos, vel_pred, omega_pred, radius, nbr, nup, mirror, pair_on, pair_xi, pair_f, p, dt_hist, err)
-    walls_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, nbr, nnbr, nup, mirror,
-                   pair_on, pair_f, wall_xi, force, torque, floor_fz, p, floor_z, floor_vz, kick, dt_hist,
-                   drift, pos_build, err, sx[6], sx[7], ext)
+    contacts_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, nbr, nnbr, nup, mirror,
+                      pair_on, pair_xi, pair_f, wall_xi, force, torque, floor_fz, p, floor_z, floor_vz, kick, dt_hist,
+                      drift, pos_build, err, sx[6], sx[7], ext, nl[12], nblock)
 
 
 @njit(cache=True)
-def evaluate_forces(seeds, nl, p, t, tray_state, sx, err):
+def evaluate_forces(seeds, nl, p, t, tray_state, sx, err, nblock):
     """Forces at the current state without moving or growing contact springs (start-up).
 
     A dynamic tray keeps its ``z, v`` and gets its acceleration; a prescribed
@@ -129,7 +133,7 @@ def evaluate_forces(seeds, nl, p, t, tray_state, sx, err):
     seeds[4][:] = seeds[2]
     if int(p[P.TRAY_MODE]) != P.TRAY_DYNAMIC:
         _prescribed(p, t, tray_state)
-    _forces(seeds, nl, p, t, tray_state[0], tray_state[1], 0.0, 0.0, False, sx, err)
+    _forces(seeds, nl, p, t, tray_state[0], tray_state[1], 0.0, 0.0, False, sx, err, nblock)
     if int(p[P.TRAY_MODE]) == P.TRAY_DYNAMIC:
         tray_state[2] = tray_acceleration(p, t, tray_state[0], tray_state[1], _sum(seeds[10]))
 
@@ -150,11 +154,13 @@ def _rebuild_flagged(pos, radius, p, nl, err):
 
 
 @njit(cache=True)
-def advance(seeds, nl, p, step0, nsteps, tray_state, sx, err, drifted):
+def advance(seeds, nl, p, step0, nsteps, tray_state, sx, err, drifted, nblock):
     """Advance ``nsteps`` steps from step number ``step0`` (time ``step0 * dt``).
 
     ``drifted``: the first step's kick and drift were already made (the
-    previous call stopped for a list overflow after them).
+    previous call stopped for a list overflow after them). ``nblock``: the
+    blocks the force sweep is cut into, the number of threads (any value
+    gives the same bits).
 
     The list is always rebuilt right after a drift, whether that drift
     ends a fused step or opens a call, so where the caller splits a run
@@ -192,7 +198,7 @@ def advance(seeds, nl, p, step0, nsteps, tray_state, sx, err, drifted):
             _prescribed(p, t, tray_state)
             vw = tray_state[1]
         more = s < nsteps - 1
-        _forces(seeds, nl, p, t, tray_state[0], vw, h, dt, more, sx, err)
+        _forces(seeds, nl, p, t, tray_state[0], vw, h, dt, more, sx, err, nblock)
         if dynamic:
             tray_state[2] = tray_acceleration(p, t, tray_state[0], vw, _sum(floor_fz))
             tray_state[1] += tray_state[2] * h

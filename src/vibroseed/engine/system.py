@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 
 from . import params as P
@@ -66,7 +67,8 @@ class Engine:
         self._list_builds = 0
         self._allocate_list(capacity, keep=False)
         self._rebuild()
-        evaluate_forces(self._seeds, self._nl, self.params, self.time, self.tray_state, self._sx, self.err)
+        evaluate_forces(self._seeds, self._nl, self.params, self.time, self.tray_state, self._sx, self.err,
+                        numba.get_num_threads())
         self._check()
 
     # -- full state, for checkpoints ---------------------------------------
@@ -112,7 +114,7 @@ class Engine:
     @property
     def _nl(self) -> tuple:
         return (self.nbr, self.nnbr, self.nup, self.mirror, self.pair_on, self.pair_xi, self.pair_f, self.pos_build,
-                self._nbr_new, self._nnbr_new, self._xi_new, self._on_new)
+                self._nbr_new, self._nnbr_new, self._xi_new, self._on_new, self._deferred)
 
     # -- properties ---------------------------------------------------------
     @property
@@ -207,7 +209,8 @@ class Engine:
         drifted = False
         while left > 0:
             done, status, drifted = advance(self._seeds, self._nl, self.params, self.step_count, left,
-                                            self.tray_state, self._sx, self.err, drifted)
+                                            self.tray_state, self._sx, self.err, drifted,
+                                            numba.get_num_threads())
             self.step_count += done
             left -= done
             self._handle(status)
@@ -230,7 +233,7 @@ class Engine:
         while left > 0:
             done, nlog, status = tray_contact_events(seed, log, self._seeds, self._nl, self.params,
                                                      self.step_count, left, nlog, self.tray_state, self._sx,
-                                                     self.err)
+                                                     self.err, numba.get_num_threads())
             self.step_count += done
             left -= done
             if nlog == log.shape[0]:
@@ -321,11 +324,12 @@ class Engine:
         self._allocate_scratch()
 
     def _allocate_scratch(self) -> None:
-        """The rebuild's scratch rows, shaped like the list."""
+        """The rebuild's scratch rows, shaped like the list, and the force sweep's deferred seeds."""
         self._on_new = np.zeros_like(self.pair_on)
         self._nbr_new = np.zeros_like(self.nbr)
         self._nnbr_new = np.zeros_like(self.nnbr)
         self._xi_new = np.zeros_like(self.pair_xi)
+        self._deferred = np.zeros(self.n, dtype=np.int64)
 
     def _rebuild(self) -> None:
         while True:
