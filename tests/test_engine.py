@@ -5,7 +5,7 @@ import pytest
 
 from vibroseed.engine import Engine, SimulationError
 from vibroseed.engine import params as P
-from vibroseed.engine.neighbors import brute_force_pairs, build_neighbor_list, wrap_positions
+from vibroseed.engine.neighbors import brute_force_pairs, build_upper_rows, wrap_positions
 
 from .conftest import M, PAPER_SW, R, make_params
 
@@ -98,11 +98,11 @@ def test_cell_list_equals_brute_force(periodic, seed):
     cap = 64
     nbr = np.zeros((n, cap), np.int32)
     nnbr = np.zeros(n, np.int32)
-    most = build_neighbor_list(pos, radius, lx, ly, periodic, skin, nbr, nnbr)
+    most = build_upper_rows(pos, radius, lx, ly, periodic, skin, nbr, nnbr)
     assert most <= cap
-    got = {(i, int(nbr[i, k])) for i in range(n) for k in range(nnbr[i])}
-    half = brute_force_pairs(pos, radius, lx, ly, periodic, skin)
-    assert got == half | {(j, i) for i, j in half}  # full list: every pair both ways
+    got = [(i, int(nbr[i, k])) for i in range(n) for k in range(nnbr[i])]
+    assert len(got) == len(set(got))  # no pair twice
+    assert set(got) == brute_force_pairs(pos, radius, lx, ly, periodic, skin)  # every pair i < j, once
 
 
 def test_cell_list_overflow_is_reported():
@@ -111,7 +111,7 @@ def test_cell_list_overflow_is_reported():
     pos = _random_packing(rng, n, 0.02, 0.02, 0.006)
     nbr = np.zeros((n, 2), np.int32)
     nnbr = np.zeros(n, np.int32)
-    most = build_neighbor_list(pos, np.full(n, R), 0.02, 0.02, True, 0.3 * R, nbr, nnbr)
+    most = build_upper_rows(pos, np.full(n, R), 0.02, 0.02, True, 0.3 * R, nbr, nnbr)
     assert most > 2  # never silently truncated
 
 
@@ -244,7 +244,16 @@ def test_list_rows_are_partitioned_and_mirrored():
             assert e.nbr[j, m] == i  # the pair's other slot
             assert e.pair_on[i, k] == e.pair_on[j, m]  # one contact flag, kept in both slots
             on += int(e.pair_on[i, k])
+        lower = e.nbr[i, e.nup[i]:e.nnbr[i]]
+        assert np.all(np.diff(lower) > 0)  # lower partners in increasing order (the transposition's)
     assert on > 0
+    # the full rows are the list of every pair within the skin at the build positions, both ways
+    from vibroseed.engine import params as P
+
+    full = {(i, int(e.nbr[i, k])) for i in range(e.n) for k in range(e.nnbr[i])}
+    half = brute_force_pairs(e.pos_build, e.radius, e.params[P.LX], e.params[P.LY], e.params[P.PERIODIC] > 0,
+                             e.params[P.SKIN])
+    assert len(half) > e.n and full == half | {(j, i) for i, j in half}
 
 
 @pytest.mark.parametrize("nblock", [1, 2, 3, 7, 400])

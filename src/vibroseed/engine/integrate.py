@@ -30,8 +30,8 @@ The arrays travel in two tuples: ``seeds = (pos, vel, omega, vel_pred,
 omega_pred, radius, inv_mass, inv_inertia, force, torque, floor_fz,
 wall_xi)`` and the neighbour list ``nl = (nbr, nnbr, nup, mirror,
 pair_on, pair_xi, pair_f, pos_build, nbr_new, nnbr_new, xi_new, on_new,
-deferred)`` (``nbr_new`` to ``on_new`` are scratch for rebuilds, ``deferred``
-for the sweep's seeds left to its second phase). The tray's state ``tray_state = [z,
+scratch)`` (``nbr_new`` to ``on_new`` are scratch for rebuilds; ``scratch``, one
+integer per seed, holds the sweep's deferred seeds and a rebuild's row counts). The tray's state ``tray_state = [z,
 v, a]`` is kept for every mode, so the floor's height is read the same way
 whether it is prescribed or dynamic. ``sx`` is the suction tuple ``(S,
 holes, grid_axial, grid_radial, grid_u_axial, grid_u_radial, ext_force,
@@ -50,14 +50,12 @@ from numba import njit
 
 from . import params as P
 from .forces import contacts_and_kick, kick_drift
-from .neighbors import adopt_list, build_mirror, build_neighbor_list, wrap_positions
+from .neighbors import adopt_upper_rows, build_upper_rows, fill_lower_rows, lower_row_counts, wrap_positions
 from .suction import PLATE_NONE, S_TYPE, suction_forces
 from .tray import tray_acceleration, tray_kinematics
 
 STATUS_OK = 0
 STATUS_OVERFLOW = -1
-#: ``rebuild`` found a list slot without its mirror (an engine bug, reported as such)
-STATUS_ASYMMETRIC = -2
 
 
 @njit(cache=True)
@@ -65,19 +63,20 @@ def rebuild(pos, radius, p, nl):
     """Rebuild the list at the current positions, carrying contact histories.
 
     Returns the largest row count; above the capacity nothing was changed
-    but the periodic wrap, and the caller must grow the arrays. Returns -1
-    if the rebuilt list is not symmetric (never expected).
+    but the periodic wrap, and the caller must grow the arrays.
     """
-    nbr, nnbr, nup, mirror, pair_on, pair_xi, pair_f, pos_build, nbr_new, nnbr_new, xi_new, on_new = nl[:12]
+    nbr, nnbr, nup, mirror, pair_on, pair_xi, pair_f, pos_build, nbr_new, nnbr_new, xi_new, on_new, count = nl
     if p[P.PERIODIC] > 0.0:
         wrap_positions(pos, p[P.LX], p[P.LY])
-    most = build_neighbor_list(pos, radius, p[P.LX], p[P.LY], p[P.PERIODIC] > 0.0, p[P.SKIN],
-                               nbr_new, nnbr_new)
-    if most > nbr.shape[1]:
+    cap = nbr.shape[1]
+    most = build_upper_rows(pos, radius, p[P.LX], p[P.LY], p[P.PERIODIC] > 0.0, p[P.SKIN], nbr_new, nnbr_new)
+    if most > cap:
         return most
-    adopt_list(nbr, nnbr, nup, pair_xi, pair_on, nbr_new, nnbr_new, xi_new, on_new)
-    if build_mirror(nbr, nnbr, mirror) != 0:
-        return -1
+    most = lower_row_counts(nbr_new, nnbr_new, count)
+    if most > cap:
+        return most
+    adopt_upper_rows(nbr, nup, pair_xi, pair_on, nbr_new, nnbr_new, xi_new, on_new)
+    fill_lower_rows(nbr, nnbr, nup, mirror, pair_on)
     pos_build[:] = pos
     return most
 
@@ -143,8 +142,6 @@ def _rebuild_flagged(pos, radius, p, nl, err):
     """Rebuild the list (flagged by ``err[3]``); returns a status."""
     err[3] = 0
     most = rebuild(pos, radius, p, nl)
-    if most < 0:
-        return STATUS_ASYMMETRIC
     if most > nl[0].shape[1]:
         err[3] = 1  # still due once the caller has grown the list
         err[4] = most
@@ -170,7 +167,7 @@ def advance(seeds, nl, p, step0, nsteps, tray_state, sx, err, drifted, nblock):
     Returns ``(steps_done, status, drifted)``: status 0 done,
     ``STATUS_OVERFLOW`` the list needs more capacity (``err[4]`` holds the
     row count needed; the caller grows it, rebuilds, and calls again with
-    the returned ``drifted``), ``STATUS_ASYMMETRIC`` (an engine bug), or a
+    the returned ``drifted``), or a
     positive ``forces.ERR_*`` code with the seeds involved in ``err[1:3]``
     (the run stops). ``err[5]`` counts the rebuilds made. With status 0 the
     state is a whole step (``drifted`` False).

@@ -2,12 +2,20 @@
 
 The list is a *full* list in fixed-capacity rows (ELL layout): row ``i``
 holds every seed ``j != i`` whose surface was closer than ``skin`` when the
-list was built, ``nbr[i, :nnbr[i]]``. Each pair appears in both rows, linked
-by ``mirror`` (:func:`build_mirror`), so a contact evaluated once from one
-side can be gathered by the other seed's own thread without write races. A
-row that needs more than the capacity sets ``nnbr[i]`` to the true count
-and the build reports overflow; the caller grows the capacity and builds
-again, so no contact is ever dropped.
+list was built, ``nbr[i, :nnbr[i]]``: first its higher-numbered partners
+(``nup[i]`` of them, in cell-scan order), then the lower-numbered ones (in
+increasing order). Each pair appears in both rows, linked by ``mirror``, so
+a contact evaluated once from one side can be gathered by the other seed's
+own thread without write races.
+
+A build (:func:`build_upper_rows`, then :func:`lower_row_counts`,
+:func:`adopt_upper_rows` and :func:`fill_lower_rows`) searches the cells
+only for higher-numbered partners, so each pair is tested once; the
+lower halves and ``mirror`` follow by transposing the upper halves in one
+serial pass, in a fixed order (the same list for any thread count). A row
+that needs more than the capacity is reported before anything is changed;
+the caller grows the capacity and builds again, so no contact is ever
+dropped.
 
 Cells are at least ``2 r_max + skin`` wide; in z the grid spans the bed's
 current extent. Periodic sides need three cells per side (validated by the
@@ -47,15 +55,15 @@ def wrap_positions(pos, lx, ly):
             pos[i, 1] = 0.0
 
 
-@njit(cache=True, parallel=True)
-def build_neighbor_list(pos, radius, lx, ly, periodic, skin, nbr, nnbr):
-    """Fill ``nbr``/``nnbr`` (full list, pairs within ``r_i + r_j + skin``).
+@njit(cache=True)
+def _bin(pos, radius, lx, ly, skin):
+    """Counting sort of the seeds into cells: the grid, each seed's cell (its number and its
+    three indices) and ``order`` (seeds by cell, by index within).
 
-    Returns the largest row count: above ``nbr.shape[1]`` means overflow
-    (rows were truncated and must be rebuilt with a larger capacity).
+    Cells are numbered x-major, ``c = (cx ny + cy) nz + cz``, like the seeds (in
+    slabs along x), and so that the three cells of a column in z are adjacent.
     """
     n = pos.shape[0]
-    cap = nbr.shape[1]
     rmax = 0.0
     zmin = np.inf
     zmax = -np.inf
@@ -72,143 +80,171 @@ def build_neighbor_list(pos, radius, lx, ly, periodic, skin, nbr, nnbr):
     csz = cut
     ncell = nx * ny * nz
     cell = np.empty(n, dtype=np.int64)
+    cxyz = np.empty((n, 3), dtype=np.int64)
     start = np.zeros(ncell + 1, dtype=np.int64)
     for i in range(n):
         cx, cy, cz = _cell_of(pos[i, 0], pos[i, 1], pos[i, 2], zmin, csx, csy, csz, nx, ny, nz)
-        c = (cz * ny + cy) * nx + cx
+        c = (cx * ny + cy) * nz + cz
         cell[i] = c
+        cxyz[i, 0] = cx
+        cxyz[i, 1] = cy
+        cxyz[i, 2] = cz
         start[c + 1] += 1
     for c in range(ncell):
         start[c + 1] += start[c]
     fill = start[:-1].copy()
     order = np.empty(n, dtype=np.int64)
-    for i in range(n):  # serial: seeds sorted by index within each cell
+    for i in range(n):
         c = cell[i]
         order[fill[c]] = i
         fill[c] += 1
+    return nx, ny, nz, cell, cxyz, start, order
+
+
+@njit(cache=True, parallel=True)
+def build_upper_rows(pos, radius, lx, ly, periodic, skin, nbr, nup):
+    """Fill ``nbr[i, :nup[i]]`` with the partners ``j > i`` within ``r_i + r_j + skin``.
+
+    Returns the largest row count: above ``nbr.shape[1]`` means overflow
+    (rows were truncated and must be rebuilt with a larger capacity). The
+    seeds are visited in cell order and the candidates read from a copy of
+    positions and radii in cell order: each of the nine columns of three
+    cells around a seed is one contiguous run, and the next seed's runs
+    are next to them in memory.
+    """
+    n = pos.shape[0]
+    cap = nbr.shape[1]
+    nx, ny, nz, cell, cxyz, start, order = _bin(pos, radius, lx, ly, skin)
+    cpos = np.empty((n, 4))
+    for s in prange(n):
+        j = order[s]
+        cpos[s, 0] = pos[j, 0]
+        cpos[s, 1] = pos[j, 1]
+        cpos[s, 2] = pos[j, 2]
+        cpos[s, 3] = radius[j]
     half_x = 0.5 * lx
     half_y = 0.5 * ly
-    for i in prange(n):
-        c = cell[i]
-        cx = c % nx
-        cy = (c // nx) % ny
-        cz = c // (nx * ny)
-        xi = pos[i, 0]
-        yi = pos[i, 1]
-        zi = pos[i, 2]
-        ri = radius[i]
+    for si in prange(n):
+        i = order[si]
+        cx = cxyz[i, 0]  # (integer division is slow)
+        cy = cxyz[i, 1]
+        cz = cxyz[i, 2]
+        za = max(cz - 1, 0)
+        zb = min(cz + 1, nz - 1)
+        xi = cpos[si, 0]
+        yi = cpos[si, 1]
+        zi = cpos[si, 2]
+        ri = cpos[si, 3] + skin
         count = 0
-        for dz in range(-1, 2):
-            z2 = cz + dz
-            if z2 < 0 or z2 >= nz:
-                continue
+        for dx in range(-1, 2):
+            x2 = cx + dx
+            if x2 < 0 or x2 >= nx:
+                if not periodic:
+                    continue
+                x2 = x2 + nx if x2 < 0 else x2 - nx  # (no integer modulo: it is slow)
             for dy in range(-1, 2):
                 y2 = cy + dy
                 if y2 < 0 or y2 >= ny:
                     if not periodic:
                         continue
-                    y2 = y2 + ny if y2 < 0 else y2 - ny  # (no integer modulo: it is slow)
-                for dx in range(-1, 2):
-                    x2 = cx + dx
-                    if x2 < 0 or x2 >= nx:
-                        if not periodic:
-                            continue
-                        x2 = x2 + nx if x2 < 0 else x2 - nx
-                    c2 = (z2 * ny + y2) * nx + x2
-                    for s in range(start[c2], start[c2 + 1]):
-                        j = order[s]
-                        if j == i:
-                            continue
-                        ddx = xi - pos[j, 0]
-                        ddy = yi - pos[j, 1]
-                        if periodic:
-                            if ddx > half_x:
-                                ddx -= lx
-                            elif ddx < -half_x:
-                                ddx += lx
-                            if ddy > half_y:
-                                ddy -= ly
-                            elif ddy < -half_y:
-                                ddy += ly
-                        ddz = zi - pos[j, 2]
-                        rc = ri + radius[j] + skin
-                        if ddx * ddx + ddy * ddy + ddz * ddz < rc * rc:
-                            if count < cap:
-                                nbr[i, count] = j
-                            count += 1
-        nnbr[i] = count
+                    y2 = y2 + ny if y2 < 0 else y2 - ny
+                col = (x2 * ny + y2) * nz
+                for s in range(start[col + za], start[col + zb + 1]):
+                    ddx = xi - cpos[s, 0]
+                    ddy = yi - cpos[s, 1]
+                    if periodic:
+                        if ddx > half_x:
+                            ddx -= lx
+                        elif ddx < -half_x:
+                            ddx += lx
+                        if ddy > half_y:
+                            ddy -= ly
+                        elif ddy < -half_y:
+                            ddy += ly
+                    ddz = zi - cpos[s, 2]
+                    rc = ri + cpos[s, 3]
+                    j = order[s]
+                    # one test, rarely true: a separate j > i branch would be mispredicted half the time
+                    if (ddx * ddx + ddy * ddy + ddz * ddz < rc * rc) & (j > i):
+                        if count < cap:
+                            nbr[i, count] = j
+                        count += 1
+        nup[i] = count
     most = 0
     for i in range(n):
-        most = max(most, nnbr[i])
+        most = max(most, nup[i])
+    return most
+
+
+@njit(cache=True)
+def lower_row_counts(nbr_up, nup, count):
+    """``count[j]``: how many rows list j as a higher-numbered partner. Returns the largest
+    full row, ``nup[j] + count[j]`` (above the capacity: overflow)."""
+    n = nup.shape[0]
+    count[:] = 0
+    for i in range(n):
+        for k in range(nup[i]):
+            count[nbr_up[i, k]] += 1
+    most = 0
+    for j in range(n):
+        most = max(most, nup[j] + count[j])
     return most
 
 
 @njit(cache=True, parallel=True)
-def adopt_list(nbr, nnbr, nup, pair_xi, pair_on, nbr_new, nnbr_new, xi_new, on_new):
-    """Replace the list by the freshly built one, carrying each pair's contact state.
+def adopt_upper_rows(nbr, nup, pair_xi, pair_on, nbr_new, nup_new, xi_new, on_new):
+    """Replace the upper half of each row by the new one, carrying each pair's contact state.
 
-    A pair keeps its contact flag and accumulated elongation across
-    rebuilds; new pairs start out of contact. Each new row is stored with its
-    higher-numbered partners first (``nup[i]`` of them, in build order), then
-    the lower-numbered ones, so the pair pass walks ``nbr[i, :nup[i]]``
-    without a branch per slot. Row i of the old list is read only while row
-    i is replaced, so one parallel pass does it in place (``xi_new``,
-    ``on_new`` are scratch). Rows are short, so a linear search of the old
-    row is fastest.
+    A pair keeps its contact flag and its tangential spring (kept in the
+    lower-numbered seed's row, so in an upper slot) across rebuilds; new
+    pairs start out of contact. Row i of the old list is read only while
+    row i is replaced, so one parallel pass does it in place (``xi_new``,
+    ``on_new`` are scratch). Rows are short, so a linear search is fastest.
     """
     n = nbr.shape[0]
     for i in prange(n):
-        for k in range(nnbr_new[i]):
-            j = nbr_new[i, k]
-            on_new[i, k] = 0
-            for m in range(nnbr[i]):
+        for q in range(nup_new[i]):
+            j = nbr_new[i, q]
+            on_new[i, q] = 0
+            for m in range(nup[i]):
                 if nbr[i, m] == j:
                     if pair_on[i, m]:
-                        on_new[i, k] = 1
-                        xi_new[i, k, 0] = pair_xi[i, m, 0]
-                        xi_new[i, k, 1] = pair_xi[i, m, 1]
-                        xi_new[i, k, 2] = pair_xi[i, m, 2]
+                        on_new[i, q] = 1
+                        xi_new[i, q, 0] = pair_xi[i, m, 0]
+                        xi_new[i, q, 1] = pair_xi[i, m, 1]
+                        xi_new[i, q, 2] = pair_xi[i, m, 2]
                     break
-        q = 0
-        for upper in (True, False):
-            for k in range(nnbr_new[i]):
-                if (nbr_new[i, k] > i) != upper:
-                    continue
-                nbr[i, q] = nbr_new[i, k]
-                pair_on[i, q] = on_new[i, k]
-                if on_new[i, k]:
-                    pair_xi[i, q, 0] = xi_new[i, k, 0]
-                    pair_xi[i, q, 1] = xi_new[i, k, 1]
-                    pair_xi[i, q, 2] = xi_new[i, k, 2]
-                q += 1
-            if upper:
-                nup[i] = q
-        nnbr[i] = nnbr_new[i]
+        for q in range(nup_new[i]):
+            nbr[i, q] = nbr_new[i, q]
+            pair_on[i, q] = on_new[i, q]
+            if on_new[i, q]:
+                pair_xi[i, q, 0] = xi_new[i, q, 0]
+                pair_xi[i, q, 1] = xi_new[i, q, 1]
+                pair_xi[i, q, 2] = xi_new[i, q, 2]
+        nup[i] = nup_new[i]
 
 
-@njit(cache=True, parallel=True)
-def build_mirror(nbr, nnbr, mirror):
-    """``mirror[i, k] = m`` such that ``nbr[j, m] == i`` for ``j = nbr[i, k]``: the other slot of the pair.
+@njit(cache=True)
+def fill_lower_rows(nbr, nnbr, nup, mirror, pair_on):
+    """The lower halves of the rows, by transposing the upper halves, and ``mirror``.
 
-    The list is symmetric (the pair criterion is exactly symmetric in IEEE
-    arithmetic, and a truncated row is never used), so every slot has its
-    mirror; rows are short, so a linear search of the partner's row is fastest.
-    Returns the number of slots without a mirror (0; anything else is a bug
-    the caller must report).
+    Slot ``(i, k)`` with ``j = nbr[i, k] > i`` gets its twin in row j after
+    j's upper half: ``nbr[j, m] = i``, ``mirror[i, k] = m``, ``mirror[j, m] = k``,
+    the contact flag copied. Serial, in increasing i: the same rows for any
+    thread count. The caller has checked the capacity (:func:`lower_row_counts`).
     """
-    n = nbr.shape[0]
-    missing = np.zeros(n, dtype=np.int64)
-    for i in prange(n):
-        for k in range(nnbr[i]):
+    n = nup.shape[0]
+    for j in range(n):
+        nnbr[j] = nup[j]
+    for i in range(n):
+        for k in range(nup[i]):
             j = nbr[i, k]
-            mirror[i, k] = -1
-            for m in range(nnbr[j]):
-                if nbr[j, m] == i:
-                    mirror[i, k] = m
-                    break
-            if mirror[i, k] < 0:
-                missing[i] += 1
-    return missing.sum()
+            m = nnbr[j]
+            nbr[j, m] = i
+            mirror[j, m] = k
+            mirror[i, k] = m
+            pair_on[j, m] = pair_on[i, k]
+            nnbr[j] = m + 1
 
 
 def brute_force_pairs(pos: np.ndarray, radius: np.ndarray, lx: float, ly: float,

@@ -16,7 +16,7 @@ import numpy as np
 
 from . import params as P
 from .forces import ERR_NAN, ERR_OVERLAP, ERR_RUNAWAY, PF_COLUMNS
-from .integrate import STATUS_ASYMMETRIC, STATUS_OK, STATUS_OVERFLOW, advance, evaluate_forces, rebuild
+from .integrate import STATUS_OK, STATUS_OVERFLOW, advance, evaluate_forces, rebuild
 from .tray import DynamicTray, SineTray, StaticTray, tray_acceleration
 
 #: Initial neighbour-list row capacity (full list: all partners); on overflow it grows
@@ -114,7 +114,7 @@ class Engine:
     @property
     def _nl(self) -> tuple:
         return (self.nbr, self.nnbr, self.nup, self.mirror, self.pair_on, self.pair_xi, self.pair_f, self.pos_build,
-                self._nbr_new, self._nnbr_new, self._xi_new, self._on_new, self._deferred)
+                self._nbr_new, self._nnbr_new, self._xi_new, self._on_new, self._scratch)
 
     # -- properties ---------------------------------------------------------
     @property
@@ -247,9 +247,6 @@ class Engine:
         if status == STATUS_OVERFLOW:
             self._allocate_list(int(self.err[4]) + CAPACITY_MARGIN, keep=True)
             self._rebuild()
-        elif status == STATUS_ASYMMETRIC:
-            raise SimulationError("engine bug: the rebuilt neighbour list is not symmetric; please report it "
-                                  "with the scenario")
         elif status != STATUS_OK:
             self._check()
 
@@ -324,20 +321,18 @@ class Engine:
         self._allocate_scratch()
 
     def _allocate_scratch(self) -> None:
-        """The rebuild's scratch rows, shaped like the list, and the force sweep's deferred seeds."""
+        """The rebuild's scratch rows, shaped like the list, and one integer per seed (deferred seeds, row counts)."""
         self._on_new = np.zeros_like(self.pair_on)
         self._nbr_new = np.zeros_like(self.nbr)
         self._nnbr_new = np.zeros_like(self.nnbr)
         self._xi_new = np.zeros_like(self.pair_xi)
-        self._deferred = np.zeros(self.n, dtype=np.int64)
+        self._scratch = np.zeros(self.n, dtype=np.int64)
 
     def _rebuild(self) -> None:
         while True:
             most = rebuild(self.pos, self.radius, self.params, self._nl)
             self._list_builds += 1
             self.err[3] = 0  # the list is fresh
-            if most < 0:
-                self._handle(STATUS_ASYMMETRIC)
             if most <= self.capacity:
                 return
             self._allocate_list(most + CAPACITY_MARGIN, keep=True)
