@@ -3,7 +3,7 @@
 Cases (DESIGN; engine issue): "tray-1k" is 1000 seeds on the periodic
 56 mm x 56 mm patch with the paper's parameters at 10.5 Hz, 4 mm and a
 10 us step; "tray-8k" and "tray-32k" are the same layer with the side
-scaled by sqrt(N/1000). Each bed is settled, then vibrated for one
+scaled by sqrt(N/1000) (any "tray-N" or "tray-Nk" names such a bed). Each bed is settled, then vibrated for one
 period as warm-up (compilation and the launch from rest are not timed);
 then whole vibration periods are timed for each thread count, so every
 case averages over the same flight and impact phases and cases of
@@ -27,6 +27,23 @@ from .scenario import load_scenario
 
 CASES = {"tray-1k": 1000, "tray-8k": 8000, "tray-32k": 32000}
 BASE_SIDE = 0.056  # m
+#: Smallest bed "tray-N" may name: the periodic patch needs three cells per side.
+MIN_SEEDS = 200
+
+
+def case_seeds(case: str) -> int:
+    """Seeds of a bench case: the named ones, or any "tray-N" / "tray-Nk" (the same layer, N seeds)."""
+    if case in CASES:
+        return CASES[case]
+    text = case[5:] if case.startswith("tray-") else ""
+    try:
+        n = int(float(text[:-1]) * 1000) if text.endswith("k") else int(text)
+    except ValueError:
+        n = 0
+    if n < MIN_SEEDS:
+        raise ValueError(f"bench case {case!r}: allowed {', '.join(CASES)}, or tray-N / tray-Nk with at least "
+                         f"{MIN_SEEDS} seeds (e.g. tray-100k)")
+    return n
 
 
 def bench_scenario(n: int, overrides: list[str] | None = None):
@@ -41,9 +58,7 @@ def run_bench(cases: list[str], threads: list[int], steps: int | None = None,
     out = []
     max_threads = numba.config.NUMBA_NUM_THREADS
     for case in cases:
-        if case not in CASES:
-            raise ValueError(f"bench case {case!r}: allowed {', '.join(CASES)}")
-        n = CASES[case]
+        n = case_seeds(case)
         s = bench_scenario(n)
         log(f"{case}: building and settling {n} seeds ...")
         eng = build_bed(s)
@@ -69,7 +84,8 @@ def run_bench(cases: list[str], threads: list[int], steps: int | None = None,
                    "wall_s": wall, "particle_steps_per_second": n * nsteps / wall,
                    "best_particle_steps_per_second": n * nsteps / min(walls),
                    "ns_per_particle_step": wall / (n * nsteps) * 1e9,
-                   "neighbour_capacity": eng.capacity, "rebuilds": (eng.rebuilds - b0) / repeats}
+                   "neighbour_capacity": eng.capacity, "rebuilds": (eng.rebuilds - b0) / repeats,
+                   "bytes_per_seed": eng.memory_bytes() / n}
             log(f"{case}: {th} thread(s): {rec['particle_steps_per_second']:.3e} particle-steps/s "
                 f"(median of {repeats} x {nsteps} steps; best {rec['best_particle_steps_per_second']:.3e}; "
                 f"{rec['ns_per_particle_step']:.1f} ns per particle-step)")

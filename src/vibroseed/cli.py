@@ -228,7 +228,7 @@ def contact(scenario: ScenarioArg = None, set_: SetOpt = None, out: OutOpt = Pat
 
 
 @app.command()
-def bench(cases: Annotated[str, typer.Option(help="comma-separated: tray-1k,tray-8k,tray-32k")] = "tray-1k,tray-8k,tray-32k",
+def bench(cases: Annotated[str, typer.Option(help="comma-separated: tray-1k,tray-8k,tray-32k, or any tray-N / tray-Nk")] = "tray-1k,tray-8k,tray-32k",
           threads: Annotated[str, typer.Option(help="comma-separated thread counts")] = "1,2",
           steps: Annotated[Optional[int], typer.Option(help="timed steps per repeat (default: one vibration period)")] = None,
           repeats: Annotated[int, typer.Option(help="timed repeats per case; the median is reported")] = 3,

@@ -139,31 +139,45 @@ def seeds_seated(eng, S: np.ndarray, theta: float, lx: float, ly: float, periodi
     return np.nonzero(_seated(eng, S, d, n))[0]
 
 
+#: Random spots the hopper tries for each returned seed at each of its 20 heights (it stops
+#: at the first spot with room; only a crowded bed under the plate needs many).
+HOPPER_TRIES_PER_HEIGHT = 200
+HOPPER_HEIGHTS = 20
+
+
 def hopper_positions(eng, seeds: np.ndarray, rng: np.random.Generator, lx: float, ly: float,
                      S: np.ndarray | None = None) -> np.ndarray:
     """Places on top of the bed for returned seeds: random x, y, just above the bed's top
     seeds (95th percentile), overlapping no seed and clear of the suction plate (tries
-    random spots, then lower ones, into the bed's gaps)."""
+    random spots, then lower ones, into the bed's gaps; a spot 0.05 radii clear of every
+    seed is taken at once, else the roomiest spot tried if it overlaps none)."""
     others = np.setdiff1d(np.arange(eng.n), seeds)
     top = np.percentile(eng.pos[others, 2], 95) if len(others) else 0.0
     placed = []
     for i in seeds:
         r = eng.radius[i]
         centres = np.vstack([eng.pos[others], *placed]) if placed else eng.pos[others]
-        for attempt in range(800):
+        best, best_gap = None, 0.0
+        for attempt in range(HOPPER_TRIES_PER_HEIGHT * HOPPER_HEIGHTS):
             # just above the bed's top, then lower (into its gaps) when the plate is in the way
-            z = max(r, top + 2.5 * r - 0.5 * r * (attempt // 40))
+            z = max(r, top + 2.5 * r - 0.5 * r * (attempt // HOPPER_TRIES_PER_HEIGHT))
             p = np.array([rng.uniform(r, lx - r), rng.uniform(r, ly - r), z])
             if S is not None and K._plate_surface(S, p[0], p[1], p[2], lx, True)[0] < 1.5 * r:
                 continue
             d = centres - p
             d[:, 0] -= lx * np.round(d[:, 0] / lx)
             d[:, 1] -= ly * np.round(d[:, 1] / ly)
-            if len(d) == 0 or np.min(np.einsum("ij,ij->i", d, d)) > (2.05 * r) ** 2:
+            gap = np.sqrt(np.min(np.einsum("ij,ij->i", d, d))) if len(d) else np.inf
+            if gap > 2.05 * r:
                 break
+            if gap > best_gap:
+                best, best_gap = p, gap
         else:
-            raise RuntimeError("the hopper found no free place on top of the bed below the suction plate: "
-                               "raise suction.clearance or lower bed.seeds")
+            # no spot with the margin: the roomiest one found, if it overlaps no seed
+            if best is None or best_gap <= 2.0 * r:
+                raise RuntimeError("the hopper found no free place on top of the bed below the suction plate: "
+                                   "raise suction.clearance or lower bed.seeds")
+            p = best
         placed.append(p)
     return np.array(placed).reshape(-1, 3)
 

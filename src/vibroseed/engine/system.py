@@ -179,6 +179,15 @@ class Engine:
             z, v = tray.position(0.0), tray.velocity(0.0)
             self.tray_state[:] = (float(z), float(v), -tray.omega**2 * float(z))
 
+    def memory_bytes(self) -> int:
+        """Bytes held by the engine's arrays: the state, the neighbour list and the scratch."""
+        arrays = {}
+        for v in vars(self).values():
+            for a in (v if isinstance(v, tuple) else (v,)):
+                if isinstance(a, np.ndarray):
+                    arrays[id(a)] = a.nbytes  # each array once (the kernels' tuples repeat them)
+        return sum(arrays.values())
+
     def kinetic_energy(self) -> np.ndarray:
         """Translational plus rotational kinetic energy of each seed [J]."""
         inertia = 0.4 * self.mass * self.radius**2

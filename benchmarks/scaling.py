@@ -1,0 +1,75 @@
+"""Throughput against the number of seeds: is the engine's cost linear in N?
+
+    python benchmarks/scaling.py [--seeds 1000,2000,4000,8000,16000,32000,64000,100000]
+                                 [--threads 1,2] [--repeats 2] [--out benchmarks/scaling]
+
+The same layer as tray-1k (paper parameters, 10.5 Hz, 4 mm, 10 us step, periodic sides)
+on a patch scaled by sqrt(N/1000), each bed settled and vibrated for one period before
+whole periods are timed (vibroseed.bench). Prints particle-steps per second, nanoseconds
+per particle-step relative to 1000 seeds (1.0 = linear cost) and the engine's memory per
+seed; writes OUT.csv and OUT.png (particle-steps per second against N, one line per thread
+count). A finished OUT.csv is not overwritten: pass another --out.
+"""
+
+import argparse
+import csv
+import sys
+from pathlib import Path
+
+from vibroseed.bench import run_bench
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--seeds", default="1000,2000,4000,8000,16000,32000,64000,100000")
+    ap.add_argument("--threads", default="1,2")
+    ap.add_argument("--repeats", type=int, default=2)
+    ap.add_argument("--out", default="benchmarks/scaling")
+    a = ap.parse_args()
+    out = Path(a.out)
+    if out.with_suffix(".csv").exists():
+        sys.exit(f"{out.with_suffix('.csv')} exists: pass another --out (finished results are never overwritten)")
+    seeds = [int(s) for s in a.seeds.split(",")]
+    threads = [int(t) for t in a.threads.split(",")]
+    recs = run_bench([f"tray-{n}" for n in seeds], threads, repeats=a.repeats)
+    base = {r["threads"]: r["ns_per_particle_step"] for r in recs if r["seeds"] == min(seeds)}
+    cols = ["seeds", "threads", "particle_steps_per_second", "best_particle_steps_per_second",
+            "ns_per_particle_step", "vs_smallest", "bytes_per_seed", "rebuilds", "neighbour_capacity"]
+    rows = []
+    for r in recs:
+        rows.append({**{k: r[k] for k in cols if k in r}, "vs_smallest": r["ns_per_particle_step"] / base[r["threads"]]})
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with open(out.with_suffix(".csv"), "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=cols)
+        w.writeheader()
+        w.writerows(rows)
+    print(f"{'seeds':>7s} {'threads':>7s} {'particle-steps/s':>17s} {'ns/p-step':>10s} "
+          f"{'vs ' + str(min(seeds)):>8s} {'bytes/seed':>10s}")
+    for r in rows:
+        print(f"{r['seeds']:7d} {r['threads']:7d} {r['particle_steps_per_second']:17.3e} "
+              f"{r['ns_per_particle_step']:10.1f} {r['vs_smallest']:8.2f} {r['bytes_per_seed']:10.0f}")
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for th in threads:
+        sel = [r for r in rows if r["threads"] == th]
+        ax.plot([r["seeds"] for r in sel], [r["particle_steps_per_second"] for r in sel], "o-",
+                label=f"{th} thread{'s' if th > 1 else ''}")
+    ax.set_xscale("log")
+    ax.set_xlabel("seeds N")
+    ax.set_ylabel("particle-steps per second")
+    ax.set_ylim(bottom=0)
+    ax.set_title("vibroseed engine: tray-1k layer scaled to N seeds")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out.with_suffix(".png"), dpi=120)
+    print(f"wrote {out.with_suffix('.csv')} and {out.with_suffix('.png')}")
+
+
+if __name__ == "__main__":
+    main()
