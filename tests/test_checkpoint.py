@@ -123,3 +123,24 @@ def test_cli_simulate_checkpoint_and_resume(tmp_path):
     ok = runner.invoke(app, ["simulate", "--out", str(out), "--no-plots", "--resume"])
     assert ok.exit_code == 0, ok.output
     assert (out / "series.csv").read_text() == series
+
+
+def test_a_state_saved_with_the_old_pair_f_layout_continues_the_same():
+    # states written before pair_f became seed-major, (N, capacity, 6), stored it slot-major and
+    # carry no layout key: loading one converts it, and the run continues bit for bit
+    from vibroseed.bed import build_bed
+    from vibroseed.engine import Engine, SineTray
+    from vibroseed.scenario import load_scenario
+
+    s = load_scenario(None, ["bed.seeds=60", "tray.length=0.015", "tray.width=0.015"])
+    e = build_bed(s)
+    e.set_tray(SineTray(s.vibration.amplitude, s.vibration.frequency))
+    e.run(300)
+    old = e.state()
+    del old["pair_f_layout"]
+    old["pair_f"] = np.ascontiguousarray(old["pair_f"].transpose(1, 0, 2))
+    assert np.any(old["pair_f"] != 0)  # contacts under way: their stored results matter
+    a, b = Engine.from_state(e.state()), Engine.from_state(old)
+    a.run(200)
+    b.run(200)
+    assert np.array_equal(a.pos, b.pos) and np.array_equal(a.omega, b.omega)

@@ -189,12 +189,12 @@ def _pair_row(i, pos, vel_pred, omega_pred, radius, nbr, nup, mirror, pair_on, p
         pair_xi[i, k, 0] = x0
         pair_xi[i, k, 1] = x1
         pair_xi[i, k, 2] = x2
-        pair_f[k, i, PF_FX] = cfx
-        pair_f[k, i, PF_FY] = cfy
-        pair_f[k, i, PF_FZ] = cfz
-        pair_f[k, i, PF_CX] = uy * cfz - uz * cfy
-        pair_f[k, i, PF_CY] = uz * cfx - ux * cfz
-        pair_f[k, i, PF_CZ] = ux * cfy - uy * cfx
+        pair_f[i, k, PF_FX] = cfx
+        pair_f[i, k, PF_FY] = cfy
+        pair_f[i, k, PF_FZ] = cfz
+        pair_f[i, k, PF_CX] = uy * cfz - uz * cfy
+        pair_f[i, k, PF_CY] = uz * cfx - ux * cfz
+        pair_f[i, k, PF_CZ] = ux * cfy - uy * cfx
 
 
 @njit(cache=True, parallel=True)
@@ -206,9 +206,8 @@ def pair_forces(pos, vel_pred, omega_pred, radius, nbr, nup, mirror, pair_on, pa
     evaluates the contact (with the predicted
     velocities ``vel_pred``, ``omega_pred`` in the dashpots), keeps the
     pair's one tangential spring in ``pair_xi[i, k]`` and stores the force on
-    i and ``n x f`` in ``pair_f[k, i]`` (columns ``PF_*``; slot-major, so
-    the results of the first few slots of nearby seeds, which are the ones
-    the partners read, lie close together in memory). ``pair_on`` is
+    i and ``n x f`` in ``pair_f[i, k]`` (columns ``PF_*``; a seed's results
+    side by side, one stream through memory). ``pair_on`` is
     set (1) in both of the pair's slots, ``(i, k)`` and ``(j, mirror[i, k])``,
     while the seeds overlap; a contact that opens clears both and one that
     (re)starts zeroes the spring. Thread i writes only row i and the mirror
@@ -242,22 +241,22 @@ def _gather_kick(i, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv
     nu = nup[i]
     for k in range(nu):  # partners j > i: the result is in our slot
         if pair_on[i, k]:
-            fx += pair_f[k, i, PF_FX]
-            fy += pair_f[k, i, PF_FY]
-            fz += pair_f[k, i, PF_FZ]
-            tx -= pair_f[k, i, PF_CX]
-            ty -= pair_f[k, i, PF_CY]
-            tz -= pair_f[k, i, PF_CZ]
+            fx += pair_f[i, k, PF_FX]
+            fy += pair_f[i, k, PF_FY]
+            fz += pair_f[i, k, PF_FZ]
+            tx -= pair_f[i, k, PF_CX]
+            ty -= pair_f[i, k, PF_CY]
+            tz -= pair_f[i, k, PF_CZ]
     for k in range(nu, nnbr[i]):  # partners j < i: stored by them, the force negated
         if pair_on[i, k]:
             j = nbr[i, k]
             m = mirror[i, k]
-            fx -= pair_f[m, j, PF_FX]
-            fy -= pair_f[m, j, PF_FY]
-            fz -= pair_f[m, j, PF_FZ]
-            tx -= pair_f[m, j, PF_CX]
-            ty -= pair_f[m, j, PF_CY]
-            tz -= pair_f[m, j, PF_CZ]
+            fx -= pair_f[j, m, PF_FX]
+            fy -= pair_f[j, m, PF_FY]
+            fz -= pair_f[j, m, PF_FZ]
+            tx -= pair_f[j, m, PF_CX]
+            ty -= pair_f[j, m, PF_CY]
+            tz -= pair_f[j, m, PF_CZ]
     r = radius[i]
     tx *= r
     ty *= r
@@ -373,7 +372,7 @@ def walls_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_
     """Pass 2: each seed's total force and torque, the tray walls, gravity, the kick.
 
     Seed i sums its contacts in row order: for a partner ``j > i``
-    (``k < nup[i]``) the stored ``pair_f[k, i]``, for ``j < i`` the partner's stored result with
+    (``k < nup[i]``) the stored ``pair_f[i, k]``, for ``j < i`` the partner's stored result with
     the force negated (Newton's third law holds to the last bit, so momentum
     is conserved exactly). The torque on i is ``-r_i n x f`` either way,
     since ``n`` and ``f`` both change sign. Each seed's sum runs in a fixed

@@ -23,6 +23,10 @@ from .tray import DynamicTray, SineTray, StaticTray, tray_acceleration
 #: to the row count needed plus CAPACITY_MARGIN. Rows are kept short: every slot costs
 #: memory traffic.
 INITIAL_CAPACITY = 8
+#: Layout of ``pair_f`` in a saved state: 2 = (N, capacity, 6), a seed's stored contact results
+#: side by side. States saved before (1, slot-major: (capacity, N, 6)) carry no layout key and
+#: are converted on load.
+PAIR_F_LAYOUT = 2
 CAPACITY_MARGIN = 2
 
 
@@ -86,6 +90,7 @@ class Engine:
         st = {k: getattr(self, k).copy() for k in self.STATE_ARRAYS}
         for q, a in enumerate(self._grid):
             st[f"grid{q}"] = a.copy()
+        st["pair_f_layout"] = PAIR_F_LAYOUT
         st["step_count"] = int(self.step_count)
         st["list_builds"] = int(self._list_builds)
         return st
@@ -100,6 +105,8 @@ class Engine:
         eng.inv_inertia = 1.0 / (0.4 * eng.mass * eng.radius**2)
         eng._grid = tuple(np.ascontiguousarray(st[f"grid{q}"]).copy() for q in range(4))
         eng._pack_suction()
+        if int(st.get("pair_f_layout", 1)) != PAIR_F_LAYOUT:
+            eng.pair_f = np.ascontiguousarray(eng.pair_f.transpose(1, 0, 2))
         eng.step_count = int(st["step_count"])
         eng._list_builds = int(st["list_builds"])
         eng._allocate_scratch()
@@ -314,7 +321,7 @@ class Engine:
         nup = np.zeros(n, dtype=np.int32)
         mirror = np.zeros((n, capacity), dtype=np.int32)
         xi = np.zeros((n, capacity, 3))
-        pf = np.zeros((capacity, n, PF_COLUMNS))  # slot-major (forces.pair_forces)
+        pf = np.zeros((n, capacity, PF_COLUMNS))
         on = np.zeros((n, capacity), dtype=np.uint8)
         if keep:
             old = self.nbr.shape[1]
@@ -323,7 +330,7 @@ class Engine:
             nup[:] = self.nup
             mirror[:, :old] = self.mirror
             xi[:, :old] = self.pair_xi
-            pf[:old] = self.pair_f
+            pf[:, :old] = self.pair_f
             on[:, :old] = self.pair_on
         self.nbr, self.nnbr, self.nup, self.mirror = nbr, nnbr, nup, mirror
         self.pair_xi, self.pair_f, self.pair_on = xi, pf, on
