@@ -10,7 +10,9 @@ the side scaled by sqrt(N/1000)) vibroseed builds and settles the bed once. That
 (positions, velocities, spins) is exported to LAMMPS (``vibroseed.lammps``: pair_style
 granular hooke + damping velocity + linear_history, fix wall/gran ... wiggle z), so both codes
 start from the same state. Each code then starts the vibration, runs ``--warmup`` steps
-untimed, and times ``--repeats`` runs of ``--steps`` steps; the median is reported:
+untimed (default five periods: the bed's transient takes about three, and its first periods
+run faster than the periodic state), and times ``--repeats`` runs of ``--steps`` steps, each
+thread or rank count from the same warmed-up state; the median is reported:
 vibroseed with 1 and 2 numba threads (compilation excluded: the warm-up compiles), LAMMPS on 1
 and 2 MPI ranks, timed by its log's ``Loop time`` of each timed ``run`` (start-up, reading the
 data and the untimed runs excluded). Both run one after the other in this invocation. Printed:
@@ -44,8 +46,8 @@ import numba
 import numpy as np
 
 from vibroseed.bed import build_bed, settle
-from vibroseed.bench import CASES, bench_scenario
-from vibroseed.engine import SineTray
+from vibroseed.bench import CASES, WARMUP_PERIODS, bench_scenario
+from vibroseed.engine import Engine, SineTray
 from vibroseed.lammps import (export_deck, find_lammps, require_granular, run_deck, run_simulation_lammps,
                               timed_loops)
 from vibroseed.simulate import run_simulation
@@ -57,7 +59,7 @@ def speed(case: str, threads: list[int], steps: int | None, warmup: int | None, 
     s = bench_scenario(n)
     period = int(round(1.0 / (s.vibration.frequency * s.run.timestep)))
     nsteps = steps or period
-    nwarm = period if warmup is None else warmup
+    nwarm = WARMUP_PERIODS * period if warmup is None else warmup
     numba.set_num_threads(max(threads))
     log(f"{case}: building and settling {n} seeds (vibroseed) ...")
     eng = build_bed(s)
@@ -67,9 +69,10 @@ def speed(case: str, threads: list[int], steps: int | None, warmup: int | None, 
     # vibroseed: the tray starts, warm-up (compiles), then timed runs per thread count (as vibroseed.bench)
     eng.set_tray(SineTray(s.vibration.amplitude, s.vibration.frequency))
     eng.run(max(nwarm, 1))
+    warm = eng.state()
     for th in threads:
         numba.set_num_threads(th)
-        eng.run(20)
+        eng = Engine.from_state(warm)  # each thread count times the same periods, as LAMMPS' runs do
         walls = []
         for _ in range(repeats):
             t0 = time.perf_counter()
@@ -145,7 +148,8 @@ def main() -> None:
     ap.add_argument("--cases", default="tray-1k,tray-8k,tray-32k")
     ap.add_argument("--threads", default="1,2", help="numba threads / MPI ranks")
     ap.add_argument("--steps", type=int, default=None, help="timed steps per repeat (default: one period)")
-    ap.add_argument("--warmup", type=int, default=None, help="untimed steps after the tray starts (default: one period)")
+    ap.add_argument("--warmup", type=int, default=None,
+                    help="untimed steps after the tray starts (default: 5 periods, past the bed's transient)")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--physics-seeds", type=int, default=3)
     ap.add_argument("--physics-transient", type=float, default=0.6, help="s (the paper: 0.8)")

@@ -3,10 +3,13 @@
 Cases (DESIGN; engine issue): "tray-1k" is 1000 seeds on the periodic
 56 mm x 56 mm patch with the paper's parameters at 10.5 Hz, 4 mm and a
 10 us step; "tray-8k" and "tray-32k" are the same layer with the side
-scaled by sqrt(N/1000) (any "tray-N" or "tray-Nk" names such a bed). Each bed is settled, then vibrated for one
-period as warm-up (compilation and the launch from rest are not timed);
-then whole vibration periods are timed for each thread count, so every
-case averages over the same flight and impact phases and cases of
+scaled by sqrt(N/1000) (any "tray-N" or "tray-Nk" names such a bed). Each bed is settled, then vibrated for
+``WARMUP_PERIODS`` periods as warm-up (compilation and the launch from rest
+are not timed: the bed needs about three periods to reach its periodic
+state, and its first periods run faster than the later ones); then whole
+vibration periods are timed for each thread count, each thread count
+starting from the same warmed-up state (so all time the same periods), so
+every case averages over the same flight and impact phases and cases of
 different size are comparable. Each period is timed separately
 (``repeats`` of them) and the median is reported: this shared virtual
 machine's speed wanders by tens of per cent from one second to the next.
@@ -22,9 +25,11 @@ from collections.abc import Callable
 import numba
 
 from .bed import build_bed, settle
-from .engine import SineTray
+from .engine import Engine, SineTray
 from .scenario import load_scenario
 
+#: Vibration periods run before timing: past the bed's transient (about 3 periods here).
+WARMUP_PERIODS = 5
 CASES = {"tray-1k": 1000, "tray-8k": 8000, "tray-32k": 32000}
 BASE_SIDE = 0.056  # m
 #: Smallest bed "tray-N" may name: the periodic patch needs three cells per side.
@@ -65,14 +70,15 @@ def run_bench(cases: list[str], threads: list[int], steps: int | None = None,
         settle(eng, s)
         eng.set_tray(SineTray(s.vibration.amplitude, s.vibration.frequency))
         period = int(round(1.0 / (s.vibration.frequency * s.run.timestep)))
-        eng.run(period)  # warm-up: kernels compiled, the bed in its vibrating state
+        eng.run(WARMUP_PERIODS * period)  # warm-up: kernels compiled, the bed in its periodic state
+        warm = eng.state()
         nsteps = steps or period
         for th in threads:
             if th > max_threads:
                 log(f"{case}: {th} threads requested, only {max_threads} available; skipped")
                 continue
             numba.set_num_threads(th)
-            eng.run(20)
+            eng = Engine.from_state(warm)  # every thread count times the same periods
             b0 = eng.rebuilds
             walls = []
             for _ in range(repeats):

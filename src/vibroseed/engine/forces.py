@@ -25,6 +25,7 @@ import numpy as np
 from numba import njit, prange
 
 from . import params as P
+from .neighbors import minimum_image
 
 ERR_NONE = 0
 ERR_OVERLAP = 1
@@ -128,8 +129,6 @@ def _pair_row(i, pos, vel_pred, omega_pred, radius, nbr, nup, mirror, pair_on, p
     periodic = p[P.PERIODIC] > 0.0
     lx = p[P.LX]
     ly = p[P.LY]
-    hx = 0.5 * lx
-    hy = 0.5 * ly
     maxov = p[P.MAX_OVERLAP]
     kn = p[P.SS_KN]
     cn = p[P.SS_CN]
@@ -143,14 +142,7 @@ def _pair_row(i, pos, vel_pred, omega_pred, radius, nbr, nup, mirror, pair_on, p
         dy = pos[i, 1] - pos[j, 1]
         dz = pos[i, 2] - pos[j, 2]
         if periodic:
-            if dx > hx:
-                dx -= lx
-            elif dx < -hx:
-                dx += lx
-            if dy > hy:
-                dy -= ly
-            elif dy < -hy:
-                dy += ly
+            dx, dy = minimum_image(dx, dy, lx, ly)
         rj = radius[j]
         rs = ri + rj
         r2 = dx * dx + dy * dy + dz * dz
@@ -261,56 +253,38 @@ def _gather_kick(i, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv
     tx *= r
     ty *= r
     tz *= r
-    # floor (normal +z), moving with the tray
+    # the floor (wall 0, normal +z) and, with walled sides, the four side walls (normals inwards),
+    # all moving vertically with the tray
     ffz = 0.0
-    delta = r - (pos[i, 2] - floor_z)
-    if delta > 0.0:
-        if delta > maxov * r:
-            err[0] = ERR_OVERLAP
-            err[1] = i
-            err[2] = -1
-        wfx, wfy, wfz, wtx, wty, wtz = _wall(
-            i, 0, 0.0, 0.0, 1.0, delta, vel_pred, omega_pred, r, floor_vz, wall_xi, p, clamp, dt_hist)
-        fx += wfx
-        fy += wfy
-        fz += wfz
-        tx += wtx
-        ty += wty
-        tz += wtz
-        ffz = wfz
-    elif wall_xi[0, i, 0] != 0.0 or wall_xi[0, i, 1] != 0.0 or wall_xi[0, i, 2] != 0.0:
-        wall_xi[0, i, 0] = 0.0
-        wall_xi[0, i, 1] = 0.0
-        wall_xi[0, i, 2] = 0.0
-    if walls:  # four side walls (normals inwards), moving vertically with the tray
-        for w in range(1, 5):
-            if w == 1:
-                ux, uy, delta = 1.0, 0.0, r - pos[i, 0]
-            elif w == 2:
-                ux, uy, delta = -1.0, 0.0, r - (lx - pos[i, 0])
-            elif w == 3:
-                ux, uy, delta = 0.0, 1.0, r - pos[i, 1]
-            else:
-                ux, uy, delta = 0.0, -1.0, r - (ly - pos[i, 1])
-            if delta > 0.0:
-                if delta > maxov * r:
-                    err[0] = ERR_OVERLAP
-                    err[1] = i
-                    err[2] = -1 - w
-                wfx, wfy, wfz, wtx, wty, wtz = _wall(
-                    i, w, ux, uy, 0.0, delta, vel_pred, omega_pred, r, floor_vz, wall_xi, p,
-                    clamp, dt_hist)
-                fx += wfx
-                fy += wfy
-                fz += wfz
-                tx += wtx
-                ty += wty
-                tz += wtz
-                ffz += wfz
-            elif wall_xi[w, i, 0] != 0.0 or wall_xi[w, i, 1] != 0.0 or wall_xi[w, i, 2] != 0.0:
-                wall_xi[w, i, 0] = 0.0
-                wall_xi[w, i, 1] = 0.0
-                wall_xi[w, i, 2] = 0.0
+    for w in range(5 if walls else 1):
+        if w == 0:
+            ux, uy, uz, delta = 0.0, 0.0, 1.0, r - (pos[i, 2] - floor_z)
+        elif w == 1:
+            ux, uy, uz, delta = 1.0, 0.0, 0.0, r - pos[i, 0]
+        elif w == 2:
+            ux, uy, uz, delta = -1.0, 0.0, 0.0, r - (lx - pos[i, 0])
+        elif w == 3:
+            ux, uy, uz, delta = 0.0, 1.0, 0.0, r - pos[i, 1]
+        else:
+            ux, uy, uz, delta = 0.0, -1.0, 0.0, r - (ly - pos[i, 1])
+        if delta > 0.0:
+            if delta > maxov * r:
+                err[0] = ERR_OVERLAP
+                err[1] = i
+                err[2] = -1 - w
+            wfx, wfy, wfz, wtx, wty, wtz = _wall(
+                i, w, ux, uy, uz, delta, vel_pred, omega_pred, r, floor_vz, wall_xi, p, clamp, dt_hist)
+            fx += wfx
+            fy += wfy
+            fz += wfz
+            tx += wtx
+            ty += wty
+            tz += wtz
+            ffz += wfz
+        elif wall_xi[w, i, 0] != 0.0 or wall_xi[w, i, 1] != 0.0 or wall_xi[w, i, 2] != 0.0:
+            wall_xi[w, i, 0] = 0.0
+            wall_xi[w, i, 1] = 0.0
+            wall_xi[w, i, 2] = 0.0
     floor_fz[i] = ffz
     if has_ext:
         fx += ext_force[i, 0]

@@ -43,6 +43,21 @@ def _cell_of(x, y, z, zmin, csx, csy, csz, nx, ny, nz):
     return cx, cy, cz
 
 
+@njit(cache=True, inline="always")
+def minimum_image(dx, dy, lx, ly):
+    """The periodic image of a separation ``(dx, dy)`` [m] nearest to zero, for separations
+    within one period (positions wrapped at the last rebuild and moved less than a skin since)."""
+    if dx > 0.5 * lx:
+        dx -= lx
+    elif dx < -0.5 * lx:
+        dx += lx
+    if dy > 0.5 * ly:
+        dy -= ly
+    elif dy < -0.5 * ly:
+        dy += ly
+    return dx, dy
+
+
 @njit(cache=True)
 def wrap_positions(pos, lx, ly):
     """Map x, y into [0, L) (periodic sides)."""
@@ -122,8 +137,6 @@ def build_upper_rows(pos, radius, lx, ly, periodic, skin, nbr, nup):
         cpos[s, 1] = pos[j, 1]
         cpos[s, 2] = pos[j, 2]
         cpos[s, 3] = radius[j]
-    half_x = 0.5 * lx
-    half_y = 0.5 * ly
     for si in prange(n):
         i = order[si]
         cx = cxyz[i, 0]  # (integer division is slow)
@@ -153,14 +166,7 @@ def build_upper_rows(pos, radius, lx, ly, periodic, skin, nbr, nup):
                     ddx = xi - cpos[s, 0]
                     ddy = yi - cpos[s, 1]
                     if periodic:
-                        if ddx > half_x:
-                            ddx -= lx
-                        elif ddx < -half_x:
-                            ddx += lx
-                        if ddy > half_y:
-                            ddy -= ly
-                        elif ddy < -half_y:
-                            ddy += ly
+                        ddx, ddy = minimum_image(ddx, ddy, lx, ly)
                     ddz = zi - cpos[s, 2]
                     rc = ri + cpos[s, 3]
                     j = order[s]
