@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit, prange
 
 from . import params as P
@@ -389,18 +388,19 @@ def contacts_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, i
     this halves the traffic to main memory (the step reads and writes the
     bed once instead of twice).
 
-    The seeds are cut into ``nblock`` contiguous blocks (one per thread;
-    the caller passes the thread count), each swept by one thread, ``[lo, hi)`` (seeds are numbered in slabs, so blocks are slabs of the
-    bed). A seed with a partner below ``lo`` is *deferred*: another thread
-    evaluates that contact and reads its position, so its gather waits for
-    the second phase, after every thread's rows are done (its index is kept
-    in ``deferred[lo:]``, scratch of length N). Every seed's sum still runs
+    The seeds are cut into ``nblock`` contiguous blocks ``[lo, hi)`` (one
+    per thread; the caller passes the thread count), each swept by one
+    thread (seeds are numbered in slabs, so blocks are slabs of the bed). A
+    seed with a partner below ``lo`` is *deferred*: another thread evaluates
+    that contact and reads its position, so its gather waits for the second
+    phase, after every thread's rows are done (the block's deferred seeds
+    are listed in ``deferred[lo:hi]``, scratch of length N, ended by -1
+    unless they fill it). Every seed's sum still runs
     in row order, so the result is bit for bit that of :func:`pair_forces`
     followed by :func:`walls_and_kick`, for any thread count.
     """
     n = pos.shape[0]
     nblock = max(1, min(nblock, n))
-    ndeferred = np.zeros(nblock, dtype=np.int64)
     for b in prange(nblock):
         lo = b * n // nblock
         hi = (b + 1) * n // nblock
@@ -418,11 +418,15 @@ def contacts_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, i
                 _gather_kick(i, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, nbr,
                              nnbr, nup, mirror, pair_on, pair_f, wall_xi, force, torque, floor_fz, p, floor_z,
                              floor_vz, kick, dt_hist, drift, pos_build, err, ext_force, ext_torque, has_ext)
-        ndeferred[b] = nd
+        if lo + nd < hi:
+            deferred[lo + nd] = -1  # the end of this block's list
     for b in prange(nblock):
         lo = b * n // nblock
-        for q in range(ndeferred[b]):
-            _gather_kick(deferred[lo + q], pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia,
+        hi = (b + 1) * n // nblock
+        for q in range(lo, hi):
+            if deferred[q] < 0:
+                break
+            _gather_kick(deferred[q], pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia,
                          nbr, nnbr, nup, mirror, pair_on, pair_f, wall_xi, force, torque, floor_fz, p, floor_z,
                          floor_vz, kick, dt_hist, drift, pos_build, err, ext_force, ext_torque, has_ext)
 
