@@ -125,9 +125,44 @@ def test_cli_simulate_checkpoint_and_resume(tmp_path):
     assert (out / "series.csv").read_text() == series
 
 
-def test_a_state_saved_with_the_old_pair_f_layout_continues_the_same():
-    # states written before pair_f became seed-major, (N, capacity, 6), stored it slot-major and
-    # carry no layout key: loading one converts it, and the run continues bit for bit
+def _full_rows_state(st: dict) -> dict:
+    """``st`` as states were saved before the list was packed (no ``list_layout`` key): rows of a
+    fixed capacity holding every partner, the higher-numbered ones first, then the lower ones in
+    increasing order, the two slots of a pair linked by ``mirror``, each with the contact flag."""
+    old = {k: v for k, v in st.items() if k not in ("up_start", "up_j", "slot_on", "contact", "lo_start",
+                                                     "lo_slot", "list_layout", "row_capacity")}
+    us, uj = st["up_start"], st["up_j"]
+    n = len(us) - 1
+    rows = [[(int(uj[q]), q) for q in range(us[i], us[i + 1])] for i in range(n)]
+    nup = np.array([len(r) for r in rows], np.int32)
+    for i in range(n):
+        for j, q in rows[i][:nup[i]]:
+            rows[j].append((i, q))
+    cap = max(len(r) for r in rows) + 1
+    old["nbr"] = np.zeros((n, cap), np.int32)
+    old["mirror"] = np.zeros((n, cap), np.int32)
+    old["pair_on"] = np.zeros((n, cap), np.uint8)
+    old["pair_xi"] = np.zeros((n, cap, 3))
+    old["pair_f"] = np.zeros((n, cap, 6))
+    old["nnbr"] = np.array([len(r) for r in rows], np.int32)
+    old["nup"] = nup
+    where = {}
+    for i in range(n):
+        for k, (j, q) in enumerate(rows[i]):
+            old["nbr"][i, k] = j
+            old["pair_on"][i, k] = st["slot_on"][q]
+            if k < nup[i]:
+                old["pair_xi"][i, k] = st["contact"][q, :3]
+            where.setdefault(q, []).append((i, k))
+    for (i, k), (j, m) in where.values():
+        old["mirror"][i, k], old["mirror"][j, m] = m, k
+    old["pair_f_layout"] = 2
+    return old
+
+
+def test_a_state_saved_with_the_full_row_list_continues_the_same():
+    # states written before the neighbour list was packed (session 6) hold fixed-capacity full
+    # rows: loading one packs it, and the run continues bit for bit
     from vibroseed.bed import build_bed
     from vibroseed.engine import Engine, SineTray
     from vibroseed.scenario import load_scenario
@@ -136,11 +171,10 @@ def test_a_state_saved_with_the_old_pair_f_layout_continues_the_same():
     e = build_bed(s)
     e.set_tray(SineTray(s.vibration.amplitude, s.vibration.frequency))
     e.run(300)
-    old = e.state()
-    del old["pair_f_layout"]
-    old["pair_f"] = np.ascontiguousarray(old["pair_f"].transpose(1, 0, 2))
-    assert np.any(old["pair_f"] != 0)  # contacts under way: their stored results matter
+    old = _full_rows_state(e.state())
+    assert np.any(old["pair_on"]) and np.any(old["pair_xi"] != 0)  # contacts under way, springs loaded
     a, b = Engine.from_state(e.state()), Engine.from_state(old)
+    assert b.pairs == a.pairs and np.array_equal(b.slot_on[:b.pairs], a.slot_on[:a.pairs])
     a.run(200)
     b.run(200)
     assert np.array_equal(a.pos, b.pos) and np.array_equal(a.omega, b.omega)

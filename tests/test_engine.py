@@ -122,22 +122,24 @@ def test_wrap_positions():
     assert pos[0, 0] == pytest.approx(0.029) and pos[1, 1] == pytest.approx(0.0299)
 
 
-def _dense_bed(capacity=16, n=400, steps=3000):
+def _dense_bed(capacity=16, n=400, steps=3000, slots_per_seed=6):
     from vibroseed.bed import engine_params, insert_seeds
     from vibroseed.scenario import load_scenario
 
     s = load_scenario(None, [f"bed.seeds={n}", "tray.length=0.02", "tray.width=0.02"])
     radius = np.full(n, R)
     pos, vel = insert_seeds(s, radius, np.random.default_rng(3))
-    e = Engine(pos, vel, radius, np.full(n, M), engine_params(s), capacity=capacity)
+    e = Engine(pos, vel, radius, np.full(n, M), engine_params(s), capacity=capacity, slots_per_seed=slots_per_seed)
     e.run(steps)
     return e
 
 
 def test_capacity_overflow_grows_and_changes_nothing():
-    a = _dense_bed(capacity=1)
-    b = _dense_bed(capacity=32)
-    assert a.capacity > 1
+    # rows of one partner and room for 0.5 pairs per seed: both grow, during stepping too
+    # (the bed is still compacting), and no contact is lost on the way
+    a = _dense_bed(capacity=1, slots_per_seed=0.5)
+    b = _dense_bed(capacity=32, slots_per_seed=10)
+    assert a.capacity > 1 and a.slot_capacity > 0.5 * a.n
     assert np.array_equal(a.pos, b.pos) and np.array_equal(a.vel, b.vel)
 
 
@@ -233,27 +235,27 @@ def test_splitting_a_run_into_calls_changes_nothing(sides):
     assert np.array_equal(a.pos, b.pos) and np.array_equal(a.vel, b.vel) and np.array_equal(a.omega, b.omega)
 
 
-def test_list_rows_are_partitioned_and_mirrored():
+def test_packed_rows_and_their_transpose():
     e = _dense_bed(steps=500)
-    on = 0
-    for i in range(e.n):
-        for k in range(e.nnbr[i]):
-            j = int(e.nbr[i, k])
-            assert (k < e.nup[i]) == (j > i)  # higher-numbered partners first
-            m = int(e.mirror[i, k])
-            assert e.nbr[j, m] == i  # the pair's other slot
-            assert e.pair_on[i, k] == e.pair_on[j, m]  # one contact flag, kept in both slots
-            on += int(e.pair_on[i, k])
-        lower = e.nbr[i, e.nup[i]:e.nnbr[i]]
-        assert np.all(np.diff(lower) > 0)  # lower partners in increasing order (the transposition's)
-    assert on > 0
-    # the full rows are the list of every pair within the skin at the build positions, both ways
+    m = e.pairs
+    owner = np.repeat(np.arange(e.n), np.diff(e.up_start))
+    j = e.up_j[:m].astype(np.int64)
+    assert np.all(j > owner)  # upper rows: higher-numbered partners only
+    assert e.slot_on[:m].sum() > 0
+    # the lower rows list every slot exactly once, under its partner, partners in increasing order
+    seen = np.zeros(m, int)
+    for k in range(e.n):
+        slots = e.lo_slot[e.lo_start[k]:e.lo_start[k + 1]]
+        assert np.all(j[slots] == k)
+        assert np.all(np.diff(owner[slots]) > 0)
+        seen[slots] += 1
+    assert np.all(seen == 1) and e.lo_start[-1] == m
+    # the rows are the list of every pair within the skin at the build positions
     from vibroseed.engine import params as P
 
-    full = {(i, int(e.nbr[i, k])) for i in range(e.n) for k in range(e.nnbr[i])}
     half = brute_force_pairs(e.pos_build, e.radius, e.params[P.LX], e.params[P.LY], e.params[P.PERIODIC] > 0,
                              e.params[P.SKIN])
-    assert len(half) > e.n and full == half | {(j, i) for i, j in half}
+    assert len(half) > e.n and set(zip(owner.tolist(), j.tolist())) == half
 
 
 @pytest.mark.parametrize("nblock", [1, 2, 3, 7, 400])
@@ -269,22 +271,23 @@ def test_one_sweep_equals_the_two_passes(nblock):
     def arrays():
         st = e.state()
         return {k: st[k].copy() for k in ("pos", "vel", "omega", "_vel_pred", "_omega_pred", "force", "torque",
-                                          "floor_fz", "wall_xi", "pair_on", "pair_xi", "pair_f", "err")}
+                                          "floor_fz", "wall_xi", "slot_on", "contact", "err")}
 
     def args(a):
         return (a["pos"], a["vel"], a["omega"], a["_vel_pred"], a["_omega_pred"], e.radius, e.inv_mass,
-                e.inv_inertia, e.nbr, e.nnbr, e.nup, e.mirror, a["pair_on"])
+                e.inv_inertia, e.up_start)
 
     dt = e.dt
     for drift in (True, False):
         ref, got = arrays(), arrays()
-        pair_forces(ref["pos"], ref["_vel_pred"], ref["_omega_pred"], e.radius, e.nbr, e.nup, e.mirror,
-                    ref["pair_on"], ref["pair_xi"], ref["pair_f"], e.params, dt, ref["err"])
+        pair_forces(ref["pos"], ref["_vel_pred"], ref["_omega_pred"], e.radius, e.up_start, e.up_j, ref["slot_on"],
+                    ref["contact"], e.params, dt, ref["err"])
         tail = (e.params, e.tray_state[0], e.tray_state[1], 0.5 * dt, dt, drift, e.pos_build)
-        walls_and_kick(*args(ref), ref["pair_f"], ref["wall_xi"], ref["force"], ref["torque"], ref["floor_fz"],
-                       *tail, ref["err"], e.ext_force, e.ext_torque, False)
-        contacts_and_kick(*args(got), got["pair_xi"], got["pair_f"], got["wall_xi"], got["force"], got["torque"],
-                          got["floor_fz"], *tail, got["err"], e.ext_force, e.ext_torque, False,
-                          np.zeros(e.n, np.int64), nblock)
+        walls_and_kick(*args(ref), ref["slot_on"], ref["contact"], e.lo_start, e.lo_slot, ref["wall_xi"],
+                       ref["force"], ref["torque"], ref["floor_fz"], *tail, ref["err"], e.ext_force, e.ext_torque,
+                       False)
+        contacts_and_kick(*args(got), e.up_j, got["slot_on"], got["contact"], e.lo_start, e.lo_slot, got["wall_xi"],
+                          got["force"], got["torque"], got["floor_fz"], *tail, got["err"], e.ext_force,
+                          e.ext_torque, False, np.zeros(e.n, np.int64), nblock)
         for k in ref:
             assert np.array_equal(ref[k], got[k]), (drift, k)

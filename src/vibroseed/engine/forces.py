@@ -1,16 +1,17 @@
 """Contact force kernels: the linear viscoelastic law (paper eq. 1).
 
 :func:`linear_viscoelastic` is the law for one contact. The seeds' forces
-take two parallel passes over the *full* neighbour list (every partner in
-both rows, ``mirror`` linking the two slots of a pair):
-:func:`pair_forces` evaluates each contact once, from its lower-numbered
-seed, and stores the result in that seed's slot; :func:`walls_and_kick`
-lets every seed gather its contacts from its own row (negating the force
-of those stored by the partner), adds the tray walls, gravity and any
+take two parallel passes over the packed neighbour list
+(:mod:`vibroseed.engine.neighbors`): :func:`pair_forces` evaluates each
+contact once, from its lower-numbered seed, and stores the result in the
+pair's slot; :func:`walls_and_kick` lets every seed gather its contacts
+from its upper row and, through its lower row, the slots of its
+lower-numbered partners (negating their force), adds the tray walls, gravity and any
 external force, kicks the velocities and (when asked) makes the next
 step's drift. No thread writes another seed's forces and every sum runs
 in a fixed order, so results are identical for any thread count, and
-``f_ji = -f_ij`` to the last bit, so momentum is conserved.
+``f_ji = -f_ij`` to the last bit, so momentum is conserved. In production
+the two passes are one sweep, :func:`contacts_and_kick`.
 
 Sign conventions: ``n`` points from the partner (seed j or the wall) to seed
 i; ``v`` is the velocity of i's surface relative to the partner's at the
@@ -24,7 +25,7 @@ import math
 from numba import njit, prange
 
 from . import params as P
-from .neighbors import minimum_image
+from .neighbors import C_CX, C_CY, C_CZ, C_FX, C_FY, C_FZ, C_XI, minimum_image
 
 ERR_NONE = 0
 ERR_OVERLAP = 1
@@ -32,7 +33,7 @@ ERR_NAN = 2
 ERR_RUNAWAY = 3
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def linear_viscoelastic(nx, ny, nz, delta, vx, vy, vz, xi0, xi1, xi2,
                         kn, cn, kt, ct, mu, clamp, dt_hist):
     """Force on seed i of one contact, and the updated tangential spring.
@@ -89,7 +90,7 @@ def linear_viscoelastic(nx, ny, nz, delta, vx, vy, vz, xi0, xi1, xi2,
     return fn * nx + ftx, fn * ny + fty, fn * nz + ftz, xi0, xi1, xi2
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _wall(i, w, ux, uy, uz, delta, vel, omega, r, wall_vz, wall_xi, p, clamp, dt_hist):
     """One seed–wall contact (wall velocity (0, 0, wall_vz)); returns force and torque on i.
 
@@ -115,14 +116,8 @@ def _wall(i, w, ux, uy, uz, delta, vel, omega, r, wall_vz, wall_xi, p, clamp, dt
     return fx, fy, fz, tx, ty, tz
 
 
-#: Columns of ``pair_f``, the result of one seed–seed contact stored in the
-#: slot of its lower-numbered seed i: the force on i, then ``n x f``.
-PF_FX, PF_FY, PF_FZ, PF_CX, PF_CY, PF_CZ = 0, 1, 2, 3, 4, 5
-PF_COLUMNS = 6
-
-
-@njit(cache=True, inline="always")
-def _pair_row(i, pos, vel_pred, omega_pred, radius, nbr, nup, mirror, pair_on, pair_xi, pair_f, p, dt_hist, err):
+@njit(cache=True, error_model="numpy", inline="always")
+def _pair_row(i, pos, vel_pred, omega_pred, radius, up_start, up_j, slot_on, contact, p, dt_hist, err):
     """Row i of pass 1 (:func:`pair_forces`): seed i's contacts with its partners ``j > i``."""
     clamp = p[P.CLAMP] > 0.0
     periodic = p[P.PERIODIC] > 0.0
@@ -135,8 +130,8 @@ def _pair_row(i, pos, vel_pred, omega_pred, radius, nbr, nup, mirror, pair_on, p
     ct = p[P.SS_CT]
     mu = p[P.SS_MU]
     ri = radius[i]
-    for k in range(nup[i]):
-        j = nbr[i, k]
+    for s in range(up_start[i], up_start[i + 1]):
+        j = up_j[s]
         dx = pos[i, 0] - pos[j, 0]
         dy = pos[i, 1] - pos[j, 1]
         dz = pos[i, 2] - pos[j, 2]
@@ -146,16 +141,14 @@ def _pair_row(i, pos, vel_pred, omega_pred, radius, nbr, nup, mirror, pair_on, p
         rs = ri + rj
         r2 = dx * dx + dy * dy + dz * dz
         if r2 >= rs * rs:
-            if pair_on[i, k]:  # the contact opened: its spring is forgotten
-                pair_on[i, k] = 0
-                pair_on[j, mirror[i, k]] = 0
+            if slot_on[s]:  # the contact opened: its spring is forgotten
+                slot_on[s] = 0
             continue
-        if not pair_on[i, k]:  # a new contact starts with a relaxed spring
-            pair_on[i, k] = 1
-            pair_on[j, mirror[i, k]] = 1
-            pair_xi[i, k, 0] = 0.0
-            pair_xi[i, k, 1] = 0.0
-            pair_xi[i, k, 2] = 0.0
+        if not slot_on[s]:  # a new contact starts with a relaxed spring
+            slot_on[s] = 1
+            contact[s, C_XI] = 0.0
+            contact[s, C_XI + 1] = 0.0
+            contact[s, C_XI + 2] = 0.0
         d = math.sqrt(r2)
         inv = 1.0 / d
         ux = dx * inv
@@ -175,43 +168,41 @@ def _pair_row(i, pos, vel_pred, omega_pred, radius, nbr, nup, mirror, pair_on, p
         vz = vel_pred[i, 2] - vel_pred[j, 2] - (wx * uy - wy * ux)
         cfx, cfy, cfz, x0, x1, x2 = linear_viscoelastic(
             ux, uy, uz, delta, vx, vy, vz,
-            pair_xi[i, k, 0], pair_xi[i, k, 1], pair_xi[i, k, 2],
+            contact[s, C_XI], contact[s, C_XI + 1], contact[s, C_XI + 2],
             kn, cn, kt, ct, mu, clamp, dt_hist)
-        pair_xi[i, k, 0] = x0
-        pair_xi[i, k, 1] = x1
-        pair_xi[i, k, 2] = x2
-        pair_f[i, k, PF_FX] = cfx
-        pair_f[i, k, PF_FY] = cfy
-        pair_f[i, k, PF_FZ] = cfz
-        pair_f[i, k, PF_CX] = uy * cfz - uz * cfy
-        pair_f[i, k, PF_CY] = uz * cfx - ux * cfz
-        pair_f[i, k, PF_CZ] = ux * cfy - uy * cfx
+        contact[s, C_XI] = x0
+        contact[s, C_XI + 1] = x1
+        contact[s, C_XI + 2] = x2
+        contact[s, C_FX] = cfx
+        contact[s, C_FY] = cfy
+        contact[s, C_FZ] = cfz
+        contact[s, C_CX] = uy * cfz - uz * cfy
+        contact[s, C_CY] = uz * cfx - ux * cfz
+        contact[s, C_CZ] = ux * cfy - uy * cfx
 
 
-@njit(cache=True, parallel=True)
-def pair_forces(pos, vel_pred, omega_pred, radius, nbr, nup, mirror, pair_on, pair_xi, pair_f, p, dt_hist, err):
+@njit(cache=True, error_model="numpy", parallel=True)
+def pair_forces(pos, vel_pred, omega_pred, radius, up_start, up_j, slot_on, contact, p, dt_hist, err):
     """Pass 1: evaluate each seed–seed contact once, in the row of its lower-numbered seed.
 
-    Slot ``(i, k)`` of the full list holds partner ``j = nbr[i, k]``; rows
-    hold the partners ``j > i`` first (``k < nup[i]``). For those this pass
-    evaluates the contact (with the predicted
-    velocities ``vel_pred``, ``omega_pred`` in the dashpots), keeps the
-    pair's one tangential spring in ``pair_xi[i, k]`` and stores the force on
-    i and ``n x f`` in ``pair_f[i, k]`` (columns ``PF_*``; a seed's results
-    side by side, one stream through memory). ``pair_on`` is
-    set (1) in both of the pair's slots, ``(i, k)`` and ``(j, mirror[i, k])``,
-    while the seeds overlap; a contact that opens clears both and one that
-    (re)starts zeroes the spring. Thread i writes only row i and the mirror
-    bytes of its own pairs, which no other thread touches: no races. Only
-    contacts write results, so a seed in flight costs a read of its row.
+    Slot ``s`` of row i (``up_start[i] <= s < up_start[i + 1]``) holds the
+    partner ``j = up_j[s] > i``. This pass evaluates the contact (with the
+    predicted velocities ``vel_pred``, ``omega_pred`` in the dashpots),
+    keeps the pair's one tangential spring in ``contact[s, C_XI:C_XI + 3]``
+    and stores the force on i and ``n x f`` in ``contact[s, C_F*]`` (a row's
+    records side by side, and rows in seed order: one stream through
+    memory). ``slot_on[s]`` is 1 while the seeds overlap; a contact that
+    opens clears it and one that (re)starts zeroes the spring. Thread i
+    writes only its own slots: no races. Only contacts write results, so a
+    seed in flight costs a read of its row.
     """
     for i in prange(pos.shape[0]):
-        _pair_row(i, pos, vel_pred, omega_pred, radius, nbr, nup, mirror, pair_on, pair_xi, pair_f, p, dt_hist, err)
+        _pair_row(i, pos, vel_pred, omega_pred, radius, up_start, up_j, slot_on, contact, p, dt_hist, err)
 
 
-@njit(cache=True, inline="always")
-def _gather_kick(i, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, nbr, nnbr, nup, mirror,
-                 pair_on, pair_f, wall_xi, force, torque, floor_fz, p, floor_z, floor_vz, kick, dt_hist,
+@njit(cache=True, error_model="numpy", inline="always")
+def _gather_kick(i, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, up_start, slot_on,
+                 contact, lo_start, lo_slot, wall_xi, force, torque, floor_fz, p, floor_z, floor_vz, kick, dt_hist,
                  drift, pos_build, err, ext_force, ext_torque, has_ext):
     """Seed i in pass 2 (:func:`walls_and_kick`): its total force and torque, walls, kick, drift."""
     clamp = p[P.CLAMP] > 0.0
@@ -229,25 +220,23 @@ def _gather_kick(i, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv
     tx = 0.0
     ty = 0.0
     tz = 0.0
-    nu = nup[i]
-    for k in range(nu):  # partners j > i: the result is in our slot
-        if pair_on[i, k]:
-            fx += pair_f[i, k, PF_FX]
-            fy += pair_f[i, k, PF_FY]
-            fz += pair_f[i, k, PF_FZ]
-            tx -= pair_f[i, k, PF_CX]
-            ty -= pair_f[i, k, PF_CY]
-            tz -= pair_f[i, k, PF_CZ]
-    for k in range(nu, nnbr[i]):  # partners j < i: stored by them, the force negated
-        if pair_on[i, k]:
-            j = nbr[i, k]
-            m = mirror[i, k]
-            fx -= pair_f[j, m, PF_FX]
-            fy -= pair_f[j, m, PF_FY]
-            fz -= pair_f[j, m, PF_FZ]
-            tx -= pair_f[j, m, PF_CX]
-            ty -= pair_f[j, m, PF_CY]
-            tz -= pair_f[j, m, PF_CZ]
+    for s in range(up_start[i], up_start[i + 1]):  # partners j > i: our own slots
+        if slot_on[s]:
+            fx += contact[s, C_FX]
+            fy += contact[s, C_FY]
+            fz += contact[s, C_FZ]
+            tx -= contact[s, C_CX]
+            ty -= contact[s, C_CY]
+            tz -= contact[s, C_CZ]
+    for q in range(lo_start[i], lo_start[i + 1]):  # partners j < i: their slots, the force negated
+        s = lo_slot[q]
+        if slot_on[s]:
+            fx -= contact[s, C_FX]
+            fy -= contact[s, C_FY]
+            fz -= contact[s, C_FZ]
+            tx -= contact[s, C_CX]
+            ty -= contact[s, C_CY]
+            tz -= contact[s, C_CZ]
     r = radius[i]
     tx *= r
     ty *= r
@@ -338,15 +327,15 @@ def _gather_kick(i, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv
         err[3] = 1
 
 
-@njit(cache=True, parallel=True)
-def walls_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, nbr, nnbr, nup, mirror,
-                   pair_on, pair_f, wall_xi, force, torque, floor_fz, p, floor_z, floor_vz, kick, dt_hist,
+@njit(cache=True, error_model="numpy", parallel=True)
+def walls_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, up_start, slot_on,
+                   contact, lo_start, lo_slot, wall_xi, force, torque, floor_fz, p, floor_z, floor_vz, kick, dt_hist,
                    drift, pos_build, err, ext_force, ext_torque, has_ext):
     """Pass 2: each seed's total force and torque, the tray walls, gravity, the kick.
 
-    Seed i sums its contacts in row order: for a partner ``j > i``
-    (``k < nup[i]``) the stored ``pair_f[i, k]``, for ``j < i`` the partner's stored result with
-    the force negated (Newton's third law holds to the last bit, so momentum
+    Seed i sums its contacts in row order: for a partner ``j > i`` the
+    result stored in its own slot, then for ``j < i`` (its lower row, in
+    increasing j) the partner's stored result with the force negated (Newton's third law holds to the last bit, so momentum
     is conserved exactly). The torque on i is ``-r_i n x f`` either way,
     since ``n`` and ``f`` both change sign. Each seed's sum runs in a fixed
     order and no thread writes another seed's memory, so results are
@@ -369,14 +358,14 @@ def walls_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_
     the list is rebuilt before the next force evaluation.
     """
     for i in prange(pos.shape[0]):
-        _gather_kick(i, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, nbr, nnbr,
-                     nup, mirror, pair_on, pair_f, wall_xi, force, torque, floor_fz, p, floor_z, floor_vz,
+        _gather_kick(i, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, up_start, slot_on,
+                     contact, lo_start, lo_slot, wall_xi, force, torque, floor_fz, p, floor_z, floor_vz,
                      kick, dt_hist, drift, pos_build, err, ext_force, ext_torque, has_ext)
 
 
-@njit(cache=True, parallel=True)
-def contacts_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, nbr, nnbr, nup, mirror,
-                      pair_on, pair_xi, pair_f, wall_xi, force, torque, floor_fz, p, floor_z, floor_vz, kick,
+@njit(cache=True, error_model="numpy", parallel=True)
+def contacts_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, up_start, up_j,
+                      slot_on, contact, lo_start, lo_slot, wall_xi, force, torque, floor_fz, p, floor_z, floor_vz, kick,
                       dt_hist, drift, pos_build, err, ext_force, ext_torque, has_ext, deferred, nblock):
     """Passes 1 and 2 in one sweep over the seeds: the same arithmetic, each seed's data touched once.
 
@@ -406,17 +395,16 @@ def contacts_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, i
         hi = (b + 1) * n // nblock
         nd = 0
         for i in range(lo, hi):
-            _pair_row(i, pos, vel_pred, omega_pred, radius, nbr, nup, mirror, pair_on, pair_xi, pair_f, p,
-                      dt_hist, err)
-            low = i
-            for k in range(nup[i], nnbr[i]):
-                low = min(low, nbr[i, k])
-            if low < lo:
+            _pair_row(i, pos, vel_pred, omega_pred, radius, up_start, up_j, slot_on, contact, p, dt_hist, err)
+            # the lower row lists partners in increasing order, and slots in seed order: its first
+            # slot lies below row lo exactly when the lowest partner is below the block
+            first = lo_start[i]
+            if first < lo_start[i + 1] and lo_slot[first] < up_start[lo]:
                 deferred[lo + nd] = i
                 nd += 1
             else:
-                _gather_kick(i, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, nbr,
-                             nnbr, nup, mirror, pair_on, pair_f, wall_xi, force, torque, floor_fz, p, floor_z,
+                _gather_kick(i, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, up_start,
+                             slot_on, contact, lo_start, lo_slot, wall_xi, force, torque, floor_fz, p, floor_z,
                              floor_vz, kick, dt_hist, drift, pos_build, err, ext_force, ext_torque, has_ext)
         if lo + nd < hi:
             deferred[lo + nd] = -1  # the end of this block's list
@@ -427,11 +415,11 @@ def contacts_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, i
             if deferred[q] < 0:
                 break
             _gather_kick(deferred[q], pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia,
-                         nbr, nnbr, nup, mirror, pair_on, pair_f, wall_xi, force, torque, floor_fz, p, floor_z,
+                         up_start, slot_on, contact, lo_start, lo_slot, wall_xi, force, torque, floor_fz, p, floor_z,
                          floor_vz, kick, dt_hist, drift, pos_build, err, ext_force, ext_torque, has_ext)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _kick_predict_drift(i, pos, vel, omega, vel_pred, omega_pred, ax, ay, az, bx, by, bz, dt):
     """Seed i's first half-step of velocity Verlet, given ``a dt/2`` and ``alpha dt/2``:
     ``v += a dt/2``, the predicted ``v + a dt/2`` (and the same for ``w``), ``x += v dt``.
@@ -458,7 +446,7 @@ def _kick_predict_drift(i, pos, vel, omega, vel_pred, omega_pred, ax, ay, az, bx
     return sx, sy, sz
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, error_model="numpy", parallel=True)
 def kick_drift(pos, vel, omega, vel_pred, omega_pred, force, torque, inv_mass, inv_inertia, g, dt):
     """First half of velocity Verlet: ``v += a dt/2``, ``w += alpha dt/2``, ``x += v dt``.
 

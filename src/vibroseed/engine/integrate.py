@@ -28,10 +28,11 @@ the plain velocity-Verlet state.
 
 The arrays travel in two tuples: ``seeds = (pos, vel, omega, vel_pred,
 omega_pred, radius, inv_mass, inv_inertia, force, torque, floor_fz,
-wall_xi)`` and the neighbour list ``nl = (nbr, nnbr, nup, mirror,
-pair_on, pair_xi, pair_f, pos_build, nbr_new, nnbr_new, xi_new, on_new,
-scratch)`` (``nbr_new`` to ``on_new`` are scratch for rebuilds; ``scratch``, one
-integer per seed, holds the sweep's deferred seeds and a rebuild's row counts). The tray's state ``tray_state = [z,
+wall_xi)`` and the neighbour list ``nl = (up_start, up_j, slot_on,
+contact, lo_start, lo_slot, pos_build, nbr_new, nup_new, start_new, j_new,
+on_new, xi_new, scratch)`` (packed rows, :mod:`vibroseed.engine.neighbors`;
+``nbr_new`` to ``xi_new`` are scratch for rebuilds; ``scratch``, one integer
+per seed, holds the sweep's deferred seeds and a rebuild's row counts). The tray's state ``tray_state = [z,
 v, a]`` is kept for every mode, so the floor's height is read the same way
 whether it is prescribed or dynamic. ``sx`` is the suction tuple ``(S,
 holes, grid_axial, grid_radial, grid_u_axial, grid_u_radial, ext_force,
@@ -50,7 +51,7 @@ from numba import njit
 
 from . import params as P
 from .forces import contacts_and_kick, kick_drift
-from .neighbors import adopt_upper_rows, build_upper_rows, fill_lower_rows, lower_row_counts, wrap_positions
+from .neighbors import adopt_upper_rows, build_upper_rows, fill_lower_rows, row_starts, wrap_positions
 from .suction import PLATE_NONE, S_TYPE, suction_forces
 from .tray import tray_acceleration, tray_kinematics
 
@@ -58,30 +59,39 @@ STATUS_OK = 0
 STATUS_OVERFLOW = -1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rebuild(pos, radius, p, nl):
     """Rebuild the list at the current positions, carrying contact histories.
 
-    Returns the largest row count; above the capacity nothing was changed
-    but the periodic wrap, and the caller must grow the arrays.
+    Returns ``(most, total)``: the longest row and the number of pairs
+    (-1 if a row overflowed, as the total is then unknown). If ``most``
+    exceeds the row capacity ``nbr_new.shape[1]`` or ``total`` the slots
+    ``up_j.shape[0]``, nothing was changed but the periodic wrap, and the
+    caller must grow the arrays (:func:`fits`).
     """
-    nbr, nnbr, nup, mirror, pair_on, pair_xi, pair_f, pos_build, nbr_new, nnbr_new, xi_new, on_new, count = nl
+    up_start, up_j, slot_on, contact, lo_start, lo_slot, pos_build, nbr_new, nup_new, start_new, j_new, on_new, \
+        xi_new, count = nl
     if p[P.PERIODIC] > 0.0:
         wrap_positions(pos, p[P.LX], p[P.LY])
-    cap = nbr.shape[1]
-    most = build_upper_rows(pos, radius, p[P.LX], p[P.LY], p[P.PERIODIC] > 0.0, p[P.SKIN], nbr_new, nnbr_new)
-    if most > cap:
-        return most
-    most = lower_row_counts(nbr_new, nnbr_new, count)
-    if most > cap:
-        return most
-    adopt_upper_rows(nbr, nup, pair_xi, pair_on, nbr_new, nnbr_new, xi_new, on_new)
-    fill_lower_rows(nbr, nnbr, nup, mirror, pair_on)
+    most = build_upper_rows(pos, radius, p[P.LX], p[P.LY], p[P.PERIODIC] > 0.0, p[P.SKIN], nbr_new, nup_new)
+    if most > nbr_new.shape[1]:
+        return most, -1
+    total = row_starts(nup_new, start_new)
+    if total > up_j.shape[0]:
+        return most, total
+    adopt_upper_rows(up_start, up_j, slot_on, contact, nbr_new, nup_new, start_new, j_new, on_new, xi_new)
+    fill_lower_rows(up_start, up_j, lo_start, lo_slot, count)
     pos_build[:] = pos
-    return most
+    return most, total
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
+def fits(nl, most, total):
+    """Whether a build's ``(most, total)`` fitted the list's arrays (see :func:`rebuild`)."""
+    return most <= nl[7].shape[1] and 0 <= total <= nl[1].shape[0]
+
+
+@njit(cache=True, error_model="numpy")
 def _sum(a):
     """Serial sum in index order: the same bits for any thread count."""
     s = 0.0
@@ -90,7 +100,7 @@ def _sum(a):
     return s
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _prescribed(p, t, tray_state):
     mode = int(p[P.TRAY_MODE])
     zw, vw = tray_kinematics(mode, p[P.TRAY_AMP], p[P.TRAY_OMEGA], t)
@@ -99,7 +109,7 @@ def _prescribed(p, t, tray_state):
     tray_state[2] = -p[P.TRAY_OMEGA] ** 2 * zw if mode == P.TRAY_SINE else 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _suction(pos, vel_pred, omega_pred, radius, p, sx, t, dt_hist, err):
     """Suction and plate forces into sx's ext arrays; returns whether there are any."""
     S = sx[0]
@@ -110,18 +120,18 @@ def _suction(pos, vel_pred, omega_pred, radius, p, sx, t, dt_hist, err):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _forces(seeds, nl, p, t, floor_z, floor_vz, kick, dt_hist, drift, sx, err, nblock):
     """Suction, pair pass and gather pass at the current positions (see the module docstring)."""
     pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, force, torque, floor_fz, wall_xi = seeds
-    nbr, nnbr, nup, mirror, pair_on, pair_xi, pair_f, pos_build = nl[:8]
+    up_start, up_j, slot_on, contact, lo_start, lo_slot, pos_build = nl[:7]
     ext = _suction(pos, vel_pred, omega_pred, radius, p, sx, t, dt_hist, err)
-    contacts_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, nbr, nnbr, nup, mirror,
-                      pair_on, pair_xi, pair_f, wall_xi, force, torque, floor_fz, p, floor_z, floor_vz, kick, dt_hist,
-                      drift, pos_build, err, sx[6], sx[7], ext, nl[12], nblock)
+    contacts_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, up_start, up_j, slot_on,
+                      contact, lo_start, lo_slot, wall_xi, force, torque, floor_fz, p, floor_z, floor_vz, kick,
+                      dt_hist, drift, pos_build, err, sx[6], sx[7], ext, nl[13], nblock)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def evaluate_forces(seeds, nl, p, t, tray_state, sx, err, nblock):
     """Forces at the current state without moving or growing contact springs (start-up).
 
@@ -137,12 +147,12 @@ def evaluate_forces(seeds, nl, p, t, tray_state, sx, err, nblock):
         tray_state[2] = tray_acceleration(p, t, tray_state[0], tray_state[1], _sum(seeds[10]))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _rebuild_flagged(pos, radius, p, nl, err):
     """Rebuild the list (flagged by ``err[3]``); returns a status."""
     err[3] = 0
-    most = rebuild(pos, radius, p, nl)
-    if most > nl[0].shape[1]:
+    most, total = rebuild(pos, radius, p, nl)
+    if not fits(nl, most, total):
         err[3] = 1  # still due once the caller has grown the list
         err[4] = most
         return STATUS_OVERFLOW
@@ -150,7 +160,7 @@ def _rebuild_flagged(pos, radius, p, nl, err):
     return STATUS_OK
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def advance(seeds, nl, p, step0, nsteps, tray_state, sx, err, drifted, nblock):
     """Advance ``nsteps`` steps from step number ``step0`` (time ``step0 * dt``).
 
@@ -166,7 +176,7 @@ def advance(seeds, nl, p, step0, nsteps, tray_state, sx, err, drifted, nblock):
 
     Returns ``(steps_done, status, drifted)``: status 0 done,
     ``STATUS_OVERFLOW`` the list needs more capacity (``err[4]`` holds the
-    row count needed; the caller grows it, rebuilds, and calls again with
+    longest row; the caller grows it, rebuilds, and calls again with
     the returned ``drifted``), or a
     positive ``forces.ERR_*`` code with the seeds involved in ``err[1:3]``
     (the run stops). ``err[5]`` counts the rebuilds made. With status 0 the

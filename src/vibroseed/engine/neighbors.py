@@ -1,20 +1,26 @@
-"""Verlet neighbour lists with a skin, built from a cell list in O(N).
+"""Verlet neighbour lists with a skin, built from a cell list in O(N), stored packed.
 
-The list is a *full* list in fixed-capacity rows (ELL layout): row ``i``
-holds every seed ``j != i`` whose surface was closer than ``skin`` when the
-list was built, ``nbr[i, :nnbr[i]]``: first its higher-numbered partners
-(``nup[i]`` of them, in cell-scan order), then the lower-numbered ones (in
-increasing order). Each pair appears in both rows, linked by ``mirror``, so
-a contact evaluated once from one side can be gathered by the other seed's
-own thread without write races.
+A build finds, for each seed ``i``, every seed ``j > i`` whose surface was
+closer than ``skin`` when the list was built. The pairs are kept in *slots*,
+packed row after row in seed order (CSR layout, no unused slots): row ``i``
+is ``s in [up_start[i], up_start[i + 1])``, with partner ``up_j[s]``, the
+contact flag ``slot_on[s]`` and the record ``contact[s]`` (columns ``C_*``:
+the pair's one tangential spring, then the force on i and ``n x f`` of the
+current step). So one step reads a seed's pairs, springs and results as one
+stream through memory, in the order the seeds are swept. The *lower* rows
+list, for each seed ``j``, the slots of its partners ``i < j``:
+``lo_slot[lo_start[j]:lo_start[j + 1]]``, in increasing ``i``, so a
+contact evaluated once, by the lower-numbered seed, is gathered by the other
+seed's own thread without write races.
 
-A build (:func:`build_upper_rows`, then :func:`lower_row_counts`,
+A build (:func:`build_upper_rows`, then :func:`row_starts`,
 :func:`adopt_upper_rows` and :func:`fill_lower_rows`) searches the cells
-only for higher-numbered partners, so each pair is tested once; the
-lower halves and ``mirror`` follow by transposing the upper halves in one
-serial pass, in a fixed order (the same list for any thread count). A row
-that needs more than the capacity is reported before anything is changed;
-the caller grows the capacity and builds again, so no contact is ever
+only for higher-numbered partners, so each pair is tested once, into rows of
+a fixed capacity (scratch); those are packed, carrying each pair's contact
+state, and transposed into the lower rows in one serial pass, in a fixed
+order (the same list for any thread count). A row beyond the capacity, or
+more pairs than the slot arrays hold, is reported before anything is
+changed; the caller grows the arrays and builds again, so no contact is ever
 dropped.
 
 Cells are at least ``2 r_max + skin`` wide; in z the grid spans the bed's
@@ -30,9 +36,15 @@ from numba import njit, prange
 #: Most cells along z; seeds above are folded into the top cell (still exact,
 #: only slower), so a seed tossed far up cannot blow up memory.
 MAX_CELLS_Z = 4096
+#: Columns of a slot's record in ``contact``: the pair's tangential spring [m] (three
+#: columns from ``C_XI``), then the result of the current step, the force on the
+#: lower-numbered seed i [N] and ``n x f`` [N] (``n`` the unit normal from j to i).
+C_XI = 0
+C_FX, C_FY, C_FZ, C_CX, C_CY, C_CZ = 3, 4, 5, 6, 7, 8
+C_COLUMNS = 9
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _cell_of(x, y, z, zmin, csx, csy, csz, nx, ny, nz):
     cx = int(x / csx)
     cy = int(y / csy)
@@ -43,7 +55,7 @@ def _cell_of(x, y, z, zmin, csx, csy, csz, nx, ny, nz):
     return cx, cy, cz
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def minimum_image(dx, dy, lx, ly):
     """The periodic image of a separation ``(dx, dy)`` [m] nearest to zero, for separations
     within one period (positions wrapped at the last rebuild and moved less than a skin since)."""
@@ -58,7 +70,7 @@ def minimum_image(dx, dy, lx, ly):
     return dx, dy
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def wrap_positions(pos, lx, ly):
     """Map x, y into [0, L) (periodic sides)."""
     for i in range(pos.shape[0]):
@@ -70,7 +82,7 @@ def wrap_positions(pos, lx, ly):
             pos[i, 1] = 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _bin(pos, radius, lx, ly, skin):
     """Counting sort of the seeds into cells: the grid, each seed's cell (its number and its
     three indices) and ``order`` (seeds by cell, by index within).
@@ -116,7 +128,7 @@ def _bin(pos, radius, lx, ly, skin):
     return nx, ny, nz, cell, cxyz, start, order
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, error_model="numpy", parallel=True)
 def build_upper_rows(pos, radius, lx, ly, periodic, skin, nbr, nup):
     """Fill ``nbr[i, :nup[i]]`` with the partners ``j > i`` within ``r_i + r_j + skin``.
 
@@ -182,75 +194,78 @@ def build_upper_rows(pos, radius, lx, ly, periodic, skin, nbr, nup):
     return most
 
 
-@njit(cache=True)
-def lower_row_counts(nbr_up, nup, count):
-    """``count[j]``: how many rows list j as a higher-numbered partner. Returns the largest
-    full row, ``nup[j] + count[j]`` (above the capacity: overflow)."""
+@njit(cache=True, error_model="numpy")
+def row_starts(nup, start):
+    """``start[i]``: where row i begins in the packed slot arrays (``start[0] = 0``,
+    ``start[n]`` the total), the prefix sum of the row lengths ``nup``. Returns the total."""
     n = nup.shape[0]
-    count[:] = 0
+    start[0] = 0
     for i in range(n):
-        for k in range(nup[i]):
-            count[nbr_up[i, k]] += 1
-    most = 0
-    for j in range(n):
-        most = max(most, nup[j] + count[j])
-    return most
+        start[i + 1] = start[i] + nup[i]
+    return start[n]
 
 
-@njit(cache=True, parallel=True)
-def adopt_upper_rows(nbr, nup, pair_xi, pair_on, nbr_new, nup_new, xi_new, on_new):
-    """Replace the upper half of each row by the new one, carrying each pair's contact state.
+@njit(cache=True, error_model="numpy", parallel=True)
+def adopt_upper_rows(up_start, up_j, slot_on, contact, nbr_new, nup_new, start_new, j_new, on_new, xi_new):
+    """Replace the packed upper rows by the new ones (``nbr_new[i, :nup_new[i]]``, to be
+    packed from ``start_new[i]``), carrying each pair's contact state.
 
-    A pair keeps its contact flag and its tangential spring (kept in the
-    lower-numbered seed's row, so in an upper slot) across rebuilds; new
-    pairs start out of contact. Row i of the old list is read only while
-    row i is replaced, so one parallel pass does it in place (``xi_new``,
-    ``on_new`` are scratch). Rows are short, so a linear search is fastest.
+    A pair keeps its contact flag and its tangential spring (columns ``C_XI`` of its slot
+    in ``contact``, kept in the lower-numbered seed's row) across rebuilds; new pairs start
+    out of contact. The new rows are first assembled in the scratch ``j_new``, ``on_new``,
+    ``xi_new`` (rows are short, so a linear search of the old row is fastest), then copied
+    over the old ones. The stored forces (``contact`` columns ``C_F*``) are not carried:
+    the next pair pass writes them before anything reads them.
     """
-    n = nbr.shape[0]
+    n = nup_new.shape[0]
     for i in prange(n):
+        a = up_start[i]
+        b = up_start[i + 1]
         for q in range(nup_new[i]):
+            s = start_new[i] + q
             j = nbr_new[i, q]
-            on_new[i, q] = 0
-            for m in range(nup[i]):
-                if nbr[i, m] == j:
-                    if pair_on[i, m]:
-                        on_new[i, q] = 1
-                        xi_new[i, q, 0] = pair_xi[i, m, 0]
-                        xi_new[i, q, 1] = pair_xi[i, m, 1]
-                        xi_new[i, q, 2] = pair_xi[i, m, 2]
+            j_new[s] = j
+            on_new[s] = 0
+            for m in range(a, b):
+                if up_j[m] == j:
+                    if slot_on[m]:
+                        on_new[s] = 1
+                        xi_new[s, 0] = contact[m, C_XI]
+                        xi_new[s, 1] = contact[m, C_XI + 1]
+                        xi_new[s, 2] = contact[m, C_XI + 2]
                     break
-        for q in range(nup_new[i]):
-            nbr[i, q] = nbr_new[i, q]
-            pair_on[i, q] = on_new[i, q]
-            if on_new[i, q]:
-                pair_xi[i, q, 0] = xi_new[i, q, 0]
-                pair_xi[i, q, 1] = xi_new[i, q, 1]
-                pair_xi[i, q, 2] = xi_new[i, q, 2]
-        nup[i] = nup_new[i]
+    for s in prange(start_new[n]):
+        up_j[s] = j_new[s]
+        slot_on[s] = on_new[s]
+        if on_new[s]:
+            contact[s, C_XI] = xi_new[s, 0]
+            contact[s, C_XI + 1] = xi_new[s, 1]
+            contact[s, C_XI + 2] = xi_new[s, 2]
+    for i in range(n + 1):
+        up_start[i] = start_new[i]
 
 
-@njit(cache=True)
-def fill_lower_rows(nbr, nnbr, nup, mirror, pair_on):
-    """The lower halves of the rows, by transposing the upper halves, and ``mirror``.
+@njit(cache=True, error_model="numpy")
+def fill_lower_rows(up_start, up_j, lo_start, lo_slot, fill):
+    """The lower rows, by transposing the upper ones: ``lo_slot[lo_start[j]:lo_start[j + 1]]``
+    lists the slots ``s`` (in the rows of seeds ``i < j``) whose partner is j.
 
-    Slot ``(i, k)`` with ``j = nbr[i, k] > i`` gets its twin in row j after
-    j's upper half: ``nbr[j, m] = i``, ``mirror[i, k] = m``, ``mirror[j, m] = k``,
-    the contact flag copied. Serial, in increasing i: the same rows for any
-    thread count. The caller has checked the capacity (:func:`lower_row_counts`).
+    Serial, in increasing slot order, so each lower row lists its partners in increasing
+    order, the same for any thread count; ``fill`` is scratch of one integer per seed.
     """
-    n = nup.shape[0]
+    n = up_start.shape[0] - 1
     for j in range(n):
-        nnbr[j] = nup[j]
-    for i in range(n):
-        for k in range(nup[i]):
-            j = nbr[i, k]
-            m = nnbr[j]
-            nbr[j, m] = i
-            mirror[j, m] = k
-            mirror[i, k] = m
-            pair_on[j, m] = pair_on[i, k]
-            nnbr[j] = m + 1
+        fill[j] = 0
+    for s in range(up_start[n]):
+        fill[up_j[s]] += 1
+    lo_start[0] = 0
+    for j in range(n):
+        lo_start[j + 1] = lo_start[j] + fill[j]
+        fill[j] = lo_start[j]
+    for s in range(up_start[n]):
+        j = up_j[s]
+        lo_slot[fill[j]] = s
+        fill[j] += 1
 
 
 def brute_force_pairs(pos: np.ndarray, radius: np.ndarray, lx: float, ly: float,

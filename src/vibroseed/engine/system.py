@@ -15,19 +15,24 @@ import numba
 import numpy as np
 
 from . import params as P
-from .forces import ERR_NAN, ERR_OVERLAP, ERR_RUNAWAY, PF_COLUMNS
+from .forces import ERR_NAN, ERR_OVERLAP, ERR_RUNAWAY
 from .integrate import STATUS_OK, STATUS_OVERFLOW, advance, evaluate_forces, rebuild
+from .neighbors import C_COLUMNS, C_XI, fill_lower_rows
 from .tray import DynamicTray, SineTray, StaticTray, tray_acceleration
 
-#: Initial neighbour-list row capacity (full list: all partners); on overflow it grows
-#: to the row count needed plus CAPACITY_MARGIN. Rows are kept short: every slot costs
-#: memory traffic.
+#: Initial row capacity of a build's scratch rows (a seed's partners j > i, found by the
+#: cell search before packing); on overflow it grows to the longest row plus CAPACITY_MARGIN.
 INITIAL_CAPACITY = 8
-#: Layout of ``pair_f`` in a saved state: 2 = (N, capacity, 6), a seed's stored contact results
-#: side by side. States saved before (1, slot-major: (capacity, N, 6)) carry no layout key and
-#: are converted on load.
-PAIR_F_LAYOUT = 2
 CAPACITY_MARGIN = 2
+#: Initial slots of the packed list per seed (pairs j > i: about 4 in the paper's bed);
+#: on overflow the slots grow to SLOT_MARGIN times the pairs found.
+INITIAL_SLOTS_PER_SEED = 6
+SLOT_MARGIN = 1.25
+#: Layout of the neighbour list in a saved state: 3 = packed rows (``up_start``, ``up_j``,
+#: ``slot_on``, ``contact``, ``lo_start``, ``lo_slot``). States saved before (fixed-capacity
+#: full rows ``nbr``, ``mirror``, ``pair_on``, ``pair_xi``) carry no layout key and are
+#: converted on load.
+LIST_LAYOUT = 3
 
 
 class SimulationError(RuntimeError):
@@ -42,7 +47,8 @@ class Engine:
     Moments of inertia are those of solid spheres, ``2/5 m r^2``.
     """
 
-    def __init__(self, pos, vel, radius, mass, params, omega=None, capacity: int = INITIAL_CAPACITY):
+    def __init__(self, pos, vel, radius, mass, params, omega=None, capacity: int = INITIAL_CAPACITY,
+                 slots_per_seed: float = INITIAL_SLOTS_PER_SEED):
         self.pos = np.ascontiguousarray(pos, dtype=np.float64).copy()
         n = self.pos.shape[0]
         self.vel = np.ascontiguousarray(vel, dtype=np.float64).copy()
@@ -69,7 +75,7 @@ class Engine:
         self._init_suction()
         self.step_count = 0
         self._list_builds = 0
-        self._allocate_list(capacity, keep=False)
+        self._allocate_list(capacity, max(1, int(slots_per_seed * n)), keep=False)
         self._rebuild()
         evaluate_forces(self._seeds, self._nl, self.params, self.time, self.tray_state, self._sx, self.err,
                         numba.get_num_threads())
@@ -79,8 +85,8 @@ class Engine:
     #: arrays that make up the state (scratch arrays are rebuilt on load)
     STATE_ARRAYS = ("pos", "vel", "omega", "_vel_pred", "_omega_pred", "radius", "mass", "params", "force",
                     "torque", "floor_fz", "wall_xi", "pos_build", "err", "tray_state", "suction_params", "holes",
-                    "ext_force", "ext_torque", "plate_xi", "nbr", "nnbr", "nup", "mirror", "pair_xi", "pair_f",
-                    "pair_on")
+                    "ext_force", "ext_torque", "plate_xi", "up_start", "up_j", "slot_on", "contact", "lo_start",
+                    "lo_slot")
 
     def state(self) -> dict:
         """Everything the next step depends on, as arrays and ints: positions, velocities,
@@ -90,7 +96,8 @@ class Engine:
         st = {k: getattr(self, k).copy() for k in self.STATE_ARRAYS}
         for q, a in enumerate(self._grid):
             st[f"grid{q}"] = a.copy()
-        st["pair_f_layout"] = PAIR_F_LAYOUT
+        st["list_layout"] = LIST_LAYOUT
+        st["row_capacity"] = int(self.capacity)
         st["step_count"] = int(self.step_count)
         st["list_builds"] = int(self._list_builds)
         return st
@@ -99,17 +106,17 @@ class Engine:
     def from_state(cls, st: dict) -> "Engine":
         """An engine in the state ``st`` of :meth:`state` (no rebuild, no force evaluation)."""
         eng = cls.__new__(cls)
+        if "list_layout" not in st:
+            st = _packed_list_state(st)
         for k in cls.STATE_ARRAYS:
             setattr(eng, k, np.ascontiguousarray(st[k]).copy())
         eng.inv_mass = 1.0 / eng.mass
         eng.inv_inertia = 1.0 / (0.4 * eng.mass * eng.radius**2)
         eng._grid = tuple(np.ascontiguousarray(st[f"grid{q}"]).copy() for q in range(4))
         eng._pack_suction()
-        if int(st.get("pair_f_layout", 1)) != PAIR_F_LAYOUT:
-            eng.pair_f = np.ascontiguousarray(eng.pair_f.transpose(1, 0, 2))
         eng.step_count = int(st["step_count"])
         eng._list_builds = int(st["list_builds"])
-        eng._allocate_scratch()
+        eng._allocate_scratch(int(st["row_capacity"]))
         return eng
 
     # -- the arrays as the kernels take them (integrate's module docstring) --
@@ -120,8 +127,8 @@ class Engine:
 
     @property
     def _nl(self) -> tuple:
-        return (self.nbr, self.nnbr, self.nup, self.mirror, self.pair_on, self.pair_xi, self.pair_f, self.pos_build,
-                self._nbr_new, self._nnbr_new, self._xi_new, self._on_new, self._scratch)
+        return (self.up_start, self.up_j, self.slot_on, self.contact, self.lo_start, self.lo_slot, self.pos_build,
+                self._nbr_new, self._nup_new, self._start_new, self._j_new, self._on_new, self._xi_new, self._scratch)
 
     # -- properties ---------------------------------------------------------
     @property
@@ -144,7 +151,22 @@ class Engine:
 
     @property
     def capacity(self) -> int:
-        return self.nbr.shape[1]
+        """Row capacity of a build (the most partners j > i one seed may have)."""
+        return self._nbr_new.shape[1]
+
+    @property
+    def slot_capacity(self) -> int:
+        """Pairs the packed list can hold."""
+        return self.up_j.shape[0]
+
+    @property
+    def pairs(self) -> int:
+        """Pairs in the neighbour list (within the skin at its build)."""
+        return int(self.up_start[-1])
+
+    def _pair_owners(self) -> np.ndarray:
+        """The lower-numbered seed of each listed pair, slot by slot."""
+        return np.repeat(np.arange(self.n), np.diff(self.up_start))
 
     @property
     def tray(self):
@@ -204,19 +226,15 @@ class Engine:
 
     def contact_pairs(self) -> list[tuple[int, int]]:
         """Seed pairs ``i < j`` in contact now (overlap > 0), from the neighbour list."""
-        out = []
         lx, ly, periodic = self.params[P.LX], self.params[P.LY], self.params[P.PERIODIC] > 0
-        for i in range(self.n):
-            for j in self.nbr[i, : self.nnbr[i]]:
-                if j <= i:
-                    continue
-                d = self.pos[i] - self.pos[j]
-                if periodic:
-                    d[0] -= lx * np.round(d[0] / lx)
-                    d[1] -= ly * np.round(d[1] / ly)
-                if np.dot(d, d) < (self.radius[i] + self.radius[j]) ** 2:
-                    out.append((i, int(j)))
-        return out
+        i = self._pair_owners()
+        j = self.up_j[: self.pairs].astype(np.int64)
+        d = self.pos[i] - self.pos[j]
+        if periodic:
+            d[:, 0] -= lx * np.round(d[:, 0] / lx)
+            d[:, 1] -= ly * np.round(d[:, 1] / ly)
+        touch = np.einsum("ij,ij->i", d, d) < (self.radius[i] + self.radius[j]) ** 2
+        return [(int(a), int(b)) for a, b in zip(i[touch], j[touch])]
 
     # -- stepping -----------------------------------------------------------
     def run(self, nsteps: int) -> None:
@@ -261,8 +279,7 @@ class Engine:
     def _handle(self, status: int) -> None:
         """Act on an ``advance`` status: grow the list on overflow, raise on trouble."""
         if status == STATUS_OVERFLOW:
-            self._allocate_list(int(self.err[4]) + CAPACITY_MARGIN, keep=True)
-            self._rebuild()
+            self._rebuild()  # grows the arrays as the build needs
         elif status != STATUS_OK:
             self._check()
 
@@ -309,49 +326,54 @@ class Engine:
         self.ext_force[seeds] = 0.0
         self.ext_torque[seeds] = 0.0
         # their seed contacts end on both sides (the slots that point at them, too)
-        live = np.arange(self.capacity)[None, :] < self.nnbr[:, None]
-        self.pair_on[seeds] = 0
-        self.pair_on[live & np.isin(self.nbr, seeds)] = 0
+        m = self.pairs
+        self.slot_on[:m][np.isin(self._pair_owners(), seeds) | np.isin(self.up_j[:m], seeds)] = 0
         self._rebuild()
 
-    def _allocate_list(self, capacity: int, keep: bool) -> None:
+    def _allocate_list(self, capacity: int, slots: int, keep: bool) -> None:
+        """The packed list with room for ``slots`` pairs (kept: the current pairs copied over),
+        and a build's scratch with rows of ``capacity``."""
         n = self.n
-        nbr = np.zeros((n, capacity), dtype=np.int32)
-        nnbr = np.zeros(n, dtype=np.int32)
-        nup = np.zeros(n, dtype=np.int32)
-        mirror = np.zeros((n, capacity), dtype=np.int32)
-        xi = np.zeros((n, capacity, 3))
-        pf = np.zeros((n, capacity, PF_COLUMNS))
-        on = np.zeros((n, capacity), dtype=np.uint8)
+        up_j = np.zeros(slots, dtype=np.int32)
+        slot_on = np.zeros(slots, dtype=np.uint8)
+        contact = np.zeros((slots, C_COLUMNS))
+        lo_slot = np.zeros(slots, dtype=np.int32)
         if keep:
-            old = self.nbr.shape[1]
-            nbr[:, :old] = self.nbr
-            nnbr[:] = self.nnbr
-            nup[:] = self.nup
-            mirror[:, :old] = self.mirror
-            xi[:, :old] = self.pair_xi
-            pf[:, :old] = self.pair_f
-            on[:, :old] = self.pair_on
-        self.nbr, self.nnbr, self.nup, self.mirror = nbr, nnbr, nup, mirror
-        self.pair_xi, self.pair_f, self.pair_on = xi, pf, on
-        self._allocate_scratch()
+            m = self.pairs
+            up_j[:m] = self.up_j[:m]
+            slot_on[:m] = self.slot_on[:m]
+            contact[:m] = self.contact[:m]
+            lo_slot[:m] = self.lo_slot[:m]
+        else:
+            self.up_start = np.zeros(n + 1, dtype=np.int64)
+            self.lo_start = np.zeros(n + 1, dtype=np.int64)
+        self.up_j, self.slot_on, self.contact, self.lo_slot = up_j, slot_on, contact, lo_slot
+        self._allocate_scratch(capacity)
 
-    def _allocate_scratch(self) -> None:
-        """The rebuild's scratch rows, shaped like the list, and one integer per seed (deferred seeds, row counts)."""
-        self._on_new = np.zeros_like(self.pair_on)
-        self._nbr_new = np.zeros_like(self.nbr)
-        self._nnbr_new = np.zeros_like(self.nnbr)
-        self._xi_new = np.zeros_like(self.pair_xi)
-        self._scratch = np.zeros(self.n, dtype=np.int64)
+    def _allocate_scratch(self, capacity: int) -> None:
+        """A build's scratch: rows of ``capacity`` partners, the packed rows being assembled
+        (as many slots as the list), and one integer per seed (deferred seeds, row counts)."""
+        n, slots = self.n, self.slot_capacity
+        self._nbr_new = np.zeros((n, capacity), dtype=np.int32)
+        self._nup_new = np.zeros(n, dtype=np.int32)
+        self._start_new = np.zeros(n + 1, dtype=np.int64)
+        self._j_new = np.zeros(slots, dtype=np.int32)
+        self._on_new = np.zeros(slots, dtype=np.uint8)
+        self._xi_new = np.zeros((slots, 3))
+        self._scratch = np.zeros(n, dtype=np.int64)
 
     def _rebuild(self) -> None:
+        """Build the list, growing the rows or the slots until the build fits."""
         while True:
-            most = rebuild(self.pos, self.radius, self.params, self._nl)
+            most, total = rebuild(self.pos, self.radius, self.params, self._nl)
             self._list_builds += 1
             self.err[3] = 0  # the list is fresh
-            if most <= self.capacity:
+            if most > self.capacity:
+                self._allocate_scratch(most + CAPACITY_MARGIN)
+            elif total > self.slot_capacity:
+                self._allocate_list(self.capacity, int(SLOT_MARGIN * total) + 16, keep=True)
+            else:
                 return
-            self._allocate_list(most + CAPACITY_MARGIN, keep=True)
 
     def _check(self) -> None:
         code, i, j = int(self.err[0]), int(self.err[1]), int(self.err[2])
@@ -382,3 +404,33 @@ class Engine:
                 "run.timestep or increase run.skin."
             )
         raise SimulationError(f"engine stopped with unknown code {code}")
+
+
+def _packed_list_state(st: dict) -> dict:
+    """A state saved with the fixed-capacity full rows (before ``list_layout`` 3) in the packed
+    layout: each row's upper part (partners j > i, in row order) becomes its packed row, with
+    the pair's contact flag and spring; the lower rows are transposed anew, as a build does, so
+    the sums run in the same order and the run continues bit for bit."""
+    st = dict(st)
+    nbr, nup, on, xi = st.pop("nbr"), st.pop("nup"), st.pop("pair_on"), st.pop("pair_xi")
+    for k in ("nnbr", "mirror", "pair_f", "pair_f_layout"):
+        st.pop(k, None)
+    n, cap = nbr.shape
+    upper = np.arange(cap)[None, :] < nup[:, None]  # row-major order: row by row, in row order
+    up_start = np.zeros(n + 1, dtype=np.int64)
+    up_start[1:] = np.cumsum(nup)
+    m = int(up_start[-1])
+    slots = max(1, int(SLOT_MARGIN * m) + 16)
+    st["up_start"] = up_start
+    st["up_j"] = np.zeros(slots, dtype=np.int32)
+    st["up_j"][:m] = nbr[upper]
+    st["slot_on"] = np.zeros(slots, dtype=np.uint8)
+    st["slot_on"][:m] = on[upper]
+    st["contact"] = np.zeros((slots, C_COLUMNS))
+    st["contact"][:m, C_XI:C_XI + 3] = xi[upper]
+    st["lo_start"] = np.zeros(n + 1, dtype=np.int64)
+    st["lo_slot"] = np.zeros(slots, dtype=np.int32)
+    fill_lower_rows(st["up_start"], st["up_j"], st["lo_start"], st["lo_slot"], np.zeros(n, dtype=np.int64))
+    st["row_capacity"] = cap
+    st["list_layout"] = LIST_LAYOUT
+    return st
