@@ -4,8 +4,8 @@
                                  [--threads 1,2] [--repeats 2] [--out benchmarks/scaling]
 
 The same layer as tray-1k (paper parameters, 10.5 Hz, 4 mm, 10 us step, periodic sides)
-on a patch scaled by sqrt(N/1000), each bed settled and vibrated for one period before
-whole periods are timed (vibroseed.bench). Prints particle-steps per second, nanoseconds
+on a patch scaled by sqrt(N/1000), each bed settled and vibrated for five periods
+(bench.WARMUP_PERIODS) before whole periods are timed (vibroseed.bench). Prints particle-steps per second, nanoseconds
 per particle-step relative to 1000 seeds (1.0 = linear cost) and the engine's memory per
 seed; writes OUT.csv and OUT.png (particle-steps per second against N, one line per thread
 count). A finished OUT.csv is not overwritten: pass another --out.
