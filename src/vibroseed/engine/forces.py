@@ -296,12 +296,7 @@ def _gather_kick(i, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv
     bx = tx * ii * kick
     by = ty * ii * kick
     bz = tz * ii * kick
-    vel[i, 0] += ax
-    vel[i, 1] += ay
-    vel[i, 2] += az
-    omega[i, 0] += bx
-    omega[i, 1] += by
-    omega[i, 2] += bz
+    _kick(i, vel, omega, ax, ay, az, bx, by, bz)
     if not (math.isfinite(vel[i, 0] + vel[i, 1] + vel[i, 2] + pos[i, 0] + pos[i, 1] + pos[i, 2])):
         err[0] = ERR_NAN
         err[1] = i
@@ -335,8 +330,9 @@ def walls_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_
 
     Seed i sums its contacts in row order: for a partner ``j > i`` the
     result stored in its own slot, then for ``j < i`` (its lower row, in
-    increasing j) the partner's stored result with the force negated (Newton's third law holds to the last bit, so momentum
-    is conserved exactly). The torque on i is ``-r_i n x f`` either way,
+    increasing j) the partner's stored result with the force negated
+    (Newton's third law holds to the last bit, so momentum is conserved
+    exactly). The torque on i is ``-r_i n x f`` either way,
     since ``n`` and ``f`` both change sign. Each seed's sum runs in a fixed
     order and no thread writes another seed's memory, so results are
     identical for any thread count.
@@ -420,17 +416,23 @@ def contacts_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, i
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _kick_predict_drift(i, pos, vel, omega, vel_pred, omega_pred, ax, ay, az, bx, by, bz, dt):
-    """Seed i's first half-step of velocity Verlet, given ``a dt/2`` and ``alpha dt/2``:
-    ``v += a dt/2``, the predicted ``v + a dt/2`` (and the same for ``w``), ``x += v dt``.
-    Returns the drift [m]. The one definition used by :func:`kick_drift` and the fused
-    drift of :func:`walls_and_kick`, so both give the same bits."""
+def _kick(i, vel, omega, ax, ay, az, bx, by, bz):
+    """Seed i's half kick: ``v += a dt/2``, ``w += alpha dt/2`` (given as ``a``, ``b``)."""
     vel[i, 0] += ax
     vel[i, 1] += ay
     vel[i, 2] += az
     omega[i, 0] += bx
     omega[i, 1] += by
     omega[i, 2] += bz
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _kick_predict_drift(i, pos, vel, omega, vel_pred, omega_pred, ax, ay, az, bx, by, bz, dt):
+    """Seed i's first half-step of velocity Verlet, given ``a dt/2`` and ``alpha dt/2``:
+    ``v += a dt/2``, the predicted ``v + a dt/2`` (and the same for ``w``), ``x += v dt``.
+    Returns the drift [m]. The one definition used by :func:`kick_drift` and the fused
+    drift of :func:`walls_and_kick`, so both give the same bits."""
+    _kick(i, vel, omega, ax, ay, az, bx, by, bz)
     vel_pred[i, 0] = vel[i, 0] + ax
     vel_pred[i, 1] = vel[i, 1] + ay
     vel_pred[i, 2] = vel[i, 2] + az

@@ -154,7 +154,6 @@ def _rebuild_flagged(pos, radius, p, nl, err):
     most, total = rebuild(pos, radius, p, nl)
     if not fits(nl, most, total):
         err[3] = 1  # still due once the caller has grown the list
-        err[4] = most
         return STATUS_OVERFLOW
     err[5] += 1
     return STATUS_OK
@@ -175,8 +174,8 @@ def advance(seeds, nl, p, step0, nsteps, tray_state, sx, err, drifted, nblock):
     (``err[3]``) waits for the next call's first drift.
 
     Returns ``(steps_done, status, drifted)``: status 0 done,
-    ``STATUS_OVERFLOW`` the list needs more capacity (``err[4]`` holds the
-    longest row; the caller grows it, rebuilds, and calls again with
+    ``STATUS_OVERFLOW`` the list needs more room (the caller grows it as a
+    build finds it needs, rebuilds, and calls again with
     the returned ``drifted``), or a
     positive ``forces.ERR_*`` code with the seeds involved in ``err[1:3]``
     (the run stops). ``err[5]`` counts the rebuilds made. With status 0 the
