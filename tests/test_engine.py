@@ -164,11 +164,52 @@ def test_history_survives_rebuilds():
         e.run(400)
         return e
 
-    a, b = run(6e-8), run(0.5 * R)  # 6e-8: a rebuild about every step
-    assert a.rebuilds > 200 and b.rebuilds == 1
+    # 6e-8: a rebuild about every second step (the list is rebuilt when the spread of the
+    # displacements, here half the sliding distance either way, reaches half the skin)
+    a, b = run(6e-8), run(0.5 * R)
+    assert a.rebuilds > 100 and b.rebuilds == 1
     assert np.allclose(a.vel, b.vel, rtol=1e-9, atol=1e-12)
     assert np.allclose(a.omega, b.omega, rtol=1e-9, atol=1e-9)
     assert np.any(a.omega != 0)  # the tangential spring acted
+
+
+def test_a_bed_moving_as_one_keeps_its_list():
+    # the list is rebuilt on the spread of the displacements, not on the displacement itself:
+    # seeds flying in formation (same velocity, same gravity) keep it however far they go
+    rng = np.random.default_rng(5)
+    n = 64
+    g = np.stack(np.meshgrid(np.arange(4), np.arange(4), np.arange(4), indexing="ij"), -1).reshape(-1, 3)
+    pos = 0.004 + g * 3.0 * R  # apart: no contacts
+    vel = np.tile([0.05, -0.03, 1.0], (n, 1))
+    e = Engine(pos, vel, np.full(n, R), np.full(n, M), make_params(dt=1e-5, gravity=9.81, periodic=False,
+                                                                   lx=0.05, ly=0.05))
+    e.run(2000)  # 20 mm up: about 160 skins
+    assert e.rebuilds == 1 and np.ptp(e.pos[:, 2] - pos[:, 2]) < 1e-12
+    # a relative velocity of 2 skins per 1000 steps brings rebuilds back, the usual every skin/2
+    vel[:, 0] += rng.choice([-1.0, 1.0], n) * 0.3 * R * 2 / (1000 * 1e-5) / 2
+    e = Engine(pos, vel, np.full(n, R), np.full(n, M), make_params(dt=1e-5, gravity=9.81, periodic=False,
+                                                                   lx=0.05, ly=0.05))
+    e.run(2000)
+    assert 4 <= e.rebuilds - 1 <= 6
+
+
+def test_list_holds_every_contact_while_the_tray_carries_the_bed():
+    # a bed launched and landed by the vibrating tray, checked against brute force after every
+    # step: every touching pair is in the list (the list may never have been built with it)
+    from vibroseed.engine import SineTray
+
+    e = _dense_bed(n=300, steps=3000)
+    e.set_tray(SineTray(0.004, 25.0))
+    lx, ly = e.params[P.LX], e.params[P.LY]
+    before = e.rebuilds
+    touching_seen = 0
+    for step in range(1200):
+        e.run(1)
+        listed = set(zip(e._pair_owners().tolist(), e.up_j[:e.pairs].tolist()))
+        touching = brute_force_pairs(e.pos, e.radius, lx, ly, False, 0.0)
+        assert touching <= listed, f"step {step}: contacts missing from the list: {touching - listed}"
+        touching_seen += len(touching)
+    assert touching_seen > 20 * 1200 and e.rebuilds > before  # contacts all along; rebuilds happened
 
 
 def test_runaway_overlap_stops_with_advice():

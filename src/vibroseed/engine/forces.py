@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit, prange
 
 from . import params as P
@@ -204,7 +205,10 @@ def pair_forces(pos, vel_pred, omega_pred, radius, up_start, up_j, slot_on, cont
 def _gather_kick(i, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, up_start, slot_on,
                  contact, lo_start, lo_slot, wall_xi, force, torque, floor_fz, p, floor_z, floor_vz, kick, dt_hist,
                  drift, pos_build, err, ext_force, ext_torque, has_ext):
-    """Seed i in pass 2 (:func:`walls_and_kick`): its total force and torque, walls, kick, drift."""
+    """Seed i in pass 2 (:func:`walls_and_kick`): its total force and torque, walls, kick, drift.
+
+    Returns the seed's displacement [m] from where the list was built, after this drift (or,
+    without ``drift``, after the next one), for :func:`_flag_rebuild`."""
     clamp = p[P.CLAMP] > 0.0
     walls = p[P.PERIODIC] == 0.0
     lx = p[P.LX]
@@ -318,7 +322,28 @@ def _gather_kick(i, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv
     if sx * sx + sy * sy + sz * sz > half_skin2:
         err[0] = ERR_RUNAWAY
         err[1] = i
-    if ex * ex + ey * ey + ez * ez > half_skin2:
+    return ex, ey, ez
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _flag_rebuild(xlo, xhi, ylo, yhi, zlo, zhi, p, err):
+    """``err[3] = 1`` if the seeds' displacements since the list was built, all within the box
+    ``[xlo, xhi] x [ylo, yhi] x [zlo, zhi]`` [m], might have changed a pair's separation by more
+    than the skin.
+
+    The list holds every pair closer than the skin at its build. Displacements ``d_i`` change
+    a separation by ``d_i - d_j = (d_i - c) - (d_j - c)`` for any common vector ``c``; with
+    ``c`` the box's centre, ``|d_i - c|`` is at most the box's half diagonal, so while that
+    is within skin/2 no pair left out can be touching (the usual criterion, ``|d_i| <= skin/2``,
+    is the case ``c = 0``). A bed carried up and down by the tray moves as one: only the
+    spread of the displacements counts, not the tray's stroke. (Walls and the plate are
+    checked directly every step, not through the list.) Min and max are exact, so the
+    decision is the same for any thread count.
+    """
+    hx = 0.5 * (xhi - xlo)
+    hy = 0.5 * (yhi - ylo)
+    hz = 0.5 * (zhi - zlo)
+    if not (hx * hx + hy * hy + hz * hz <= (0.5 * p[P.SKIN]) ** 2):
         err[3] = 1
 
 
@@ -349,14 +374,23 @@ def walls_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_
     With ``drift`` the next step's first half follows at once (this seed's
     forces are final, and pass 1 has read every position): ``v += a dt/2``,
     the predicted ``v + a dt/2``, ``x += v dt`` (as :func:`kick_drift`).
-    ``err[3] = 1`` flags a seed that is then (or, without ``drift``, would be
-    after its next drift) more than skin/2 from where the list was built, so
-    the list is rebuilt before the next force evaluation.
+    ``err[3] = 1`` flags that the seeds' displacements from where the list
+    was built, then (or, without ``drift``, after their next drift), may
+    have brought a pair outside the list into contact (:func:`_flag_rebuild`),
+    so the list is rebuilt before the next force evaluation.
     """
+    disp = np.empty((pos.shape[0], 3))
     for i in prange(pos.shape[0]):
-        _gather_kick(i, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, up_start, slot_on,
-                     contact, lo_start, lo_slot, wall_xi, force, torque, floor_fz, p, floor_z, floor_vz,
-                     kick, dt_hist, drift, pos_build, err, ext_force, ext_torque, has_ext)
+        disp[i] = _gather_kick(i, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, up_start,
+                               slot_on, contact, lo_start, lo_slot, wall_xi, force, torque, floor_fz, p, floor_z,
+                               floor_vz, kick, dt_hist, drift, pos_build, err, ext_force, ext_torque, has_ext)
+    xlo = np.min(disp[:, 0])
+    xhi = np.max(disp[:, 0])
+    ylo = np.min(disp[:, 1])
+    yhi = np.max(disp[:, 1])
+    zlo = np.min(disp[:, 2])
+    zhi = np.max(disp[:, 2])
+    _flag_rebuild(xlo, xhi, ylo, yhi, zlo, zhi, p, err)
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
@@ -386,10 +420,17 @@ def contacts_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, i
     """
     n = pos.shape[0]
     nblock = max(1, min(nblock, n))
+    box = np.empty((2 * nblock, 6))  # each block's box of displacements, then its deferred seeds'
     for b in prange(nblock):
         lo = b * n // nblock
         hi = (b + 1) * n // nblock
         nd = 0
+        bxlo = math.inf  # the block's box of displacements
+        bylo = math.inf
+        bzlo = math.inf
+        bxhi = -math.inf
+        byhi = -math.inf
+        bzhi = -math.inf
         for i in range(lo, hi):
             _pair_row(i, pos, vel_pred, omega_pred, radius, up_start, up_j, slot_on, contact, p, dt_hist, err)
             # the lower row lists partners in increasing order, and slots in seed order: its first
@@ -399,20 +440,54 @@ def contacts_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, i
                 deferred[lo + nd] = i
                 nd += 1
             else:
-                _gather_kick(i, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, up_start,
-                             slot_on, contact, lo_start, lo_slot, wall_xi, force, torque, floor_fz, p, floor_z,
-                             floor_vz, kick, dt_hist, drift, pos_build, err, ext_force, ext_torque, has_ext)
+                ex, ey, ez = _gather_kick(i, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia,
+                                          up_start, slot_on, contact, lo_start, lo_slot, wall_xi, force, torque,
+                                          floor_fz, p, floor_z, floor_vz, kick, dt_hist, drift, pos_build, err,
+                                          ext_force, ext_torque, has_ext)
+                bxlo = min(bxlo, ex)
+                bxhi = max(bxhi, ex)
+                bylo = min(bylo, ey)
+                byhi = max(byhi, ey)
+                bzlo = min(bzlo, ez)
+                bzhi = max(bzhi, ez)
         if lo + nd < hi:
             deferred[lo + nd] = -1  # the end of this block's list
+        _store_box(box, b, bxlo, bxhi, bylo, byhi, bzlo, bzhi)
     for b in prange(nblock):
         lo = b * n // nblock
         hi = (b + 1) * n // nblock
+        dxlo = math.inf
+        dylo = math.inf
+        dzlo = math.inf
+        dxhi = -math.inf
+        dyhi = -math.inf
+        dzhi = -math.inf
         for q in range(lo, hi):
             if deferred[q] < 0:
                 break
-            _gather_kick(deferred[q], pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia,
-                         up_start, slot_on, contact, lo_start, lo_slot, wall_xi, force, torque, floor_fz, p, floor_z,
-                         floor_vz, kick, dt_hist, drift, pos_build, err, ext_force, ext_torque, has_ext)
+            ex, ey, ez = _gather_kick(deferred[q], pos, vel, omega, vel_pred, omega_pred, radius, inv_mass,
+                                      inv_inertia, up_start, slot_on, contact, lo_start, lo_slot, wall_xi, force,
+                                      torque, floor_fz, p, floor_z, floor_vz, kick, dt_hist, drift, pos_build, err,
+                                      ext_force, ext_torque, has_ext)
+            dxlo = min(dxlo, ex)
+            dxhi = max(dxhi, ex)
+            dylo = min(dylo, ey)
+            dyhi = max(dyhi, ey)
+            dzlo = min(dzlo, ez)
+            dzhi = max(dzhi, ez)
+        _store_box(box, nblock + b, dxlo, dxhi, dylo, dyhi, dzlo, dzhi)
+    _flag_rebuild(np.min(box[:, 0]), np.max(box[:, 1]), np.min(box[:, 2]), np.max(box[:, 3]), np.min(box[:, 4]),
+                  np.max(box[:, 5]), p, err)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _store_box(box, row, xlo, xhi, ylo, yhi, zlo, zhi):
+    box[row, 0] = xlo
+    box[row, 1] = xhi
+    box[row, 2] = ylo
+    box[row, 3] = yhi
+    box[row, 4] = zlo
+    box[row, 5] = zhi
 
 
 @njit(cache=True, error_model="numpy", inline="always")

@@ -13,8 +13,10 @@ One step (DESIGN §1.3, the paper's explicit central difference)::
       then (not on the call's last step) the next step's kick and drift
     dynamic tray: a from drive, suspension and the     tray_acceleration
       seeds' reaction (a fixed-order sum); v += a dt/2
-    if a seed is now over skin/2 from the list's       rebuild
-      build position: rebuild (always after a drift)
+    if the seeds' displacements since the list's       rebuild
+      build spread over more than skin/2 from a common
+      vector (the centre of their box): rebuild
+      (always after a drift)
 
 Fusing the contacts, the gather and the next drift into one sweep makes
 one pass over the seeds' memory per step: a seed's forces are final as

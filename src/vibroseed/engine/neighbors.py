@@ -58,7 +58,8 @@ def _cell_of(x, y, z, zmin, csx, csy, csz, nx, ny, nz):
 @njit(cache=True, error_model="numpy", inline="always")
 def minimum_image(dx, dy, lx, ly):
     """The periodic image of a separation ``(dx, dy)`` [m] nearest to zero, for separations
-    within one period (positions wrapped at the last rebuild and moved less than a skin since)."""
+    within one period (positions wrapped at the last rebuild; a listed pair's separation changed by
+    less than a skin since, though the pair may have travelled far)."""
     if dx > 0.5 * lx:
         dx -= lx
     elif dx < -0.5 * lx:
