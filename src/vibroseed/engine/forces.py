@@ -119,7 +119,16 @@ def _wall(i, w, ux, uy, uz, delta, vel, omega, r, wall_vz, wall_xi, p, clamp, dt
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _pair_row(i, pos, vel_pred, omega_pred, radius, up_start, up_j, slot_on, contact, p, dt_hist, err):
-    """Row i of pass 1 (:func:`pair_forces`): seed i's contacts with its partners ``j > i``."""
+    """Row i of pass 1 (:func:`pair_forces`): seed i's contacts with its partners ``j > i``.
+
+    Returns seed i's sums over them (force, and ``-n x f``, in row order), the part of its
+    gather that its own row gives (:func:`_own_sum` reads the same sums back from the slots)."""
+    sfx = 0.0
+    sfy = 0.0
+    sfz = 0.0
+    stx = 0.0
+    sty = 0.0
+    stz = 0.0
     clamp = p[P.CLAMP] > 0.0
     periodic = p[P.PERIODIC] > 0.0
     lx = p[P.LX]
@@ -177,9 +186,19 @@ def _pair_row(i, pos, vel_pred, omega_pred, radius, up_start, up_j, slot_on, con
         contact[s, C_FX] = cfx
         contact[s, C_FY] = cfy
         contact[s, C_FZ] = cfz
-        contact[s, C_CX] = uy * cfz - uz * cfy
-        contact[s, C_CY] = uz * cfx - ux * cfz
-        contact[s, C_CZ] = ux * cfy - uy * cfx
+        cx = uy * cfz - uz * cfy
+        cy = uz * cfx - ux * cfz
+        cz = ux * cfy - uy * cfx
+        contact[s, C_CX] = cx
+        contact[s, C_CY] = cy
+        contact[s, C_CZ] = cz
+        sfx += cfx
+        sfy += cfy
+        sfz += cfz
+        stx -= cx
+        sty -= cy
+        stz -= cz
+    return sfx, sfy, sfz, stx, sty, stz
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
@@ -202,13 +221,35 @@ def pair_forces(pos, vel_pred, omega_pred, radius, up_start, up_j, slot_on, cont
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _gather_kick(i, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, up_start, slot_on,
+def _own_sum(i, up_start, slot_on, contact):
+    """Seed i's force and ``-n x f`` summed over its own slots (partners j > i) in contact, in row
+    order, from the results stored there (as :func:`_pair_row` returns them)."""
+    fx = 0.0
+    fy = 0.0
+    fz = 0.0
+    tx = 0.0
+    ty = 0.0
+    tz = 0.0
+    for s in range(up_start[i], up_start[i + 1]):
+        if slot_on[s]:
+            fx += contact[s, C_FX]
+            fy += contact[s, C_FY]
+            fz += contact[s, C_FZ]
+            tx -= contact[s, C_CX]
+            ty -= contact[s, C_CY]
+            tz -= contact[s, C_CZ]
+    return fx, fy, fz, tx, ty, tz
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _gather_kick(i, own, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, slot_on,
                  contact, lo_start, lo_slot, wall_xi, force, torque, floor_fz, p, floor_z, floor_vz, kick, dt_hist,
                  drift, pos_build, err, ext_force, ext_torque, has_ext):
     """Seed i in pass 2 (:func:`walls_and_kick`): its total force and torque, walls, kick, drift.
 
-    Returns the seed's displacement [m] from where the list was built, after this drift (or,
-    without ``drift``, after the next one), for :func:`_flag_rebuild`."""
+    ``own`` is the sum over seed i's own row (:func:`_own_sum`). Returns the seed's
+    displacement [m] from where the list was built, after this drift (or, without ``drift``,
+    after the next one), for :func:`_flag_rebuild`."""
     clamp = p[P.CLAMP] > 0.0
     walls = p[P.PERIODIC] == 0.0
     lx = p[P.LX]
@@ -218,20 +259,7 @@ def _gather_kick(i, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv
     h = 0.5 * dt
     maxov = p[P.MAX_OVERLAP]
     half_skin2 = (0.5 * p[P.SKIN]) ** 2
-    fx = 0.0
-    fy = 0.0
-    fz = 0.0
-    tx = 0.0
-    ty = 0.0
-    tz = 0.0
-    for s in range(up_start[i], up_start[i + 1]):  # partners j > i: our own slots
-        if slot_on[s]:
-            fx += contact[s, C_FX]
-            fy += contact[s, C_FY]
-            fz += contact[s, C_FZ]
-            tx -= contact[s, C_CX]
-            ty -= contact[s, C_CY]
-            tz -= contact[s, C_CZ]
+    fx, fy, fz, tx, ty, tz = own
     for q in range(lo_start[i], lo_start[i + 1]):  # partners j < i: their slots, the force negated
         s = lo_slot[q]
         if slot_on[s]:
@@ -381,7 +409,8 @@ def walls_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_
     """
     disp = np.empty((pos.shape[0], 3))
     for i in prange(pos.shape[0]):
-        disp[i] = _gather_kick(i, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, up_start,
+        own = _own_sum(i, up_start, slot_on, contact)
+        disp[i] = _gather_kick(i, own, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia,
                                slot_on, contact, lo_start, lo_slot, wall_xi, force, torque, floor_fz, p, floor_z,
                                floor_vz, kick, dt_hist, drift, pos_build, err, ext_force, ext_torque, has_ext)
     xlo = np.min(disp[:, 0])
@@ -432,7 +461,7 @@ def contacts_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, i
         byhi = -math.inf
         bzhi = -math.inf
         for i in range(lo, hi):
-            _pair_row(i, pos, vel_pred, omega_pred, radius, up_start, up_j, slot_on, contact, p, dt_hist, err)
+            own = _pair_row(i, pos, vel_pred, omega_pred, radius, up_start, up_j, slot_on, contact, p, dt_hist, err)
             # the lower row lists partners in increasing order, and slots in seed order: its first
             # slot lies below row lo exactly when the lowest partner is below the block
             first = lo_start[i]
@@ -440,8 +469,8 @@ def contacts_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, i
                 deferred[lo + nd] = i
                 nd += 1
             else:
-                ex, ey, ez = _gather_kick(i, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia,
-                                          up_start, slot_on, contact, lo_start, lo_slot, wall_xi, force, torque,
+                ex, ey, ez = _gather_kick(i, own, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass,
+                                          inv_inertia, slot_on, contact, lo_start, lo_slot, wall_xi, force, torque,
                                           floor_fz, p, floor_z, floor_vz, kick, dt_hist, drift, pos_build, err,
                                           ext_force, ext_torque, has_ext)
                 bxlo = min(bxlo, ex)
@@ -465,8 +494,10 @@ def contacts_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, i
         for q in range(lo, hi):
             if deferred[q] < 0:
                 break
-            ex, ey, ez = _gather_kick(deferred[q], pos, vel, omega, vel_pred, omega_pred, radius, inv_mass,
-                                      inv_inertia, up_start, slot_on, contact, lo_start, lo_slot, wall_xi, force,
+            i = deferred[q]
+            own = _own_sum(i, up_start, slot_on, contact)
+            ex, ey, ez = _gather_kick(i, own, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass,
+                                      inv_inertia, slot_on, contact, lo_start, lo_slot, wall_xi, force,
                                       torque, floor_fz, p, floor_z, floor_vz, kick, dt_hist, drift, pos_build, err,
                                       ext_force, ext_torque, has_ext)
             dxlo = min(dxlo, ex)
