@@ -34,7 +34,7 @@ ERR_NAN = 2
 ERR_RUNAWAY = 3
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
 def linear_viscoelastic(nx, ny, nz, delta, vx, vy, vz, xi0, xi1, xi2,
                         kn, cn, kt, ct, mu, clamp, dt_hist):
     """Force on seed i of one contact, and the updated tangential spring.
@@ -47,6 +47,12 @@ def linear_viscoelastic(nx, ny, nz, delta, vx, vy, vz, xi0, xi1, xi2,
     29, 1979). Units: N/m, N s/m, m, m/s, N.
 
     Returns ``(fx, fy, fz, xi0, xi1, xi2)``.
+
+    Compiled on its own (not inlined into the sweeps) with the one fast-math flag
+    ``contract``: products and sums may fuse into FMAs, which shortens the law's
+    chain of dependent operations (rounding only, the same in every kernel that
+    calls it, so the sweep and the two-pass reference still agree bit for bit). No
+    flag that assumes finite values or reorders sums: the NaN guard still sees NaN.
     """
     vn = vx * nx + vy * ny + vz * nz
     fn = kn * delta - cn * vn
