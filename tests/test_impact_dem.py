@@ -33,7 +33,12 @@ def _tolerances(s, kv, e, mu, orbit, keep):
     return v_tol, ph_tol
 
 
-@pytest.mark.parametrize("kv, e, mu", [(1.3, 0.5, 0.0), (1.8, 0.5, 0.1)])
+# Each case lies inside the period-1 window (I.threshold_kv, I.flip_kv): 1.05-1.53 for mu = 0,
+# 1.47-1.91 for mu = 0.1. Near the flip the orbit's multiplier approaches -1, so the step's
+# impact-to-impact noise is amplified into alternating takeoffs and the lag-1 test can read
+# '2' (Kv = 1.8, at 94 % of the flip, did for some rounding sequences): the mu = 0.1 case sits
+# mid-window instead.
+@pytest.mark.parametrize("kv, e, mu", [(1.3, 0.5, 0.0), (1.69, 0.5, 0.1)])
 def test_dem_period_one_against_closed_form(kv, e, mu):
     # a fine step (1 us, ~80 steps per contact): the step's own restitution noise
     # (2 zeta omega_0 dt ~ 1.7 %) bounds the impact-to-impact spread
