@@ -413,19 +413,14 @@ def walls_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_
     have brought a pair outside the list into contact (:func:`_flag_rebuild`),
     so the list is rebuilt before the next force evaluation.
     """
-    disp = np.empty((pos.shape[0], 3))
+    box = np.empty((pos.shape[0], 6))  # each seed's displacement, as a box of one point
     for i in prange(pos.shape[0]):
         own = _own_sum(i, up_start, slot_on, contact)
-        disp[i] = _gather_kick(i, own, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia,
-                               slot_on, contact, lo_start, lo_slot, wall_xi, force, torque, floor_fz, p, floor_z,
-                               floor_vz, kick, dt_hist, drift, pos_build, err, ext_force, ext_torque, has_ext)
-    xlo = np.min(disp[:, 0])
-    xhi = np.max(disp[:, 0])
-    ylo = np.min(disp[:, 1])
-    yhi = np.max(disp[:, 1])
-    zlo = np.min(disp[:, 2])
-    zhi = np.max(disp[:, 2])
-    _flag_rebuild(xlo, xhi, ylo, yhi, zlo, zhi, p, err)
+        ex, ey, ez = _gather_kick(i, own, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia,
+                                  slot_on, contact, lo_start, lo_slot, wall_xi, force, torque, floor_fz, p, floor_z,
+                                  floor_vz, kick, dt_hist, drift, pos_build, err, ext_force, ext_torque, has_ext)
+        _store_box(box, i, ex, ex, ey, ey, ez, ez)
+    _flag_rebuild_boxes(box, p, err)
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
@@ -513,8 +508,24 @@ def contacts_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, i
             dzlo = min(dzlo, ez)
             dzhi = max(dzhi, ez)
         _store_box(box, nblock + b, dxlo, dxhi, dylo, dyhi, dzlo, dzhi)
-    _flag_rebuild(np.min(box[:, 0]), np.max(box[:, 1]), np.min(box[:, 2]), np.max(box[:, 3]), np.min(box[:, 4]),
-                  np.max(box[:, 5]), p, err)
+    _flag_rebuild_boxes(box, p, err)
+
+
+@njit(cache=True, error_model="numpy")
+def _flag_rebuild_boxes(box, p, err):
+    """:func:`_flag_rebuild` for the union of the boxes in the rows of ``box`` (``xlo, xhi, ylo,
+    yhi, zlo, zhi``). A plain serial loop: inside a parallel kernel ``np.min`` of an array would
+    be compiled as a parallel reduction of its own, one more thread launch per step for each."""
+    xlo = ylo = zlo = math.inf
+    xhi = yhi = zhi = -math.inf
+    for r in range(box.shape[0]):
+        xlo = min(xlo, box[r, 0])
+        xhi = max(xhi, box[r, 1])
+        ylo = min(ylo, box[r, 2])
+        yhi = max(yhi, box[r, 3])
+        zlo = min(zlo, box[r, 4])
+        zhi = max(zhi, box[r, 5])
+    _flag_rebuild(xlo, xhi, ylo, yhi, zlo, zhi, p, err)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
