@@ -419,7 +419,7 @@ def walls_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_
         ex, ey, ez = _gather_kick(i, own, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia,
                                   slot_on, contact, lo_start, lo_slot, wall_xi, force, torque, floor_fz, p, floor_z,
                                   floor_vz, kick, dt_hist, drift, pos_build, err, ext_force, ext_torque, has_ext)
-        _store_box(box, i, ex, ex, ey, ey, ez, ez)
+        _store_box(box, i, (ex, ex, ey, ey, ez, ez))
     _flag_rebuild_boxes(box, p, err)
 
 
@@ -455,12 +455,7 @@ def contacts_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, i
         lo = b * n // nblock
         hi = (b + 1) * n // nblock
         nd = 0
-        bxlo = math.inf  # the block's box of displacements
-        bylo = math.inf
-        bzlo = math.inf
-        bxhi = -math.inf
-        byhi = -math.inf
-        bzhi = -math.inf
+        bb = _empty_box()  # the block's box of displacements
         for i in range(lo, hi):
             own = _pair_row(i, pos, vel_pred, omega_pred, radius, up_start, up_j, slot_on, contact, p, dt_hist, err)
             # the lower row lists partners in increasing order, and slots in seed order: its first
@@ -474,24 +469,14 @@ def contacts_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, i
                                           inv_inertia, slot_on, contact, lo_start, lo_slot, wall_xi, force, torque,
                                           floor_fz, p, floor_z, floor_vz, kick, dt_hist, drift, pos_build, err,
                                           ext_force, ext_torque, has_ext)
-                bxlo = min(bxlo, ex)
-                bxhi = max(bxhi, ex)
-                bylo = min(bylo, ey)
-                byhi = max(byhi, ey)
-                bzlo = min(bzlo, ez)
-                bzhi = max(bzhi, ez)
+                bb = _grow_box(bb, ex, ey, ez)
         if lo + nd < hi:
             deferred[lo + nd] = -1  # the end of this block's list
-        _store_box(box, b, bxlo, bxhi, bylo, byhi, bzlo, bzhi)
+        _store_box(box, b, bb)
     for b in prange(nblock):
         lo = b * n // nblock
         hi = (b + 1) * n // nblock
-        dxlo = math.inf
-        dylo = math.inf
-        dzlo = math.inf
-        dxhi = -math.inf
-        dyhi = -math.inf
-        dzhi = -math.inf
+        db = _empty_box()  # the box of the block's deferred seeds
         for q in range(lo, hi):
             if deferred[q] < 0:
                 break
@@ -501,13 +486,8 @@ def contacts_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, i
                                       inv_inertia, slot_on, contact, lo_start, lo_slot, wall_xi, force,
                                       torque, floor_fz, p, floor_z, floor_vz, kick, dt_hist, drift, pos_build, err,
                                       ext_force, ext_torque, has_ext)
-            dxlo = min(dxlo, ex)
-            dxhi = max(dxhi, ex)
-            dylo = min(dylo, ey)
-            dyhi = max(dyhi, ey)
-            dzlo = min(dzlo, ez)
-            dzhi = max(dzhi, ez)
-        _store_box(box, nblock + b, dxlo, dxhi, dylo, dyhi, dzlo, dzhi)
+            db = _grow_box(db, ex, ey, ez)
+        _store_box(box, nblock + b, db)
     _flag_rebuild_boxes(box, p, err)
 
 
@@ -516,8 +496,7 @@ def _flag_rebuild_boxes(box, p, err):
     """:func:`_flag_rebuild` for the union of the boxes in the rows of ``box`` (``xlo, xhi, ylo,
     yhi, zlo, zhi``). A plain serial loop: inside a parallel kernel ``np.min`` of an array would
     be compiled as a parallel reduction of its own, one more thread launch per step for each."""
-    xlo = ylo = zlo = math.inf
-    xhi = yhi = zhi = -math.inf
+    xlo, xhi, ylo, yhi, zlo, zhi = _empty_box()
     for r in range(box.shape[0]):
         xlo = min(xlo, box[r, 0])
         xhi = max(xhi, box[r, 1])
@@ -529,13 +508,21 @@ def _flag_rebuild_boxes(box, p, err):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _store_box(box, row, xlo, xhi, ylo, yhi, zlo, zhi):
-    box[row, 0] = xlo
-    box[row, 1] = xhi
-    box[row, 2] = ylo
-    box[row, 3] = yhi
-    box[row, 4] = zlo
-    box[row, 5] = zhi
+def _empty_box():
+    """A box of displacements ``(xlo, xhi, ylo, yhi, zlo, zhi)`` [m] holding no point."""
+    return math.inf, -math.inf, math.inf, -math.inf, math.inf, -math.inf
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _grow_box(bb, ex, ey, ez):
+    """The box ``bb`` grown to hold the displacement ``(ex, ey, ez)``."""
+    return min(bb[0], ex), max(bb[1], ex), min(bb[2], ey), max(bb[3], ey), min(bb[4], ez), max(bb[5], ez)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _store_box(box, row, bb):
+    for c in range(6):
+        box[row, c] = bb[c]
 
 
 @njit(cache=True, error_model="numpy", inline="always")
