@@ -185,7 +185,8 @@ def test_a_bed_moving_as_one_keeps_its_list():
                                                                    lx=0.05, ly=0.05))
     e.run(2000)  # 20 mm up: about 160 skins
     assert e.rebuilds == 1 and np.ptp(e.pos[:, 2] - pos[:, 2]) < 1e-12
-    # a relative velocity of 2 skins per 1000 steps brings rebuilds back, the usual every skin/2
+    # a relative velocity of 2 skins per 1000 steps (each seed +-1 skin) brings rebuilds back: the
+    # spread reaches skin/2 every 500 steps
     vel[:, 0] += rng.choice([-1.0, 1.0], n) * 0.3 * R * 2 / (1000 * 1e-5) / 2
     e = Engine(pos, vel, np.full(n, R), np.full(n, M), make_params(dt=1e-5, gravity=9.81, periodic=False,
                                                                    lx=0.05, ly=0.05))
@@ -206,7 +207,7 @@ def test_list_holds_every_contact_while_the_tray_carries_the_bed():
     for step in range(1200):
         e.run(1)
         listed = set(zip(e._pair_owners().tolist(), e.up_j[:e.pairs].tolist()))
-        touching = brute_force_pairs(e.pos, e.radius, lx, ly, False, 0.0)
+        touching = brute_force_pairs(e.pos, e.radius, lx, ly, e.params[P.PERIODIC] > 0, 0.0)
         assert touching <= listed, f"step {step}: contacts missing from the list: {touching - listed}"
         touching_seen += len(touching)
     assert touching_seen > 20 * 1200 and e.rebuilds > before  # contacts all along; rebuilds happened
@@ -329,6 +330,6 @@ def test_one_sweep_equals_the_two_passes(nblock):
                        False)
         contacts_and_kick(*args(got), e.up_j, got["slot_on"], got["contact"], e.lo_start, e.lo_slot, got["wall_xi"],
                           got["force"], got["torque"], got["floor_fz"], *tail, got["err"], e.ext_force,
-                          e.ext_torque, False, np.zeros(e.n, np.int64), nblock)
+                          e.ext_torque, False, np.zeros(e.n, np.int64), np.zeros((2 * nblock, 6)), nblock)
         for k in ref:
             assert np.array_equal(ref[k], got[k]), (drift, k)

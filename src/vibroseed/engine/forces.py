@@ -419,14 +419,14 @@ def walls_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_
         ex, ey, ez = _gather_kick(i, own, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia,
                                   slot_on, contact, lo_start, lo_slot, wall_xi, force, torque, floor_fz, p, floor_z,
                                   floor_vz, kick, dt_hist, drift, pos_build, err, ext_force, ext_torque, has_ext)
-        _store_box(box, i, (ex, ex, ey, ey, ez, ez))
-    _flag_rebuild_boxes(box, p, err)
+        _store_box(box, i, ex, ex, ey, ey, ez, ez)
+    _flag_rebuild_boxes(box, pos.shape[0], p, err)
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
 def contacts_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, up_start, up_j,
                       slot_on, contact, lo_start, lo_slot, wall_xi, force, torque, floor_fz, p, floor_z, floor_vz, kick,
-                      dt_hist, drift, pos_build, err, ext_force, ext_torque, has_ext, deferred, nblock):
+                      dt_hist, drift, pos_build, err, ext_force, ext_torque, has_ext, deferred, boxes, nblock):
     """Passes 1 and 2 in one sweep over the seeds: the same arithmetic, each seed's data touched once.
 
     Seed i's forces are final as soon as row i of pass 1 is done: its
@@ -444,18 +444,19 @@ def contacts_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, i
     that contact and reads its position, so its gather waits for the second
     phase, after every thread's rows are done (the block's deferred seeds
     are listed in ``deferred[lo:hi]``, scratch of length N, ended by -1
-    unless they fill it). Every seed's sum still runs
+    unless they fill it). ``boxes`` (scratch, two rows of six per block) takes each
+    block's box of displacements for the rebuild test (:func:`_flag_rebuild`). Every seed's sum still runs
     in row order, so the result is bit for bit that of :func:`pair_forces`
     followed by :func:`walls_and_kick`, for any thread count.
     """
     n = pos.shape[0]
-    nblock = max(1, min(nblock, n))
-    box = np.empty((2 * nblock, 6))  # each block's box of displacements, then its deferred seeds'
+    # (at most half as many blocks as ``boxes`` has rows: the number of blocks changes no bit)
+    nblock = max(1, min(nblock, n, boxes.shape[0] // 2))
     for b in prange(nblock):
         lo = b * n // nblock
         hi = (b + 1) * n // nblock
         nd = 0
-        bb = _empty_box()  # the block's box of displacements
+        bxlo, bxhi, bylo, byhi, bzlo, bzhi = _empty_box()  # the block's box of displacements
         for i in range(lo, hi):
             own = _pair_row(i, pos, vel_pred, omega_pred, radius, up_start, up_j, slot_on, contact, p, dt_hist, err)
             # the lower row lists partners in increasing order, and slots in seed order: its first
@@ -469,14 +470,14 @@ def contacts_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, i
                                           inv_inertia, slot_on, contact, lo_start, lo_slot, wall_xi, force, torque,
                                           floor_fz, p, floor_z, floor_vz, kick, dt_hist, drift, pos_build, err,
                                           ext_force, ext_torque, has_ext)
-                bb = _grow_box(bb, ex, ey, ez)
+                bxlo, bxhi, bylo, byhi, bzlo, bzhi = _grow_box(bxlo, bxhi, bylo, byhi, bzlo, bzhi, ex, ey, ez)
         if lo + nd < hi:
             deferred[lo + nd] = -1  # the end of this block's list
-        _store_box(box, b, bb)
+        _store_box(boxes, b, bxlo, bxhi, bylo, byhi, bzlo, bzhi)  # row nblock + b: its deferred seeds'
     for b in prange(nblock):
         lo = b * n // nblock
         hi = (b + 1) * n // nblock
-        db = _empty_box()  # the box of the block's deferred seeds
+        dxlo, dxhi, dylo, dyhi, dzlo, dzhi = _empty_box()  # the box of the block's deferred seeds
         for q in range(lo, hi):
             if deferred[q] < 0:
                 break
@@ -486,18 +487,18 @@ def contacts_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, i
                                       inv_inertia, slot_on, contact, lo_start, lo_slot, wall_xi, force,
                                       torque, floor_fz, p, floor_z, floor_vz, kick, dt_hist, drift, pos_build, err,
                                       ext_force, ext_torque, has_ext)
-            db = _grow_box(db, ex, ey, ez)
-        _store_box(box, nblock + b, db)
-    _flag_rebuild_boxes(box, p, err)
+            dxlo, dxhi, dylo, dyhi, dzlo, dzhi = _grow_box(dxlo, dxhi, dylo, dyhi, dzlo, dzhi, ex, ey, ez)
+        _store_box(boxes, nblock + b, dxlo, dxhi, dylo, dyhi, dzlo, dzhi)
+    _flag_rebuild_boxes(boxes, 2 * nblock, p, err)
 
 
 @njit(cache=True, error_model="numpy")
-def _flag_rebuild_boxes(box, p, err):
-    """:func:`_flag_rebuild` for the union of the boxes in the rows of ``box`` (``xlo, xhi, ylo,
+def _flag_rebuild_boxes(box, rows, p, err):
+    """:func:`_flag_rebuild` for the union of the boxes in the first ``rows`` rows of ``box`` (``xlo, xhi, ylo,
     yhi, zlo, zhi``). A plain serial loop: inside a parallel kernel ``np.min`` of an array would
     be compiled as a parallel reduction of its own, one more thread launch per step for each."""
     xlo, xhi, ylo, yhi, zlo, zhi = _empty_box()
-    for r in range(box.shape[0]):
+    for r in range(rows):
         xlo = min(xlo, box[r, 0])
         xhi = max(xhi, box[r, 1])
         ylo = min(ylo, box[r, 2])
@@ -514,15 +515,20 @@ def _empty_box():
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _grow_box(bb, ex, ey, ez):
-    """The box ``bb`` grown to hold the displacement ``(ex, ey, ez)``."""
-    return min(bb[0], ex), max(bb[1], ex), min(bb[2], ey), max(bb[3], ey), min(bb[4], ez), max(bb[5], ez)
+def _grow_box(xlo, xhi, ylo, yhi, zlo, zhi, ex, ey, ez):
+    """The box grown to hold the displacement ``(ex, ey, ez)`` (scalars in and out: a tuple
+    carried through the loop and indexed was about 8 % slower on tray-1k)."""
+    return min(xlo, ex), max(xhi, ex), min(ylo, ey), max(yhi, ey), min(zlo, ez), max(zhi, ez)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _store_box(box, row, bb):
-    for c in range(6):
-        box[row, c] = bb[c]
+def _store_box(box, row, xlo, xhi, ylo, yhi, zlo, zhi):
+    box[row, 0] = xlo
+    box[row, 1] = xhi
+    box[row, 2] = ylo
+    box[row, 3] = yhi
+    box[row, 4] = zlo
+    box[row, 5] = zhi
 
 
 @njit(cache=True, error_model="numpy", inline="always")
