@@ -13,6 +13,12 @@ in a fixed order, so results are identical for any thread count, and
 ``f_ji = -f_ij`` to the last bit, so momentum is conserved. In production
 the two passes are one sweep, :func:`contacts_and_kick`.
 
+Inside the per-seed and per-pair loops, array indices are unsigned copies
+(``np.uint64``): numba wraps a signed index that might be negative around
+(``a[k + len(a)]``) with a few extra instructions per access, and in the pair
+loop those and the registers they hold cost about a tenth of the step. Unsigned
+indices change no bit.
+
 Sign conventions: ``n`` points from the partner (seed j or the wall) to seed
 i; ``v`` is the velocity of i's surface relative to the partner's at the
 contact point; forces are those acting on seed i.
@@ -145,12 +151,14 @@ def _pair_row(i, pos, vel_pred, omega_pred, radius, up_start, up_j, slot_on, con
     kt = p[P.SS_KT]
     ct = p[P.SS_CT]
     mu = p[P.SS_MU]
-    ri = radius[i]
-    for s in range(up_start[i], up_start[i + 1]):
-        j = up_j[s]
-        dx = pos[i, 0] - pos[j, 0]
-        dy = pos[i, 1] - pos[j, 1]
-        dz = pos[i, 2] - pos[j, 2]
+    u = np.uint64(i)  # unsigned indices: no wraparound of negative ones
+    ri = radius[u]
+    for s0 in range(up_start[i], up_start[i + 1]):
+        s = np.uint64(s0)
+        j = np.uint64(up_j[s])
+        dx = pos[u, 0] - pos[j, 0]
+        dy = pos[u, 1] - pos[j, 1]
+        dz = pos[u, 2] - pos[j, 2]
         if periodic:
             dx, dy = minimum_image(dx, dy, lx, ly)
         rj = radius[j]
@@ -176,12 +184,12 @@ def _pair_row(i, pos, vel_pred, omega_pred, radius, up_start, up_j, slot_on, con
             err[1] = i
             err[2] = j
         # contact-point velocity of i relative to j: v_i - v_j - (r_i w_i + r_j w_j) x n
-        wx = ri * omega_pred[i, 0] + rj * omega_pred[j, 0]
-        wy = ri * omega_pred[i, 1] + rj * omega_pred[j, 1]
-        wz = ri * omega_pred[i, 2] + rj * omega_pred[j, 2]
-        vx = vel_pred[i, 0] - vel_pred[j, 0] - (wy * uz - wz * uy)
-        vy = vel_pred[i, 1] - vel_pred[j, 1] - (wz * ux - wx * uz)
-        vz = vel_pred[i, 2] - vel_pred[j, 2] - (wx * uy - wy * ux)
+        wx = ri * omega_pred[u, 0] + rj * omega_pred[j, 0]
+        wy = ri * omega_pred[u, 1] + rj * omega_pred[j, 1]
+        wz = ri * omega_pred[u, 2] + rj * omega_pred[j, 2]
+        vx = vel_pred[u, 0] - vel_pred[j, 0] - (wy * uz - wz * uy)
+        vy = vel_pred[u, 1] - vel_pred[j, 1] - (wz * ux - wx * uz)
+        vz = vel_pred[u, 2] - vel_pred[j, 2] - (wx * uy - wy * ux)
         cfx, cfy, cfz, x0, x1, x2 = linear_viscoelastic(
             ux, uy, uz, delta, vx, vy, vz,
             contact[s, C_XI], contact[s, C_XI + 1], contact[s, C_XI + 2],
@@ -236,7 +244,8 @@ def _own_sum(i, up_start, slot_on, contact):
     tx = 0.0
     ty = 0.0
     tz = 0.0
-    for s in range(up_start[i], up_start[i + 1]):
+    for s0 in range(up_start[i], up_start[i + 1]):
+        s = np.uint64(s0)  # unsigned indices: no wraparound of negative ones
         if slot_on[s]:
             fx += contact[s, C_FX]
             fy += contact[s, C_FY]
@@ -265,9 +274,10 @@ def _gather_kick(i, own, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass
     h = 0.5 * dt
     maxov = p[P.MAX_OVERLAP]
     half_skin2 = (0.5 * p[P.SKIN]) ** 2
+    u = np.uint64(i)  # unsigned indices: no wraparound of negative ones
     fx, fy, fz, tx, ty, tz = own
-    for q in range(lo_start[i], lo_start[i + 1]):  # partners j < i: their slots, the force negated
-        s = lo_slot[q]
+    for q0 in range(lo_start[i], lo_start[i + 1]):  # partners j < i: their slots, the force negated
+        s = np.uint64(lo_slot[np.uint64(q0)])
         if slot_on[s]:
             fx -= contact[s, C_FX]
             fy -= contact[s, C_FY]
@@ -275,7 +285,7 @@ def _gather_kick(i, own, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass
             tx -= contact[s, C_CX]
             ty -= contact[s, C_CY]
             tz -= contact[s, C_CZ]
-    r = radius[i]
+    r = radius[u]
     tx *= r
     ty *= r
     tz *= r
@@ -284,22 +294,22 @@ def _gather_kick(i, own, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass
     ffz = 0.0
     for w in range(5 if walls else 1):
         if w == 0:
-            ux, uy, uz, delta = 0.0, 0.0, 1.0, r - (pos[i, 2] - floor_z)
+            ux, uy, uz, delta = 0.0, 0.0, 1.0, r - (pos[u, 2] - floor_z)
         elif w == 1:
-            ux, uy, uz, delta = 1.0, 0.0, 0.0, r - pos[i, 0]
+            ux, uy, uz, delta = 1.0, 0.0, 0.0, r - pos[u, 0]
         elif w == 2:
-            ux, uy, uz, delta = -1.0, 0.0, 0.0, r - (lx - pos[i, 0])
+            ux, uy, uz, delta = -1.0, 0.0, 0.0, r - (lx - pos[u, 0])
         elif w == 3:
-            ux, uy, uz, delta = 0.0, 1.0, 0.0, r - pos[i, 1]
+            ux, uy, uz, delta = 0.0, 1.0, 0.0, r - pos[u, 1]
         else:
-            ux, uy, uz, delta = 0.0, -1.0, 0.0, r - (ly - pos[i, 1])
+            ux, uy, uz, delta = 0.0, -1.0, 0.0, r - (ly - pos[u, 1])
         if delta > 0.0:
             if delta > maxov * r:
                 err[0] = ERR_OVERLAP
                 err[1] = i
                 err[2] = -1 - w
             wfx, wfy, wfz, wtx, wty, wtz = _wall(
-                i, w, ux, uy, uz, delta, vel_pred, omega_pred, r, floor_vz, wall_xi, p, clamp, dt_hist)
+                u, w, ux, uy, uz, delta, vel_pred, omega_pred, r, floor_vz, wall_xi, p, clamp, dt_hist)
             fx += wfx
             fy += wfy
             fz += wfz
@@ -307,52 +317,52 @@ def _gather_kick(i, own, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass
             ty += wty
             tz += wtz
             ffz += wfz
-        elif wall_xi[w, i, 0] != 0.0 or wall_xi[w, i, 1] != 0.0 or wall_xi[w, i, 2] != 0.0:
-            wall_xi[w, i, 0] = 0.0
-            wall_xi[w, i, 1] = 0.0
-            wall_xi[w, i, 2] = 0.0
-    floor_fz[i] = ffz
+        elif wall_xi[w, u, 0] != 0.0 or wall_xi[w, u, 1] != 0.0 or wall_xi[w, u, 2] != 0.0:
+            wall_xi[w, u, 0] = 0.0
+            wall_xi[w, u, 1] = 0.0
+            wall_xi[w, u, 2] = 0.0
+    floor_fz[u] = ffz
     if has_ext:
-        fx += ext_force[i, 0]
-        fy += ext_force[i, 1]
-        fz += ext_force[i, 2]
-        tx += ext_torque[i, 0]
-        ty += ext_torque[i, 1]
-        tz += ext_torque[i, 2]
+        fx += ext_force[u, 0]
+        fy += ext_force[u, 1]
+        fz += ext_force[u, 2]
+        tx += ext_torque[u, 0]
+        ty += ext_torque[u, 1]
+        tz += ext_torque[u, 2]
     if not drift:  # a fused step keeps them in registers: the next kick is made here
-        force[i, 0] = fx
-        force[i, 1] = fy
-        force[i, 2] = fz
-        torque[i, 0] = tx
-        torque[i, 1] = ty
-        torque[i, 2] = tz
-    im = inv_mass[i]
-    ii = inv_inertia[i]
+        force[u, 0] = fx
+        force[u, 1] = fy
+        force[u, 2] = fz
+        torque[u, 0] = tx
+        torque[u, 1] = ty
+        torque[u, 2] = tz
+    im = inv_mass[u]
+    ii = inv_inertia[u]
     ax = fx * im * kick
     ay = fy * im * kick
     az = (fz * im - g) * kick
     bx = tx * ii * kick
     by = ty * ii * kick
     bz = tz * ii * kick
-    _kick(i, vel, omega, ax, ay, az, bx, by, bz)
-    if not (math.isfinite(vel[i, 0] + vel[i, 1] + vel[i, 2] + pos[i, 0] + pos[i, 1] + pos[i, 2])):
+    _kick(u, vel, omega, ax, ay, az, bx, by, bz)
+    if not (math.isfinite(vel[u, 0] + vel[u, 1] + vel[u, 2] + pos[u, 0] + pos[u, 1] + pos[u, 2])):
         err[0] = ERR_NAN
         err[1] = i
     if drift:  # the next step's first half: kick with the same a dt/2, predict, drift
-        sx, sy, sz = _kick_predict_drift(i, pos, vel, omega, vel_pred, omega_pred, ax, ay, az, bx, by, bz, dt)
-        ex = pos[i, 0] - pos_build[i, 0]
-        ey = pos[i, 1] - pos_build[i, 1]
-        ez = pos[i, 2] - pos_build[i, 2]
+        sx, sy, sz = _kick_predict_drift(u, pos, vel, omega, vel_pred, omega_pred, ax, ay, az, bx, by, bz, dt)
+        ex = pos[u, 0] - pos_build[u, 0]
+        ey = pos[u, 1] - pos_build[u, 1]
+        ez = pos[u, 2] - pos_build[u, 2]
     else:  # where the next drift would take the seed
         ax = fx * im * h
         ay = fy * im * h
         az = (fz * im - g) * h
-        sx = (vel[i, 0] + ax) * dt
-        sy = (vel[i, 1] + ay) * dt
-        sz = (vel[i, 2] + az) * dt
-        ex = pos[i, 0] + sx - pos_build[i, 0]
-        ey = pos[i, 1] + sy - pos_build[i, 1]
-        ez = pos[i, 2] + sz - pos_build[i, 2]
+        sx = (vel[u, 0] + ax) * dt
+        sy = (vel[u, 1] + ay) * dt
+        sz = (vel[u, 2] + az) * dt
+        ex = pos[u, 0] + sx - pos_build[u, 0]
+        ey = pos[u, 1] + sy - pos_build[u, 1]
+        ez = pos[u, 2] + sz - pos_build[u, 2]
     if sx * sx + sy * sy + sz * sz > half_skin2:
         err[0] = ERR_RUNAWAY
         err[1] = i
