@@ -13,11 +13,12 @@ in a fixed order, so results are identical for any thread count, and
 ``f_ji = -f_ij`` to the last bit, so momentum is conserved. In production
 the two passes are one sweep, :func:`contacts_and_kick`.
 
-Inside the per-seed and per-pair loops, array indices are unsigned copies
-(``np.uint64``): numba wraps a signed index that might be negative around
-(``a[k + len(a)]``) with a few extra instructions per access, and in the pair
-loop those and the registers they hold cost about a tenth of the step. Unsigned
-indices change no bit.
+In the row, the own-row sum and the gather, the seed, slot, partner and
+lower-row indices are unsigned copies (``np.uint64``): numba wraps a signed
+index that might be negative around (``a[k + len(a)]``) with a few extra
+instructions per access, and in the pair loop those and the registers they hold
+cost about a tenth of the step (the row starts and the wall index, read once per
+seed, stay signed: no measurable gain). Unsigned indices change no bit.
 
 Sign conventions: ``n`` points from the partner (seed j or the wall) to seed
 i; ``v`` is the velocity of i's surface relative to the partner's at the
@@ -151,7 +152,7 @@ def _pair_row(i, pos, vel_pred, omega_pred, radius, up_start, up_j, slot_on, con
     kt = p[P.SS_KT]
     ct = p[P.SS_CT]
     mu = p[P.SS_MU]
-    u = np.uint64(i)  # unsigned indices: no wraparound of negative ones
+    u = np.uint64(i)  # unsigned: see the module docstring
     ri = radius[u]
     for s0 in range(up_start[i], up_start[i + 1]):
         s = np.uint64(s0)
@@ -245,7 +246,7 @@ def _own_sum(i, up_start, slot_on, contact):
     ty = 0.0
     tz = 0.0
     for s0 in range(up_start[i], up_start[i + 1]):
-        s = np.uint64(s0)  # unsigned indices: no wraparound of negative ones
+        s = np.uint64(s0)
         if slot_on[s]:
             fx += contact[s, C_FX]
             fy += contact[s, C_FY]
@@ -274,7 +275,7 @@ def _gather_kick(i, own, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass
     h = 0.5 * dt
     maxov = p[P.MAX_OVERLAP]
     half_skin2 = (0.5 * p[P.SKIN]) ** 2
-    u = np.uint64(i)  # unsigned indices: no wraparound of negative ones
+    u = np.uint64(i)  # unsigned: see the module docstring
     fx, fy, fz, tx, ty, tz = own
     for q0 in range(lo_start[i], lo_start[i + 1]):  # partners j < i: their slots, the force negated
         s = np.uint64(lo_slot[np.uint64(q0)])
