@@ -322,14 +322,17 @@ def test_one_sweep_equals_the_two_passes(nblock):
     dt = e.dt
     for drift in (True, False):
         ref, got = arrays(), arrays()
+        ref_lo_on, got_lo_on = np.zeros(e.n, np.uint8), np.zeros(e.n, np.uint8)
         pair_forces(ref["pos"], ref["_vel_pred"], ref["_omega_pred"], e.radius, e.up_start, e.up_j, ref["slot_on"],
-                    ref["contact"], e.params, dt, ref["err"])
+                    ref_lo_on, ref["contact"], e.params, dt, ref["err"])
+        assert ref_lo_on.any()  # the flags the gather reads
         tail = (e.params, e.tray_state[0], e.tray_state[1], 0.5 * dt, dt, drift, e.pos_build)
-        walls_and_kick(*args(ref), ref["slot_on"], ref["contact"], e.lo_start, e.lo_slot, ref["wall_xi"],
+        walls_and_kick(*args(ref), ref["slot_on"], ref_lo_on, ref["contact"], e.lo_start, e.lo_slot, ref["wall_xi"],
                        ref["force"], ref["torque"], ref["floor_fz"], *tail, ref["err"], e.ext_force, e.ext_torque,
                        False)
-        contacts_and_kick(*args(got), e.up_j, got["slot_on"], got["contact"], e.lo_start, e.lo_slot, got["wall_xi"],
+        contacts_and_kick(*args(got), e.up_j, got["slot_on"], got_lo_on, got["contact"], e.lo_start, e.lo_slot, got["wall_xi"],
                           got["force"], got["torque"], got["floor_fz"], *tail, got["err"], e.ext_force,
                           e.ext_torque, False, np.zeros(e.n, np.int64), np.zeros((2 * nblock, 6)), nblock)
         for k in ref:
             assert np.array_equal(ref[k], got[k]), (drift, k)
+        assert not ref_lo_on.any() and not got_lo_on.any()  # each gather clears its flag

@@ -20,6 +20,15 @@ instructions per access, and in the pair loop those and the registers they hold
 cost about a tenth of the step (the row starts and the wall index, read once per
 seed, stay signed: no measurable gain). Unsigned indices change no bit.
 
+A seed's lower row is read only when ``lo_on`` flags it: each row that finds a contact
+sets its partner's flag, and the partner's gather reads and clears it (a row's partners
+in another thread's block are all deferred, gathered after every row is done, so no
+flag is read while another thread may set it; two threads may set one flag, both to 1).
+A seed in flight then skips its lower row with one well-predicted branch instead of a
+loop of a few trips whose exit the processor mispredicts (tray-1k, one thread, lock-step
+against the loop: 0.96 of the time, in flight and in contact alike). Same bits: a lower
+slot is on exactly when its row found the contact this step.
+
 Sign conventions: ``n`` points from the partner (seed j or the wall) to seed
 i; ``v`` is the velocity of i's surface relative to the partner's at the
 contact point; forces are those acting on seed i.
@@ -131,7 +140,7 @@ def _wall(i, w, ux, uy, uz, delta, vel, omega, r, wall_vz, wall_xi, p, clamp, dt
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _pair_row(i, pos, vel_pred, omega_pred, radius, up_start, up_j, slot_on, contact, p, dt_hist, err):
+def _pair_row(i, pos, vel_pred, omega_pred, radius, up_start, up_j, slot_on, lo_on, contact, p, dt_hist, err):
     """Row i of pass 1 (:func:`pair_forces`): seed i's contacts with its partners ``j > i``.
 
     Returns seed i's sums over them (force, and ``-n x f``, in row order), the part of its
@@ -169,6 +178,7 @@ def _pair_row(i, pos, vel_pred, omega_pred, radius, up_start, up_j, slot_on, con
             if slot_on[s]:  # the contact opened: its spring is forgotten
                 slot_on[s] = 0
             continue
+        lo_on[j] = 1  # seed j's gather has a contact to add
         if not slot_on[s]:  # a new contact starts with a relaxed spring
             slot_on[s] = 1
             contact[s, C_XI] = 0.0
@@ -217,7 +227,7 @@ def _pair_row(i, pos, vel_pred, omega_pred, radius, up_start, up_j, slot_on, con
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
-def pair_forces(pos, vel_pred, omega_pred, radius, up_start, up_j, slot_on, contact, p, dt_hist, err):
+def pair_forces(pos, vel_pred, omega_pred, radius, up_start, up_j, slot_on, lo_on, contact, p, dt_hist, err):
     """Pass 1: evaluate each seed–seed contact once, in the row of its lower-numbered seed.
 
     Slot ``s`` of row i (``up_start[i] <= s < up_start[i + 1]``) holds the
@@ -227,12 +237,13 @@ def pair_forces(pos, vel_pred, omega_pred, radius, up_start, up_j, slot_on, cont
     and stores the force on i and ``n x f`` in ``contact[s, C_F*]`` (a row's
     records side by side, and rows in seed order: one stream through
     memory). ``slot_on[s]`` is 1 while the seeds overlap; a contact that
-    opens clears it and one that (re)starts zeroes the spring. Thread i
-    writes only its own slots: no races. Only contacts write results, so a
-    seed in flight costs a read of its row.
+    opens clears it and one that (re)starts zeroes the spring, and a contact
+    sets ``lo_on[j] = 1`` for j's gather. Thread i writes only its own slots
+    (and, to 1, flags that other threads may also set to 1: the same value whatever
+    the order). Only contacts write results, so a seed in flight costs a read of its row.
     """
     for i in prange(pos.shape[0]):
-        _pair_row(i, pos, vel_pred, omega_pred, radius, up_start, up_j, slot_on, contact, p, dt_hist, err)
+        _pair_row(i, pos, vel_pred, omega_pred, radius, up_start, up_j, slot_on, lo_on, contact, p, dt_hist, err)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -258,7 +269,7 @@ def _own_sum(i, up_start, slot_on, contact):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _gather_kick(i, own, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, slot_on,
+def _gather_kick(i, own, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, slot_on, lo_on,
                  contact, lo_start, lo_slot, wall_xi, force, torque, floor_fz, p, floor_z, floor_vz, kick, dt_hist,
                  drift, pos_build, err, ext_force, ext_torque, has_ext):
     """Seed i in pass 2 (:func:`walls_and_kick`): its total force and torque, walls, kick, drift.
@@ -277,15 +288,17 @@ def _gather_kick(i, own, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass
     half_skin2 = (0.5 * p[P.SKIN]) ** 2
     u = np.uint64(i)  # unsigned: see the module docstring
     fx, fy, fz, tx, ty, tz = own
-    for q0 in range(lo_start[i], lo_start[i + 1]):  # partners j < i: their slots, the force negated
-        s = np.uint64(lo_slot[np.uint64(q0)])
-        if slot_on[s]:
-            fx -= contact[s, C_FX]
-            fy -= contact[s, C_FY]
-            fz -= contact[s, C_FZ]
-            tx -= contact[s, C_CX]
-            ty -= contact[s, C_CY]
-            tz -= contact[s, C_CZ]
+    if lo_on[u]:  # some partner j < i touches: their slots, the force negated
+        lo_on[u] = 0
+        for q0 in range(lo_start[i], lo_start[i + 1]):
+            s = np.uint64(lo_slot[np.uint64(q0)])
+            if slot_on[s]:
+                fx -= contact[s, C_FX]
+                fy -= contact[s, C_FY]
+                fz -= contact[s, C_FZ]
+                tx -= contact[s, C_CX]
+                ty -= contact[s, C_CY]
+                tz -= contact[s, C_CZ]
     r = radius[u]
     tx *= r
     ty *= r
@@ -393,7 +406,7 @@ def _flag_rebuild(xlo, xhi, ylo, yhi, zlo, zhi, p, err):
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
-def walls_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, up_start, slot_on,
+def walls_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, up_start, slot_on, lo_on,
                    contact, lo_start, lo_slot, wall_xi, force, torque, floor_fz, p, floor_z, floor_vz, kick, dt_hist,
                    drift, pos_build, err, ext_force, ext_torque, has_ext):
     """Pass 2: each seed's total force and torque, the tray walls, gravity, the kick.
@@ -428,15 +441,15 @@ def walls_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_
     for i in prange(pos.shape[0]):
         own = _own_sum(i, up_start, slot_on, contact)
         ex, ey, ez = _gather_kick(i, own, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia,
-                                  slot_on, contact, lo_start, lo_slot, wall_xi, force, torque, floor_fz, p, floor_z,
-                                  floor_vz, kick, dt_hist, drift, pos_build, err, ext_force, ext_torque, has_ext)
+                                  slot_on, lo_on, contact, lo_start, lo_slot, wall_xi, force, torque, floor_fz, p,
+                                  floor_z, floor_vz, kick, dt_hist, drift, pos_build, err, ext_force, ext_torque, has_ext)
         _store_box(box, i, ex, ex, ey, ey, ez, ez)
     _flag_rebuild_boxes(box, pos.shape[0], p, err)
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
 def contacts_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, up_start, up_j,
-                      slot_on, contact, lo_start, lo_slot, wall_xi, force, torque, floor_fz, p, floor_z, floor_vz, kick,
+                      slot_on, lo_on, contact, lo_start, lo_slot, wall_xi, force, torque, floor_fz, p, floor_z, floor_vz, kick,
                       dt_hist, drift, pos_build, err, ext_force, ext_torque, has_ext, deferred, boxes, nblock):
     """Passes 1 and 2 in one sweep over the seeds: the same arithmetic, each seed's data touched once.
 
@@ -469,7 +482,8 @@ def contacts_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, i
         nd = 0
         bxlo, bxhi, bylo, byhi, bzlo, bzhi = _empty_box()  # the block's box of displacements
         for i in range(lo, hi):
-            own = _pair_row(i, pos, vel_pred, omega_pred, radius, up_start, up_j, slot_on, contact, p, dt_hist, err)
+            own = _pair_row(i, pos, vel_pred, omega_pred, radius, up_start, up_j, slot_on, lo_on, contact, p, dt_hist,
+                            err)
             # the lower row lists partners in increasing order, and slots in seed order: its first
             # slot lies below row lo exactly when the lowest partner is below the block
             first = lo_start[i]
@@ -478,8 +492,8 @@ def contacts_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, i
                 nd += 1
             else:
                 ex, ey, ez = _gather_kick(i, own, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass,
-                                          inv_inertia, slot_on, contact, lo_start, lo_slot, wall_xi, force, torque,
-                                          floor_fz, p, floor_z, floor_vz, kick, dt_hist, drift, pos_build, err,
+                                          inv_inertia, slot_on, lo_on, contact, lo_start, lo_slot, wall_xi, force,
+                                          torque, floor_fz, p, floor_z, floor_vz, kick, dt_hist, drift, pos_build, err,
                                           ext_force, ext_torque, has_ext)
                 bxlo, bxhi, bylo, byhi, bzlo, bzhi = _grow_box(bxlo, bxhi, bylo, byhi, bzlo, bzhi, ex, ey, ez)
         if lo + nd < hi:
@@ -495,7 +509,7 @@ def contacts_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, i
             i = deferred[q]
             own = _own_sum(i, up_start, slot_on, contact)
             ex, ey, ez = _gather_kick(i, own, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass,
-                                      inv_inertia, slot_on, contact, lo_start, lo_slot, wall_xi, force,
+                                      inv_inertia, slot_on, lo_on, contact, lo_start, lo_slot, wall_xi, force,
                                       torque, floor_fz, p, floor_z, floor_vz, kick, dt_hist, drift, pos_build, err,
                                       ext_force, ext_torque, has_ext)
             dxlo, dxhi, dylo, dyhi, dzlo, dzhi = _grow_box(dxlo, dxhi, dylo, dyhi, dzlo, dzhi, ex, ey, ez)

@@ -32,10 +32,11 @@ The arrays travel in two tuples: ``seeds = (pos, vel, omega, vel_pred,
 omega_pred, radius, inv_mass, inv_inertia, force, torque, floor_fz,
 wall_xi)`` and the neighbour list ``nl = (up_start, up_j, slot_on,
 contact, lo_start, lo_slot, pos_build, nbr_new, nup_new, start_new, j_new,
-on_new, xi_new, scratch, boxes)`` (packed rows, :mod:`vibroseed.engine.neighbors`;
+on_new, xi_new, scratch, boxes, lo_on)`` (packed rows, :mod:`vibroseed.engine.neighbors`;
 ``nbr_new`` to ``xi_new`` are scratch for rebuilds; ``scratch``, one integer
 per seed, holds the sweep's deferred seeds and a rebuild's row counts; ``boxes``,
-two rows of six per thread, the sweep's boxes of displacements). The tray's state ``tray_state = [z,
+two rows of six per thread, the sweep's boxes of displacements; ``lo_on``, one byte
+per seed, flags a seed whose lower row has a contact this step, all zero between sweeps). The tray's state ``tray_state = [z,
 v, a]`` is kept for every mode, so the floor's height is read the same way
 whether it is prescribed or dynamic. ``sx`` is the suction tuple ``(S,
 holes, grid_axial, grid_radial, grid_u_axial, grid_u_radial, ext_force,
@@ -73,7 +74,7 @@ def rebuild(pos, radius, p, nl):
     caller must grow the arrays (:func:`fits`).
     """
     up_start, up_j, slot_on, contact, lo_start, lo_slot, pos_build, nbr_new, nup_new, start_new, j_new, on_new, \
-        xi_new, count, _ = nl
+        xi_new, count = nl[:14]
     if p[P.PERIODIC] > 0.0:
         wrap_positions(pos, p[P.LX], p[P.LY])
     most = build_upper_rows(pos, radius, p[P.LX], p[P.LY], p[P.PERIODIC] > 0.0, p[P.SKIN], nbr_new, nup_new)
@@ -130,7 +131,7 @@ def _forces(seeds, nl, p, t, floor_z, floor_vz, kick, dt_hist, drift, sx, err, n
     up_start, up_j, slot_on, contact, lo_start, lo_slot, pos_build = nl[:7]
     ext = _suction(pos, vel_pred, omega_pred, radius, p, sx, t, dt_hist, err)
     contacts_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, up_start, up_j, slot_on,
-                      contact, lo_start, lo_slot, wall_xi, force, torque, floor_fz, p, floor_z, floor_vz, kick,
+                      nl[15], contact, lo_start, lo_slot, wall_xi, force, torque, floor_fz, p, floor_z, floor_vz, kick,
                       dt_hist, drift, pos_build, err, sx[6], sx[7], ext, nl[13], nl[14], nblock)
 
 

@@ -129,7 +129,7 @@ class Engine:
     def _nl(self) -> tuple:
         return (self.up_start, self.up_j, self.slot_on, self.contact, self.lo_start, self.lo_slot, self.pos_build,
                 self._nbr_new, self._nup_new, self._start_new, self._j_new, self._on_new, self._xi_new, self._scratch,
-                self._boxes)
+                self._boxes, self._lo_on)
 
     # -- properties ---------------------------------------------------------
     @property
@@ -363,6 +363,7 @@ class Engine:
         self._xi_new = np.zeros((slots, 3))
         self._scratch = np.zeros(n, dtype=np.int64)
         self._boxes = np.zeros((2 * numba.config.NUMBA_NUM_THREADS, 6))  # the sweep's displacement boxes
+        self._lo_on = np.zeros(n, dtype=np.uint8)  # the sweep's flags: a seed's lower row has a contact
 
     def _rebuild(self) -> None:
         """Build the list, growing the rows or the slots until the build fits."""
