@@ -486,8 +486,9 @@ def contacts_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, i
                             err)
             # the lower row lists partners in increasing order, and slots in seed order: its first
             # slot lies below row lo exactly when the lowest partner is below the block
+            # (nothing lies below the first block: there the test is skipped, a branch always predicted)
             first = lo_start[i]
-            if first < lo_start[i + 1] and lo_slot[first] < up_start[lo]:
+            if lo > 0 and first < lo_start[i + 1] and lo_slot[first] < up_start[lo]:
                 deferred[lo + nd] = i
                 nd += 1
             else:
