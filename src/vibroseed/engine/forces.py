@@ -500,6 +500,9 @@ def contacts_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, i
         if lo + nd < hi:
             deferred[lo + nd] = -1  # the end of this block's list
         _store_box(boxes, b, bxlo, bxhi, bylo, byhi, bzlo, bzhi)  # row nblock + b: its deferred seeds'
+    if nblock == 1:  # the one block defers nothing: no second parallel region to launch
+        _flag_rebuild_boxes(boxes, 1, p, err)
+        return
     for b in prange(nblock):
         lo = b * n // nblock
         hi = (b + 1) * n // nblock
