@@ -90,10 +90,11 @@ def _random_packing(rng, n, lx, ly, height):
 
 @pytest.mark.parametrize("periodic", [True, False])
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_cell_list_equals_brute_force(periodic, seed):
+@pytest.mark.parametrize("height", [0.02, 0.004])  # tall: column by column; a thin layer: three columns in one run
+def test_cell_list_equals_brute_force(periodic, seed, height):
     rng = np.random.default_rng(seed)
     n, lx, ly, skin = 600, 0.03, 0.025, 0.3 * R
-    pos = _random_packing(rng, n, lx, ly, 0.02)
+    pos = _random_packing(rng, n, lx, ly, height)
     radius = rng.uniform(0.8 * R, 1.2 * R, n)
     cap = 64
     nbr = np.zeros((n, cap), np.int32)

@@ -129,6 +129,25 @@ def _bin(pos, radius, lx, ly, skin):
     return nx, ny, nz, cell, cxyz, start, order
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _scan_run(a, b, i, xi, yi, zi, ri, cpos, order, periodic, lx, ly, nbr, cap, count):
+    """Candidates ``a <= s < b`` (in cell order) for seed i's row; returns the row's new count."""
+    for s in range(a, b):
+        ddx = xi - cpos[s, 0]
+        ddy = yi - cpos[s, 1]
+        if periodic:
+            ddx, ddy = minimum_image(ddx, ddy, lx, ly)
+        ddz = zi - cpos[s, 2]
+        rc = ri + cpos[s, 3]
+        j = order[s]
+        # one test, rarely true: a separate j > i branch would be mispredicted half the time
+        if (ddx * ddx + ddy * ddy + ddz * ddz < rc * rc) & (j > i):
+            if count < cap:
+                nbr[i, count] = j
+            count += 1
+    return count
+
+
 @njit(cache=True, error_model="numpy", parallel=True)
 def build_upper_rows(pos, radius, lx, ly, periodic, skin, nbr, nup):
     """Fill ``nbr[i, :nup[i]]`` with the partners ``j > i`` within ``r_i + r_j + skin``.
@@ -162,12 +181,21 @@ def build_upper_rows(pos, radius, lx, ly, periodic, skin, nbr, nup):
         zi = cpos[si, 2]
         ri = cpos[si, 3] + skin
         count = 0
+        # the three columns x2, cy - 1 .. cy + 1 lie side by side in memory when no y wraps
+        # around and the z range spans the whole column: then one run instead of three
+        # (the same candidates in the same order, so the same rows)
+        whole = za == 0 and zb == nz - 1 and cy >= 1 and cy + 1 < ny
         for dx in range(-1, 2):
             x2 = cx + dx
             if x2 < 0 or x2 >= nx:
                 if not periodic:
                     continue
                 x2 = x2 + nx if x2 < 0 else x2 - nx  # (no integer modulo: it is slow)
+            if whole:
+                col = (x2 * ny + cy - 1) * nz
+                count = _scan_run(start[col], start[col + 3 * nz], i, xi, yi, zi, ri, cpos, order, periodic, lx, ly,
+                                  nbr, cap, count)
+                continue
             for dy in range(-1, 2):
                 y2 = cy + dy
                 if y2 < 0 or y2 >= ny:
@@ -175,19 +203,8 @@ def build_upper_rows(pos, radius, lx, ly, periodic, skin, nbr, nup):
                         continue
                     y2 = y2 + ny if y2 < 0 else y2 - ny
                 col = (x2 * ny + y2) * nz
-                for s in range(start[col + za], start[col + zb + 1]):
-                    ddx = xi - cpos[s, 0]
-                    ddy = yi - cpos[s, 1]
-                    if periodic:
-                        ddx, ddy = minimum_image(ddx, ddy, lx, ly)
-                    ddz = zi - cpos[s, 2]
-                    rc = ri + cpos[s, 3]
-                    j = order[s]
-                    # one test, rarely true: a separate j > i branch would be mispredicted half the time
-                    if (ddx * ddx + ddy * ddy + ddz * ddz < rc * rc) & (j > i):
-                        if count < cap:
-                            nbr[i, count] = j
-                        count += 1
+                count = _scan_run(start[col + za], start[col + zb + 1], i, xi, yi, zi, ri, cpos, order, periodic, lx,
+                                  ly, nbr, cap, count)
         nup[i] = count
     most = 0
     for i in range(n):
