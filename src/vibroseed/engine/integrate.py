@@ -113,7 +113,7 @@ def _prescribed(p, t, tray_state):
     tray_state[2] = -p[P.TRAY_OMEGA] ** 2 * zw if mode == P.TRAY_SINE else 0.0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _suction(pos, vel_pred, omega_pred, radius, p, sx, t, dt_hist, err):
     """Suction and plate forces into sx's ext arrays; returns whether there are any."""
     S = sx[0]
@@ -124,9 +124,15 @@ def _suction(pos, vel_pred, omega_pred, radius, p, sx, t, dt_hist, err):
     return True
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _forces(seeds, nl, p, t, floor_z, floor_vz, kick, dt_hist, drift, sx, err, nblock):
-    """Suction, pair pass and gather pass at the current positions (see the module docstring)."""
+    """Suction, pair pass and gather pass at the current positions (see the module docstring).
+
+    Compiled without numba's reference counting (``_nrt=False``, as is :func:`_suction`, and so
+    everything they call): numba counts references to the arrays taken out of the tuples and
+    passed on, every step (NRT_incref and NRT_decref: 1.9 % of the samples of a tray-1k profile
+    before, none after). Nothing below allocates an array (a kernel that did would not compile).
+    """
     pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, force, torque, floor_fz, wall_xi = seeds
     up_start, up_j, slot_on, contact, lo_start, lo_slot, pos_build = nl[:7]
     ext = _suction(pos, vel_pred, omega_pred, radius, p, sx, t, dt_hist, err)
