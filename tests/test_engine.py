@@ -331,8 +331,8 @@ def test_one_sweep_equals_the_two_passes(nblock):
         walls_and_kick(*args(ref), ref["slot_on"], ref_lo_on, ref["contact"], e.lo_start, e.lo_slot, ref["wall_xi"],
                        ref["force"], ref["torque"], ref["floor_fz"], *tail, ref["err"], e.ext_force, e.ext_torque,
                        False)
-        contacts_and_kick(*args(got), e.up_j, got["slot_on"], got_lo_on, got["contact"], e.lo_start, e.lo_slot, got["wall_xi"],
-                          got["force"], got["torque"], got["floor_fz"], *tail, got["err"], e.ext_force,
+        contacts_and_kick(*args(got), e.up_j, got["slot_on"], got_lo_on, got["contact"], e.lo_start, e.lo_slot,
+                          got["wall_xi"], got["force"], got["torque"], got["floor_fz"], *tail, got["err"], e.ext_force,
                           e.ext_torque, False, np.zeros(e.n, np.int64), np.zeros((2 * nblock, 6)), nblock)
         for k in ref:
             assert np.array_equal(ref[k], got[k]), (drift, k)

@@ -442,15 +442,17 @@ def walls_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_
         own = _own_sum(i, up_start, slot_on, contact)
         ex, ey, ez = _gather_kick(i, own, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia,
                                   slot_on, lo_on, contact, lo_start, lo_slot, wall_xi, force, torque, floor_fz, p,
-                                  floor_z, floor_vz, kick, dt_hist, drift, pos_build, err, ext_force, ext_torque, has_ext)
+                                  floor_z, floor_vz, kick, dt_hist, drift, pos_build, err, ext_force, ext_torque,
+                                  has_ext)
         _store_box(box, i, ex, ex, ey, ey, ez, ez)
     _flag_rebuild_boxes(box, pos.shape[0], p, err)
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
 def contacts_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, up_start, up_j,
-                      slot_on, lo_on, contact, lo_start, lo_slot, wall_xi, force, torque, floor_fz, p, floor_z, floor_vz, kick,
-                      dt_hist, drift, pos_build, err, ext_force, ext_torque, has_ext, deferred, boxes, nblock):
+                      slot_on, lo_on, contact, lo_start, lo_slot, wall_xi, force, torque, floor_fz, p, floor_z,
+                      floor_vz, kick, dt_hist, drift, pos_build, err, ext_force, ext_torque, has_ext, deferred, boxes,
+                      nblock):
     """Passes 1 and 2 in one sweep over the seeds: the same arithmetic, each seed's data touched once.
 
     Seed i's forces are final as soon as row i of pass 1 is done: its

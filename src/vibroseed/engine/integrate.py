@@ -36,8 +36,8 @@ on_new, xi_new, scratch, boxes, lo_on)`` (packed rows, :mod:`vibroseed.engine.ne
 ``nbr_new`` to ``xi_new`` are scratch for rebuilds; ``scratch``, one integer
 per seed, holds the sweep's deferred seeds and a rebuild's row counts; ``boxes``,
 two rows of six per thread, the sweep's boxes of displacements; ``lo_on``, one byte
-per seed, flags a seed whose lower row has a contact this step, all zero between sweeps). The tray's state ``tray_state = [z,
-v, a]`` is kept for every mode, so the floor's height is read the same way
+per seed, flags a seed whose lower row has a contact this step, all zero between sweeps).
+The tray's state ``tray_state = [z, v, a]`` is kept for every mode, so the floor's height is read the same way
 whether it is prescribed or dynamic. ``sx`` is the suction tuple ``(S,
 holes, grid_axial, grid_radial, grid_u_axial, grid_u_radial, ext_force,
 ext_torque, plate_xi)``; with ``S[0] = 0`` (no plate) it is not touched,
