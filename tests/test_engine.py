@@ -91,13 +91,15 @@ def _random_packing(rng, n, lx, ly, height):
 @pytest.mark.parametrize("periodic", [True, False])
 @pytest.mark.parametrize("seed", [0, 1, 2])
 @pytest.mark.parametrize("height", [0.02, 0.004])  # tall: column by column; a thin layer: three columns in one run
-def test_cell_list_equals_brute_force(periodic, seed, height):
+# 7 x 6 cells: the periodic image is taken only in the outer cells; 4 x 3: in every cell
+@pytest.mark.parametrize("n, lx, ly", [(600, 0.03, 0.025), (200, 0.016, 0.015)])
+def test_cell_list_equals_brute_force(periodic, seed, height, n, lx, ly):
     rng = np.random.default_rng(seed)
-    n, lx, ly, skin = 600, 0.03, 0.025, 0.3 * R
+    skin = 0.3 * R
     pos = _random_packing(rng, n, lx, ly, height)
     radius = rng.uniform(0.8 * R, 1.2 * R, n)
     cap = 64
-    nbr = np.zeros((n, cap), np.int32)
+    nbr = np.zeros((n, cap + 1), np.int32)  # the last column: the build's spare
     nnbr = np.zeros(n, np.int32)
     most = build_upper_rows(pos, radius, lx, ly, periodic, skin, nbr, nnbr)
     assert most <= cap
@@ -110,7 +112,7 @@ def test_cell_list_overflow_is_reported():
     rng = np.random.default_rng(5)
     n = 300
     pos = _random_packing(rng, n, 0.02, 0.02, 0.006)
-    nbr = np.zeros((n, 2), np.int32)
+    nbr = np.zeros((n, 3), np.int32)  # a capacity of 2, and the spare column
     nnbr = np.zeros(n, np.int32)
     most = build_upper_rows(pos, np.full(n, R), 0.02, 0.02, True, 0.3 * R, nbr, nnbr)
     assert most > 2  # never silently truncated

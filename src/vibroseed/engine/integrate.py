@@ -69,7 +69,7 @@ def rebuild(pos, radius, p, nl):
 
     Returns ``(most, total)``: the longest row and the number of pairs
     (-1 if a row overflowed, as the total is then unknown). If ``most``
-    exceeds the row capacity ``nbr_new.shape[1]`` or ``total`` the slots
+    exceeds the row capacity ``nbr_new.shape[1] - 1`` (its last column is a spare) or ``total`` the slots
     ``up_j.shape[0]``, nothing was changed but the periodic wrap, and the
     caller must grow the arrays (:func:`fits`).
     """
@@ -78,7 +78,7 @@ def rebuild(pos, radius, p, nl):
     if p[P.PERIODIC] > 0.0:
         wrap_positions(pos, p[P.LX], p[P.LY])
     most = build_upper_rows(pos, radius, p[P.LX], p[P.LY], p[P.PERIODIC] > 0.0, p[P.SKIN], nbr_new, nup_new)
-    if most > nbr_new.shape[1]:
+    if most > nbr_new.shape[1] - 1:
         return most, -1
     total = row_starts(nup_new, start_new)
     if total > up_j.shape[0]:
@@ -92,7 +92,7 @@ def rebuild(pos, radius, p, nl):
 @njit(cache=True, error_model="numpy")
 def fits(nl, most, total):
     """Whether a build's ``(most, total)`` fitted the list's arrays (see :func:`rebuild`)."""
-    return most <= nl[7].shape[1] and 0 <= total <= nl[1].shape[0]
+    return most <= nl[7].shape[1] - 1 and 0 <= total <= nl[1].shape[0]
 
 
 @njit(cache=True, error_model="numpy")

@@ -130,21 +130,26 @@ def _bin(pos, radius, lx, ly, skin):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _scan_run(a, b, i, xi, yi, zi, ri, cpos, order, periodic, lx, ly, nbr, cap, count):
-    """Candidates ``a <= s < b`` (in cell order) for seed i's row; returns the row's new count."""
+def _scan_run(a, b, i, xi, yi, zi, ri, cpos, order, wrap, lx, ly, nbr, cap, count):
+    """Candidates ``a <= s < b`` (in cell order) for seed i's row; returns the row's new count.
+
+    Branch-free: every candidate is written at the row's end, ``nbr[i, min(count, cap)]``, and
+    the count grows by the test's outcome, so a later partner overwrites a candidate that
+    failed (column ``cap`` is the spare that takes writes past a full row). A test true for
+    about one candidate in eight, taken as a branch, was mispredicted often enough to cost
+    a third of the build (tray-1k: 0.65 of the time with it, 100 000 seeds 0.72). ``wrap``:
+    apply the periodic minimum image (only seeds in the grid's outer cells need it).
+    """
     for s in range(a, b):
         ddx = xi - cpos[s, 0]
         ddy = yi - cpos[s, 1]
-        if periodic:
+        if wrap:
             ddx, ddy = minimum_image(ddx, ddy, lx, ly)
         ddz = zi - cpos[s, 2]
         rc = ri + cpos[s, 3]
         j = order[s]
-        # one test, rarely true: a separate j > i branch would be mispredicted half the time
-        if (ddx * ddx + ddy * ddy + ddz * ddz < rc * rc) & (j > i):
-            if count < cap:
-                nbr[i, count] = j
-            count += 1
+        nbr[i, min(count, cap)] = j
+        count += (ddx * ddx + ddy * ddy + ddz * ddz < rc * rc) & (j > i)
     return count
 
 
@@ -152,15 +157,16 @@ def _scan_run(a, b, i, xi, yi, zi, ri, cpos, order, periodic, lx, ly, nbr, cap, 
 def build_upper_rows(pos, radius, lx, ly, periodic, skin, nbr, nup):
     """Fill ``nbr[i, :nup[i]]`` with the partners ``j > i`` within ``r_i + r_j + skin``.
 
-    Returns the largest row count: above ``nbr.shape[1]`` means overflow
-    (rows were truncated and must be rebuilt with a larger capacity). The
+    The row capacity is ``nbr.shape[1] - 1``: the last column is a spare the branch-free
+    scan writes into (:func:`_scan_run`). Returns the largest row count: above the capacity
+    means overflow (rows were truncated and must be rebuilt with a larger capacity). The
     seeds are visited in cell order and the candidates read from a copy of
     positions and radii in cell order: each of the nine columns of three
     cells around a seed is one contiguous run, and the next seed's runs
     are next to them in memory.
     """
     n = pos.shape[0]
-    cap = nbr.shape[1]
+    cap = nbr.shape[1] - 1
     nx, ny, nz, cell, cxyz, start, order = _bin(pos, radius, lx, ly, skin)
     cpos = np.empty((n, 4))
     for s in prange(n):
@@ -181,6 +187,10 @@ def build_upper_rows(pos, radius, lx, ly, periodic, skin, nbr, nup):
         zi = cpos[si, 2]
         ri = cpos[si, 3] + skin
         count = 0
+        # away from the grid's outer cells no separation can exceed half a period (five cells
+        # or more per side: two cells are at most 0.4 of it), where the minimum image is the
+        # identity: it is skipped there, the same bits
+        wrap = periodic and (nx < 5 or ny < 5 or cx == 0 or cy == 0 or cx == nx - 1 or cy == ny - 1)
         # the three columns x2, cy - 1 .. cy + 1 lie side by side in memory when no y wraps
         # around and the z range spans the whole column: then one run instead of three
         # (the same candidates in the same order, so the same rows)
@@ -193,7 +203,7 @@ def build_upper_rows(pos, radius, lx, ly, periodic, skin, nbr, nup):
                 x2 = x2 + nx if x2 < 0 else x2 - nx  # (no integer modulo: it is slow)
             if whole:
                 col = (x2 * ny + cy - 1) * nz
-                count = _scan_run(start[col], start[col + 3 * nz], i, xi, yi, zi, ri, cpos, order, periodic, lx, ly,
+                count = _scan_run(start[col], start[col + 3 * nz], i, xi, yi, zi, ri, cpos, order, wrap, lx, ly,
                                   nbr, cap, count)
                 continue
             for dy in range(-1, 2):
@@ -203,7 +213,7 @@ def build_upper_rows(pos, radius, lx, ly, periodic, skin, nbr, nup):
                         continue
                     y2 = y2 + ny if y2 < 0 else y2 - ny
                 col = (x2 * ny + y2) * nz
-                count = _scan_run(start[col + za], start[col + zb + 1], i, xi, yi, zi, ri, cpos, order, periodic, lx,
+                count = _scan_run(start[col + za], start[col + zb + 1], i, xi, yi, zi, ri, cpos, order, wrap, lx,
                                   ly, nbr, cap, count)
         nup[i] = count
     most = 0

@@ -153,7 +153,7 @@ class Engine:
     @property
     def capacity(self) -> int:
         """Row capacity of a build (the most partners j > i one seed may have)."""
-        return self._nbr_new.shape[1]
+        return self._nbr_new.shape[1] - 1  # (the last column is the build's spare)
 
     @property
     def slot_capacity(self) -> int:
@@ -355,7 +355,7 @@ class Engine:
         """A build's scratch: rows of ``capacity`` partners, the packed rows being assembled
         (as many slots as the list), and one integer per seed (deferred seeds, row counts)."""
         n, slots = self.n, self.slot_capacity
-        self._nbr_new = np.zeros((n, capacity), dtype=np.int32)
+        self._nbr_new = np.zeros((n, capacity + 1), dtype=np.int32)  # and a spare column for the branch-free scan
         self._nup_new = np.zeros(n, dtype=np.int32)
         self._start_new = np.zeros(n + 1, dtype=np.int64)
         self._j_new = np.zeros(slots, dtype=np.int32)
