@@ -308,7 +308,7 @@ def test_one_sweep_equals_the_two_passes(nblock):
     # the production sweep (contacts, gather, kick and drift per seed, blocks with deferred seeds)
     # against the two-pass reference: the same arithmetic in the same order, so the same bits,
     # whatever the number of blocks (threads)
-    from vibroseed.engine.forces import contacts_and_kick, pair_forces, walls_and_kick
+    from vibroseed.engine.forces import LOWER, WALLS, contacts_and_kick, pair_forces, walls_and_kick
 
     e = _dense_bed(steps=6000)  # walled, landed: some 350 contacts, rows of every length
     assert len(e.contact_pairs()) > 100
@@ -325,17 +325,23 @@ def test_one_sweep_equals_the_two_passes(nblock):
     dt = e.dt
     for drift in (True, False):
         ref, got = arrays(), arrays()
-        ref_lo_on, got_lo_on = np.zeros(e.n, np.uint8), np.zeros(e.n, np.uint8)
+        ref_flags, got_flags = e._flags.copy(), e._flags.copy()  # (rows LOWER and WALLS)
+        assert ref_flags[WALLS].any() and not ref_flags[LOWER].any()  # seeds on the walls; lower flags clear
         pair_forces(ref["pos"], ref["_vel_pred"], ref["_omega_pred"], e.radius, e.up_start, e.up_j, ref["slot_on"],
-                    ref_lo_on, ref["contact"], e.params, dt, ref["err"])
-        assert ref_lo_on.any()  # the flags the gather reads
+                    ref_flags, ref["contact"], e.params, dt, ref["err"])
+        assert ref_flags[LOWER].any()  # the flags the gather reads
         tail = (e.params, e.tray_state[0], e.tray_state[1], 0.5 * dt, dt, drift, e.pos_build)
-        walls_and_kick(*args(ref), ref["slot_on"], ref_lo_on, ref["contact"], e.lo_start, e.lo_slot, ref["wall_xi"],
+        walls_and_kick(*args(ref), ref["slot_on"], ref_flags, ref["contact"], e.lo_start, e.lo_slot, ref["wall_xi"],
                        ref["force"], ref["torque"], ref["floor_fz"], *tail, ref["err"], e.ext_force, e.ext_torque,
                        False)
-        contacts_and_kick(*args(got), e.up_j, got["slot_on"], got_lo_on, got["contact"], e.lo_start, e.lo_slot,
+        contacts_and_kick(*args(got), e.up_j, got["slot_on"], got_flags, got["contact"], e.lo_start, e.lo_slot,
                           got["wall_xi"], got["force"], got["torque"], got["floor_fz"], *tail, got["err"], e.ext_force,
                           e.ext_torque, False, np.zeros(e.n, np.int64), np.zeros((2 * nblock, 6)), nblock)
         for k in ref:
             assert np.array_equal(ref[k], got[k]), (drift, k)
-        assert not ref_lo_on.any() and not got_lo_on.any()  # each gather clears its flag
+        assert not ref_flags[LOWER].any() and not got_flags[LOWER].any()  # each gather clears its flag
+        assert np.array_equal(ref_flags, got_flags)
+        # a clear wall bit only where the spring is zero; a seed that left a wall has both cleared
+        zero = np.all(got["wall_xi"] == 0.0, axis=2)
+        for w in range(got["wall_xi"].shape[0]):
+            assert np.all(zero[w][(got_flags[WALLS] >> w) & 1 == 0])

@@ -20,7 +20,7 @@ instructions per access, and in the pair loop those and the registers they hold
 cost about a tenth of the step (the row starts and the wall index, read once per
 seed, stay signed: no measurable gain). Unsigned indices change no bit.
 
-A seed's lower row is read only when ``lo_on`` flags it: each row that finds a contact
+A seed's lower row is read only when ``flags[LOWER]`` flags it: each row that finds a contact
 sets its partner's flag, and the partner's gather reads and clears it (a row's partners
 in another thread's block are all deferred, gathered after every row is done, so no
 flag is read while another thread may set it; two threads may set one flag, both to 1).
@@ -28,6 +28,12 @@ A seed in flight then skips its lower row with one well-predicted branch instead
 loop of a few trips whose exit the processor mispredicts (tray-1k, one thread, lock-step
 against the loop: 0.96 of the time, in flight and in contact alike). Same bits: a lower
 slot is on exactly when its row found the contact this step.
+
+Likewise a seed out of contact with the walls reads one byte, ``flags[WALLS]``, instead of
+its floor spring (24 bytes) to see whether a spring is left to forget, and ``floor_fz`` is
+written only where it is read: on a call's last step, or every step for a dynamic tray
+(same bits: a clear bit means the spring is already zero). Both take bytes off the stream
+each step of a seed in flight moves.
 
 Sign conventions: ``n`` points from the partner (seed j or the wall) to seed
 i; ``v`` is the velocity of i's surface relative to the partner's at the
@@ -43,6 +49,12 @@ from numba import njit, prange
 
 from . import params as P
 from .neighbors import C_CX, C_CY, C_CZ, C_FX, C_FY, C_FZ, C_XI, minimum_image
+
+#: Rows of ``flags`` (one byte per seed each): the lower row has a contact this step (set by
+#: the rows, cleared by the seed's gather); the bits of the walls the seed touched (bit w:
+#: its spring on wall w may be nonzero; a clear bit means the spring is zero).
+LOWER = 0
+WALLS = 1
 
 ERR_NONE = 0
 ERR_OVERLAP = 1
@@ -140,7 +152,7 @@ def _wall(i, w, ux, uy, uz, delta, vel, omega, r, wall_vz, wall_xi, p, clamp, dt
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _pair_row(i, pos, vel_pred, omega_pred, radius, up_start, up_j, slot_on, lo_on, contact, p, dt_hist, err):
+def _pair_row(i, pos, vel_pred, omega_pred, radius, up_start, up_j, slot_on, flags, contact, p, dt_hist, err):
     """Row i of pass 1 (:func:`pair_forces`): seed i's contacts with its partners ``j > i``.
 
     Returns seed i's sums over them (force, and ``-n x f``, in row order), the part of its
@@ -178,7 +190,7 @@ def _pair_row(i, pos, vel_pred, omega_pred, radius, up_start, up_j, slot_on, lo_
             if slot_on[s]:  # the contact opened: its spring is forgotten
                 slot_on[s] = 0
             continue
-        lo_on[j] = 1  # seed j's gather has a contact to add
+        flags[LOWER, j] = 1  # seed j's gather has a contact to add
         if not slot_on[s]:  # a new contact starts with a relaxed spring
             slot_on[s] = 1
             contact[s, C_XI] = 0.0
@@ -227,7 +239,7 @@ def _pair_row(i, pos, vel_pred, omega_pred, radius, up_start, up_j, slot_on, lo_
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
-def pair_forces(pos, vel_pred, omega_pred, radius, up_start, up_j, slot_on, lo_on, contact, p, dt_hist, err):
+def pair_forces(pos, vel_pred, omega_pred, radius, up_start, up_j, slot_on, flags, contact, p, dt_hist, err):
     """Pass 1: evaluate each seed–seed contact once, in the row of its lower-numbered seed.
 
     Slot ``s`` of row i (``up_start[i] <= s < up_start[i + 1]``) holds the
@@ -238,12 +250,12 @@ def pair_forces(pos, vel_pred, omega_pred, radius, up_start, up_j, slot_on, lo_o
     records side by side, and rows in seed order: one stream through
     memory). ``slot_on[s]`` is 1 while the seeds overlap; a contact that
     opens clears it and one that (re)starts zeroes the spring, and a contact
-    sets ``lo_on[j] = 1`` for j's gather. Thread i writes only its own slots
+    sets ``flags[LOWER, j] = 1`` for j's gather. Thread i writes only its own slots
     (and, to 1, flags that other threads may also set to 1: the same value whatever
     the order). Only contacts write results, so a seed in flight costs a read of its row.
     """
     for i in prange(pos.shape[0]):
-        _pair_row(i, pos, vel_pred, omega_pred, radius, up_start, up_j, slot_on, lo_on, contact, p, dt_hist, err)
+        _pair_row(i, pos, vel_pred, omega_pred, radius, up_start, up_j, slot_on, flags, contact, p, dt_hist, err)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -269,7 +281,7 @@ def _own_sum(i, up_start, slot_on, contact):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _gather_kick(i, own, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, slot_on, lo_on,
+def _gather_kick(i, own, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, slot_on, flags,
                  contact, lo_start, lo_slot, wall_xi, force, torque, floor_fz, p, floor_z, floor_vz, kick, dt_hist,
                  drift, pos_build, err, ext_force, ext_torque, has_ext):
     """Seed i in pass 2 (:func:`walls_and_kick`): its total force and torque, walls, kick, drift.
@@ -288,8 +300,8 @@ def _gather_kick(i, own, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass
     half_skin2 = (0.5 * p[P.SKIN]) ** 2
     u = np.uint64(i)  # unsigned: see the module docstring
     fx, fy, fz, tx, ty, tz = own
-    if lo_on[u]:  # some partner j < i touches: their slots, the force negated
-        lo_on[u] = 0
+    if flags[LOWER, u]:  # some partner j < i touches: their slots, the force negated
+        flags[LOWER, u] = 0
         for q0 in range(lo_start[i], lo_start[i + 1]):
             s = np.uint64(lo_slot[np.uint64(q0)])
             if slot_on[s]:
@@ -306,6 +318,8 @@ def _gather_kick(i, own, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass
     # the floor (wall 0, normal +z) and, with walled sides, the four side walls (normals inwards),
     # all moving vertically with the tray
     ffz = 0.0
+    on = np.int64(flags[WALLS, u])  # bit w: seed i's spring on wall w may be set
+    now = on
     for w in range(5 if walls else 1):
         if w == 0:
             ux, uy, uz, delta = 0.0, 0.0, 1.0, r - (pos[u, 2] - floor_z)
@@ -331,11 +345,16 @@ def _gather_kick(i, own, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass
             ty += wty
             tz += wtz
             ffz += wfz
-        elif wall_xi[w, u, 0] != 0.0 or wall_xi[w, u, 1] != 0.0 or wall_xi[w, u, 2] != 0.0:
+            now |= 1 << w
+        elif on & (1 << w):  # the contact opened: its spring is forgotten
             wall_xi[w, u, 0] = 0.0
             wall_xi[w, u, 1] = 0.0
             wall_xi[w, u, 2] = 0.0
-    floor_fz[u] = ffz
+            now &= ~(1 << w)
+    if now != on:
+        flags[WALLS, u] = np.uint8(now)
+    if not drift or p[P.TRAY_MODE] == P.TRAY_DYNAMIC:  # read only after a call, or by a dynamic tray each step
+        floor_fz[u] = ffz
     if has_ext:
         fx += ext_force[u, 0]
         fy += ext_force[u, 1]
@@ -406,7 +425,7 @@ def _flag_rebuild(xlo, xhi, ylo, yhi, zlo, zhi, p, err):
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
-def walls_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, up_start, slot_on, lo_on,
+def walls_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, up_start, slot_on, flags,
                    contact, lo_start, lo_slot, wall_xi, force, torque, floor_fz, p, floor_z, floor_vz, kick, dt_hist,
                    drift, pos_build, err, ext_force, ext_torque, has_ext):
     """Pass 2: each seed's total force and torque, the tray walls, gravity, the kick.
@@ -423,9 +442,10 @@ def walls_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_
     ``force``/``torque`` receive (on a step without ``drift``, the last of
     a call, whose state the caller sees) the total contact force and torque on each
     seed (plus ``ext_force``/``ext_torque`` when ``has_ext``: suction and the
-    suction plate, :mod:`vibroseed.engine.suction`); ``floor_fz`` the
-    vertical force of the tray (floor and side walls) on it, whose sum with
-    opposite sign drives a dynamic tray. Velocities get
+    suction plate, :mod:`vibroseed.engine.suction`); ``floor_fz`` (on that step too, and
+    every step for a dynamic tray) the vertical force of the tray (floor and side walls) on
+    it, whose sum with opposite sign drives a dynamic tray. ``flags`` (uint8, two rows of
+    one byte per seed: ``LOWER`` and ``WALLS``) are kept as the module docstring says. Velocities get
     ``v += (F/m - g e_z) * kick`` (``kick = dt/2``; 0 only evaluates
     forces); wall dashpots use the predicted velocities.
 
@@ -441,7 +461,7 @@ def walls_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_
     for i in prange(pos.shape[0]):
         own = _own_sum(i, up_start, slot_on, contact)
         ex, ey, ez = _gather_kick(i, own, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia,
-                                  slot_on, lo_on, contact, lo_start, lo_slot, wall_xi, force, torque, floor_fz, p,
+                                  slot_on, flags, contact, lo_start, lo_slot, wall_xi, force, torque, floor_fz, p,
                                   floor_z, floor_vz, kick, dt_hist, drift, pos_build, err, ext_force, ext_torque,
                                   has_ext)
         _store_box(box, i, ex, ex, ey, ey, ez, ez)
@@ -450,7 +470,7 @@ def walls_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_
 
 @njit(cache=True, error_model="numpy", parallel=True)
 def contacts_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, up_start, up_j,
-                      slot_on, lo_on, contact, lo_start, lo_slot, wall_xi, force, torque, floor_fz, p, floor_z,
+                      slot_on, flags, contact, lo_start, lo_slot, wall_xi, force, torque, floor_fz, p, floor_z,
                       floor_vz, kick, dt_hist, drift, pos_build, err, ext_force, ext_torque, has_ext, deferred, boxes,
                       nblock):
     """Passes 1 and 2 in one sweep over the seeds: the same arithmetic, each seed's data touched once.
@@ -484,7 +504,7 @@ def contacts_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, i
         nd = 0
         bxlo, bxhi, bylo, byhi, bzlo, bzhi = _empty_box()  # the block's box of displacements
         for i in range(lo, hi):
-            own = _pair_row(i, pos, vel_pred, omega_pred, radius, up_start, up_j, slot_on, lo_on, contact, p, dt_hist,
+            own = _pair_row(i, pos, vel_pred, omega_pred, radius, up_start, up_j, slot_on, flags, contact, p, dt_hist,
                             err)
             # the lower row lists partners in increasing order, and slots in seed order: its first
             # slot lies below row lo exactly when the lowest partner is below the block
@@ -495,7 +515,7 @@ def contacts_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, i
                 nd += 1
             else:
                 ex, ey, ez = _gather_kick(i, own, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass,
-                                          inv_inertia, slot_on, lo_on, contact, lo_start, lo_slot, wall_xi, force,
+                                          inv_inertia, slot_on, flags, contact, lo_start, lo_slot, wall_xi, force,
                                           torque, floor_fz, p, floor_z, floor_vz, kick, dt_hist, drift, pos_build, err,
                                           ext_force, ext_torque, has_ext)
                 bxlo, bxhi, bylo, byhi, bzlo, bzhi = _grow_box(bxlo, bxhi, bylo, byhi, bzlo, bzhi, ex, ey, ez)
@@ -515,7 +535,7 @@ def contacts_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, i
             i = deferred[q]
             own = _own_sum(i, up_start, slot_on, contact)
             ex, ey, ez = _gather_kick(i, own, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass,
-                                      inv_inertia, slot_on, lo_on, contact, lo_start, lo_slot, wall_xi, force,
+                                      inv_inertia, slot_on, flags, contact, lo_start, lo_slot, wall_xi, force,
                                       torque, floor_fz, p, floor_z, floor_vz, kick, dt_hist, drift, pos_build, err,
                                       ext_force, ext_torque, has_ext)
             dxlo, dxhi, dylo, dyhi, dzlo, dzhi = _grow_box(dxlo, dxhi, dylo, dyhi, dzlo, dzhi, ex, ey, ez)

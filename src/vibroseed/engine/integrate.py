@@ -32,11 +32,12 @@ The arrays travel in two tuples: ``seeds = (pos, vel, omega, vel_pred,
 omega_pred, radius, inv_mass, inv_inertia, force, torque, floor_fz,
 wall_xi)`` and the neighbour list ``nl = (up_start, up_j, slot_on,
 contact, lo_start, lo_slot, pos_build, nbr_new, nup_new, start_new, j_new,
-on_new, xi_new, scratch, boxes, lo_on)`` (packed rows, :mod:`vibroseed.engine.neighbors`;
+on_new, xi_new, scratch, boxes, flags)`` (packed rows, :mod:`vibroseed.engine.neighbors`;
 ``nbr_new`` to ``xi_new`` are scratch for rebuilds; ``scratch``, one integer
 per seed, holds the sweep's deferred seeds and a rebuild's row counts; ``boxes``,
-two rows of six per thread, the sweep's boxes of displacements; ``lo_on``, one byte
-per seed, flags a seed whose lower row has a contact this step, all zero between sweeps).
+two rows of six per thread, the sweep's boxes of displacements; ``flags``, two bytes
+per seed, flag a seed whose lower row has a contact this step (all clear between sweeps)
+and the walls whose springs it may hold (:mod:`vibroseed.engine.forces`).
 The tray's state ``tray_state = [z, v, a]`` is kept for every mode, so the floor's height is read the same way
 whether it is prescribed or dynamic. ``sx`` is the suction tuple ``(S,
 holes, grid_axial, grid_radial, grid_u_axial, grid_u_radial, ext_force,

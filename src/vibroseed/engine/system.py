@@ -15,7 +15,7 @@ import numba
 import numpy as np
 
 from . import params as P
-from .forces import ERR_NAN, ERR_OVERLAP, ERR_RUNAWAY
+from .forces import ERR_NAN, ERR_OVERLAP, ERR_RUNAWAY, WALLS
 from .integrate import STATUS_OK, STATUS_OVERFLOW, advance, evaluate_forces, rebuild
 from .neighbors import C_COLUMNS, C_XI, fill_lower_rows
 from .tray import DynamicTray, SineTray, StaticTray, tray_acceleration
@@ -129,7 +129,7 @@ class Engine:
     def _nl(self) -> tuple:
         return (self.up_start, self.up_j, self.slot_on, self.contact, self.lo_start, self.lo_slot, self.pos_build,
                 self._nbr_new, self._nup_new, self._start_new, self._j_new, self._on_new, self._xi_new, self._scratch,
-                self._boxes, self._lo_on)
+                self._boxes, self._flags)
 
     # -- properties ---------------------------------------------------------
     @property
@@ -322,7 +322,7 @@ class Engine:
         self._omega_pred[seeds] = 0.0
         self.force[seeds] = 0.0
         self.torque[seeds] = 0.0
-        self.wall_xi[:, seeds] = 0.0
+        self.wall_xi[:, seeds] = 0.0  # (their wall bits may stay set: a set bit only allows a spring)
         self.plate_xi[seeds] = 0.0
         self.ext_force[seeds] = 0.0
         self.ext_torque[seeds] = 0.0
@@ -363,7 +363,10 @@ class Engine:
         self._xi_new = np.zeros((slots, 3))
         self._scratch = np.zeros(n, dtype=np.int64)
         self._boxes = np.zeros((2 * numba.config.NUMBA_NUM_THREADS, 6))  # the sweep's displacement boxes
-        self._lo_on = np.zeros(n, dtype=np.uint8)  # the sweep's flags: a seed's lower row has a contact
+        # the sweep's flags (forces.LOWER, forces.WALLS): a seed's lower row has a contact (all clear
+        # between sweeps); the walls whose springs may be set (clear only where they are zero)
+        self._flags = np.zeros((2, n), dtype=np.uint8)
+        self._flags[WALLS] = _wall_bits(self.wall_xi)
 
     def _rebuild(self) -> None:
         """Build the list, growing the rows or the slots until the build fits."""
@@ -437,3 +440,11 @@ def _packed_list_state(st: dict) -> dict:
     st["row_capacity"] = cap
     st["list_layout"] = LIST_LAYOUT
     return st
+
+
+def _wall_bits(wall_xi: np.ndarray) -> np.ndarray:
+    """Each seed's wall bits (``forces.WALLS``): bit w set where its spring on wall w is nonzero."""
+    bits = np.zeros(wall_xi.shape[1], dtype=np.uint8)
+    for w in range(wall_xi.shape[0]):
+        bits |= (np.any(wall_xi[w] != 0.0, axis=1).astype(np.uint8) << w)
+    return bits
