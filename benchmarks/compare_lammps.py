@@ -1,7 +1,7 @@
 """vibroseed against LAMMPS on the identical bed: throughput, then physics.
 
     python benchmarks/compare_lammps.py [--cases tray-1k,tray-8k,tray-32k] [--threads 1,2]
-        [--steps N] [--warmup N] [--repeats 3] [--physics-seeds 3] [--physics-transient 0.6]
+        [--steps N] [--warmup N] [--repeats 3] [--rounds 1] [--physics-seeds 3] [--physics-transient 0.6]
         [--physics-sample 0.4] [--no-speed] [--no-physics] [--json FILE]
 
 Speed. For each case (``vibroseed.bench``: tray-1k is 1000 seeds on the periodic 56 mm x 56 mm
@@ -15,8 +15,11 @@ run faster than the periodic state), and times ``--repeats`` runs of ``--steps``
 thread or rank count from the same warmed-up state; the median is reported:
 vibroseed with 1 and 2 numba threads (compilation excluded: the warm-up compiles), LAMMPS on 1
 and 2 MPI ranks, timed by its log's ``Loop time`` of each timed ``run`` (start-up, reading the
-data and the untimed runs excluded). Both run one after the other in this invocation. Printed:
-particle-steps per second of each and their ratio.
+data and the untimed runs excluded). Both run one after the other in this invocation; with
+``--rounds K`` they take K turns at each thread / rank count, the code that goes first
+alternating, so that a slow spell of a shared machine lands on both within a round. Printed:
+particle-steps per second of each (the median over all rounds and repeats), their ratio and,
+with several rounds, the ratio within each round.
 
 Physics. For ``--physics-seeds`` random seeds (run.random_seed = 1..K) the tray-1k scenario
 runs the full simulate protocol (insert, settle, vibrate, phase-locked samples, FFT) in each
@@ -54,7 +57,7 @@ from vibroseed.simulate import run_simulation
 
 
 def speed(case: str, threads: list[int], steps: int | None, warmup: int | None, repeats: int, work: Path,
-          log) -> list[dict]:
+          log, rounds: int = 1) -> list[dict]:
     n = CASES[case]
     s = bench_scenario(n)
     period = int(round(1.0 / (s.vibration.frequency * s.run.timestep)))
@@ -65,39 +68,56 @@ def speed(case: str, threads: list[int], steps: int | None, warmup: int | None, 
     eng = build_bed(s)
     settle(eng, s)
     state = {k: getattr(eng, k).copy() for k in ("pos", "vel", "omega", "radius", "mass")}
-    recs = []
     # vibroseed: the tray starts, warm-up (compiles), then timed runs per thread count (as vibroseed.bench)
     eng.set_tray(SineTray(s.vibration.amplitude, s.vibration.frequency))
     eng.run(max(nwarm, 1))
     warm = eng.state()
-    for th in threads:
-        numba.set_num_threads(th)
-        eng = Engine.from_state(warm)  # each thread count times the same periods, as LAMMPS' runs do
-        walls = []
-        for _ in range(repeats):
-            t0 = time.perf_counter()
-            eng.run(nsteps)
-            walls.append(time.perf_counter() - t0)
-        rec = {"case": case, "seeds": n, "code": "vibroseed", "threads": th, "steps": nsteps, "repeats": repeats,
-               "wall_s": statistics.median(walls), "walls_s": walls}
-        rec["particle_steps_per_second"] = n * nsteps / rec["wall_s"]
-        log(f"{case}: vibroseed {th} thread(s): {rec['particle_steps_per_second']:.3e} particle-steps/s")
-        recs.append(rec)
     # LAMMPS: the same settled bed, the same protocol, 1 and 2 MPI ranks
     deck = work / f"{case}-lammps"
     export_deck(s, deck, "bench", repeats, state=state, bench_steps=nsteps, bench_warmup=nwarm, settled=True)
-    for ranks in threads:
-        log(f"{case}: LAMMPS on {ranks} rank(s) ...")
+
+    def vibroseed_walls(th):
+        numba.set_num_threads(th)
+        e = Engine.from_state(warm)  # each thread count times the same periods, as LAMMPS' runs do
+        walls = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            e.run(nsteps)
+            walls.append(time.perf_counter() - t0)
+        return walls
+
+    def lammps_walls(ranks):
         text = run_deck(deck, mpi=ranks if ranks > 1 else None)
         loops = timed_loops(text)
         if len(loops) != repeats or any(lp["steps"] != nsteps or lp["procs"] != ranks for lp in loops):
             raise RuntimeError(f"unexpected LAMMPS timed runs: {loops}")
-        walls = [lp["seconds"] for lp in loops]
-        rec = {"case": case, "seeds": n, "code": "lammps", "threads": ranks, "steps": nsteps, "repeats": repeats,
-               "wall_s": statistics.median(walls), "walls_s": walls}
-        rec["particle_steps_per_second"] = n * nsteps / rec["wall_s"]
-        log(f"{case}: LAMMPS {ranks} rank(s): {rec['particle_steps_per_second']:.3e} particle-steps/s")
-        recs.append(rec)
+        return [lp["seconds"] for lp in loops]
+
+    # each round times both codes back to back, at each thread / rank count, the code that goes
+    # first alternating from round to round: a slow spell of a shared machine then lands on both
+    # codes of a round, and the ratio within each round shows how far the spells move it
+    walls = {(code, th): [] for code in ("vibroseed", "lammps") for th in threads}
+    ratios = {th: [] for th in threads}
+    for r in range(rounds):
+        for th in threads:
+            order = ("vibroseed", "lammps") if r % 2 == 0 else ("lammps", "vibroseed")
+            got = {}
+            for code in order:
+                log(f"{case}: round {r + 1}/{rounds}: {code} on {th} {'thread' if code == 'vibroseed' else 'rank'}(s) ...")
+                got[code] = vibroseed_walls(th) if code == "vibroseed" else lammps_walls(th)
+                walls[(code, th)] += got[code]
+            ratios[th].append(statistics.median(got["lammps"]) / statistics.median(got["vibroseed"]))
+    recs = []
+    for code in ("vibroseed", "lammps"):
+        for th in threads:
+            w = walls[(code, th)]
+            rec = {"case": case, "seeds": n, "code": code, "threads": th, "steps": nsteps, "repeats": repeats,
+                   "rounds": rounds, "wall_s": statistics.median(w), "walls_s": w,
+                   "round_ratios": ratios[th]}
+            rec["particle_steps_per_second"] = n * nsteps / rec["wall_s"]
+            log(f"{case}: {code} {th} {'thread' if code == 'vibroseed' else 'rank'}(s): "
+                f"{rec['particle_steps_per_second']:.3e} particle-steps/s")
+            recs.append(rec)
     return recs
 
 
@@ -151,6 +171,8 @@ def main() -> None:
     ap.add_argument("--warmup", type=int, default=None,
                     help="untimed steps after the tray starts (default: 5 periods, past the bed's transient)")
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--rounds", type=int, default=1,
+                    help="times each code is timed, in turns (the first alternating); the ratio of each round is shown")
     ap.add_argument("--physics-seeds", type=int, default=3)
     ap.add_argument("--physics-transient", type=float, default=0.6, help="s (the paper: 0.8)")
     ap.add_argument("--physics-sample", type=float, default=0.4, help="s (the paper: 2)")
@@ -186,16 +208,18 @@ def main() -> None:
         for case in [c.strip() for c in a.cases.split(",") if c.strip()]:
             if case not in CASES:
                 sys.exit(f"--cases: {case!r} is not one of {', '.join(CASES)}")
-            result["speed"] += speed(case, threads, a.steps, a.warmup, a.repeats, work, log)
+            result["speed"] += speed(case, threads, a.steps, a.warmup, a.repeats, work, log, a.rounds)
         print(f"\n{'case':9s} {'seeds':>6s} {'threads/ranks':>13s} {'vibroseed p-steps/s':>20s} "
-              f"{'LAMMPS p-steps/s':>17s} {'ratio':>6s}")
+              f"{'LAMMPS p-steps/s':>17s} {'ratio':>6s}" + ("  ratio in each round" if a.rounds > 1 else ""))
         for case in dict.fromkeys(r["case"] for r in result["speed"]):
             for th in threads:
                 v = next(r for r in result["speed"] if r["case"] == case and r["code"] == "vibroseed" and r["threads"] == th)
                 lm = next(r for r in result["speed"] if r["case"] == case and r["code"] == "lammps" and r["threads"] == th)
                 print(f"{case:9s} {v['seeds']:6d} {th:13d} {v['particle_steps_per_second']:20.3e} "
-                      f"{lm['particle_steps_per_second']:17.3e} {v['particle_steps_per_second'] / lm['particle_steps_per_second']:6.2f}")
-        print(f"(median of {a.repeats} timed runs of {result['speed'][0]['steps']} steps each; ratio = vibroseed / LAMMPS)")
+                      f"{lm['particle_steps_per_second']:17.3e} {v['particle_steps_per_second'] / lm['particle_steps_per_second']:6.2f}"
+                      + ("  " + " ".join(f"{x:.2f}" for x in v["round_ratios"]) if a.rounds > 1 else ""))
+        print(f"(median of {a.rounds} x {a.repeats} timed runs of {result['speed'][0]['steps']} steps each; "
+              "ratio = vibroseed / LAMMPS)")
     if not a.no_physics and a.physics_seeds > 0:
         ph = physics(a.physics_seeds, a.physics_transient, a.physics_sample, work, log)
         result["physics"] = ph
