@@ -96,27 +96,27 @@ def speed(case: str, threads: list[int], steps: int | None, warmup: int | None, 
     # each round times both codes back to back, at each thread / rank count, the code that goes
     # first alternating from round to round: a slow spell of a shared machine then lands on both
     # codes of a round, and the ratio within each round shows how far the spells move it
-    walls = {(code, th): [] for code in ("vibroseed", "lammps") for th in threads}
+    unit = {"vibroseed": "thread(s)", "lammps": "rank(s)"}
+    walls = {(code, th): [] for code in unit for th in threads}
     ratios = {th: [] for th in threads}
     for r in range(rounds):
         for th in threads:
             order = ("vibroseed", "lammps") if r % 2 == 0 else ("lammps", "vibroseed")
             got = {}
             for code in order:
-                log(f"{case}: round {r + 1}/{rounds}: {code} on {th} {'thread' if code == 'vibroseed' else 'rank'}(s) ...")
+                log(f"{case}: round {r + 1}/{rounds}: {code} on {th} {unit[code]} ...")
                 got[code] = vibroseed_walls(th) if code == "vibroseed" else lammps_walls(th)
                 walls[(code, th)] += got[code]
             ratios[th].append(statistics.median(got["lammps"]) / statistics.median(got["vibroseed"]))
     recs = []
-    for code in ("vibroseed", "lammps"):
+    for code in unit:
         for th in threads:
             w = walls[(code, th)]
             rec = {"case": case, "seeds": n, "code": code, "threads": th, "steps": nsteps, "repeats": repeats,
                    "rounds": rounds, "wall_s": statistics.median(w), "walls_s": w,
                    "round_ratios": ratios[th]}
             rec["particle_steps_per_second"] = n * nsteps / rec["wall_s"]
-            log(f"{case}: {code} {th} {'thread' if code == 'vibroseed' else 'rank'}(s): "
-                f"{rec['particle_steps_per_second']:.3e} particle-steps/s")
+            log(f"{case}: {code} {th} {unit[code]}: {rec['particle_steps_per_second']:.3e} particle-steps/s")
             recs.append(rec)
     return recs
 

@@ -341,7 +341,7 @@ def test_one_sweep_equals_the_two_passes(nblock):
             assert np.array_equal(ref[k], got[k]), (drift, k)
         assert not ref_flags[LOWER].any() and not got_flags[LOWER].any()  # each gather clears its flag
         assert np.array_equal(ref_flags, got_flags)
-        # a clear wall bit only where the spring is zero; a seed that left a wall has both cleared
+        # a clear wall bit only where the spring is zero (the bit is what lets a seed off the wall skip it)
         zero = np.all(got["wall_xi"] == 0.0, axis=2)
         for w in range(got["wall_xi"].shape[0]):
             assert np.all(zero[w][(got_flags[WALLS] >> w) & 1 == 0])
