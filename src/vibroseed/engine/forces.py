@@ -298,8 +298,6 @@ def _gather_kick(i, own, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass
     h = 0.5 * dt
     maxov = p[P.MAX_OVERLAP]
     half_skin2 = (0.5 * p[P.SKIN]) ** 2
-    # the tray's force on the seed is read only after a call, or by a dynamic tray each step
-    store_floor = not drift or p[P.TRAY_MODE] == P.TRAY_DYNAMIC
     u = np.uint64(i)  # unsigned: see the module docstring
     fx, fy, fz, tx, ty, tz = own
     if flags[LOWER, u]:  # some partner j < i touches: their slots, the force negated
@@ -355,7 +353,7 @@ def _gather_kick(i, own, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass
             now &= ~(1 << w)
     if now != on:
         flags[WALLS, u] = np.uint8(now)
-    if store_floor:
+    if not drift or p[P.TRAY_MODE] == P.TRAY_DYNAMIC:  # read only after a call, or by a dynamic tray each step
         floor_fz[u] = ffz
     if has_ext:
         fx += ext_force[u, 0]
