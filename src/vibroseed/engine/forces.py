@@ -377,25 +377,38 @@ def _gather_kick(i, own, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass
     bx = tx * ii * kick
     by = ty * ii * kick
     bz = tz * ii * kick
-    _kick(u, vel, omega, ax, ay, az, bx, by, bz)
-    if not (math.isfinite(vel[u, 0] + vel[u, 1] + vel[u, 2] + pos[u, 0] + pos[u, 1] + pos[u, 2])):
+    # the seed's state in registers: read once, written once (the arrays may alias as far as the
+    # compiler knows, so each store through them would force the next read back from memory)
+    px, py, pz = pos[u, 0], pos[u, 1], pos[u, 2]
+    vx, vy, vz = vel[u, 0] + ax, vel[u, 1] + ay, vel[u, 2] + az  # the kick that ends this step
+    wx, wy, wz = omega[u, 0] + bx, omega[u, 1] + by, omega[u, 2] + bz
+    if not (math.isfinite(vx + vy + vz + px + py + pz)):
         err[0] = ERR_NAN
         err[1] = i
     if drift:  # the next step's first half: kick with the same a dt/2, predict, drift
-        sx, sy, sz = _kick_predict_drift(u, pos, vel, omega, vel_pred, omega_pred, ax, ay, az, bx, by, bz, dt)
-        ex = pos[u, 0] - pos_build[u, 0]
-        ey = pos[u, 1] - pos_build[u, 1]
-        ez = pos[u, 2] - pos_build[u, 2]
+        vx, vy, vz, wx, wy, wz, qx, qy, qz, rx, ry, rz, sx, sy, sz = _half_kick_predict_drift(
+            vx, vy, vz, wx, wy, wz, ax, ay, az, bx, by, bz, dt)
+        _store_pair(u, vel_pred, omega_pred, qx, qy, qz, rx, ry, rz)
+        px += sx
+        py += sy
+        pz += sz
+        pos[u, 0] = px
+        pos[u, 1] = py
+        pos[u, 2] = pz
+        ex = px - pos_build[u, 0]
+        ey = py - pos_build[u, 1]
+        ez = pz - pos_build[u, 2]
     else:  # where the next drift would take the seed
         ax = fx * im * h
         ay = fy * im * h
         az = (fz * im - g) * h
-        sx = (vel[u, 0] + ax) * dt
-        sy = (vel[u, 1] + ay) * dt
-        sz = (vel[u, 2] + az) * dt
-        ex = pos[u, 0] + sx - pos_build[u, 0]
-        ey = pos[u, 1] + sy - pos_build[u, 1]
-        ez = pos[u, 2] + sz - pos_build[u, 2]
+        sx = (vx + ax) * dt
+        sy = (vy + ay) * dt
+        sz = (vz + az) * dt
+        ex = px + sx - pos_build[u, 0]
+        ey = py + sy - pos_build[u, 1]
+        ez = pz + sz - pos_build[u, 2]
+    _store_pair(u, vel, omega, vx, vy, vz, wx, wy, wz)
     if sx * sx + sy * sy + sz * sz > half_skin2:
         err[0] = ERR_RUNAWAY
         err[1] = i
@@ -583,36 +596,31 @@ def _store_box(box, row, xlo, xhi, ylo, yhi, zlo, zhi):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _kick(i, vel, omega, ax, ay, az, bx, by, bz):
-    """Seed i's half kick: ``v += a dt/2``, ``w += alpha dt/2`` (given as ``a``, ``b``)."""
-    vel[i, 0] += ax
-    vel[i, 1] += ay
-    vel[i, 2] += az
-    omega[i, 0] += bx
-    omega[i, 1] += by
-    omega[i, 2] += bz
+def _store_pair(i, a, b, ax, ay, az, bx, by, bz):
+    """Row i of two (N, 3) arrays: ``a[i] = (ax, ay, az)``, ``b[i] = (bx, by, bz)``."""
+    a[i, 0] = ax
+    a[i, 1] = ay
+    a[i, 2] = az
+    b[i, 0] = bx
+    b[i, 1] = by
+    b[i, 2] = bz
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _kick_predict_drift(i, pos, vel, omega, vel_pred, omega_pred, ax, ay, az, bx, by, bz, dt):
-    """Seed i's first half-step of velocity Verlet, given ``a dt/2`` and ``alpha dt/2``:
-    ``v += a dt/2``, the predicted ``v + a dt/2`` (and the same for ``w``), ``x += v dt``.
-    Returns the drift [m]. The one definition used by :func:`kick_drift` and the fused
-    drift of :func:`walls_and_kick`, so both give the same bits."""
-    _kick(i, vel, omega, ax, ay, az, bx, by, bz)
-    vel_pred[i, 0] = vel[i, 0] + ax
-    vel_pred[i, 1] = vel[i, 1] + ay
-    vel_pred[i, 2] = vel[i, 2] + az
-    omega_pred[i, 0] = omega[i, 0] + bx
-    omega_pred[i, 1] = omega[i, 1] + by
-    omega_pred[i, 2] = omega[i, 2] + bz
-    sx = vel[i, 0] * dt
-    sy = vel[i, 1] * dt
-    sz = vel[i, 2] * dt
-    pos[i, 0] += sx
-    pos[i, 1] += sy
-    pos[i, 2] += sz
-    return sx, sy, sz
+def _half_kick_predict_drift(vx, vy, vz, wx, wy, wz, ax, ay, az, bx, by, bz, dt):
+    """A seed's first half-step of velocity Verlet, given ``a dt/2`` and ``alpha dt/2``:
+    ``v += a dt/2``, the predicted ``v + a dt/2`` (and the same for ``w``), the drift ``v dt``.
+    Returns the new ``v``, ``w``, the predicted ``v``, ``w`` and the drift [m]. The one definition used
+    by :func:`kick_drift` and the fused drift of :func:`_gather_kick`, so both give the same bits.
+    Scalars in and out: the caller reads a seed's state once and writes it once."""
+    vx += ax
+    vy += ay
+    vz += az
+    wx += bx
+    wy += by
+    wz += bz
+    return (vx, vy, vz, wx, wy, wz, vx + ax, vy + ay, vz + az, wx + bx, wy + by, wz + bz,
+            vx * dt, vy * dt, vz * dt)
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
@@ -629,6 +637,12 @@ def kick_drift(pos, vel, omega, vel_pred, omega_pred, force, torque, inv_mass, i
     for i in prange(pos.shape[0]):
         im = inv_mass[i]
         ii = inv_inertia[i]
-        _kick_predict_drift(i, pos, vel, omega, vel_pred, omega_pred,
-                            force[i, 0] * im * h, force[i, 1] * im * h, (force[i, 2] * im - g) * h,
-                            torque[i, 0] * ii * h, torque[i, 1] * ii * h, torque[i, 2] * ii * h, dt)
+        vx, vy, vz, wx, wy, wz, qx, qy, qz, rx, ry, rz, sx, sy, sz = _half_kick_predict_drift(
+            vel[i, 0], vel[i, 1], vel[i, 2], omega[i, 0], omega[i, 1], omega[i, 2],
+            force[i, 0] * im * h, force[i, 1] * im * h, (force[i, 2] * im - g) * h,
+            torque[i, 0] * ii * h, torque[i, 1] * ii * h, torque[i, 2] * ii * h, dt)
+        _store_pair(i, vel, omega, vx, vy, vz, wx, wy, wz)
+        _store_pair(i, vel_pred, omega_pred, qx, qy, qz, rx, ry, rz)
+        pos[i, 0] += sx
+        pos[i, 1] += sy
+        pos[i, 2] += sz
