@@ -45,7 +45,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit, prange, types
+from numba.extending import intrinsic
 
 from . import params as P
 from .neighbors import C_CX, C_CY, C_CZ, C_FX, C_FY, C_FZ, C_XI, minimum_image
@@ -62,7 +63,27 @@ ERR_NAN = 2
 ERR_RUNAWAY = 3
 
 
-@njit(cache=True, error_model="numpy", fastmath={"contract"})
+@intrinsic
+def fma(typingctx, a, b, c):
+    """``a * b + c`` [float64] rounded once (IEEE 754 fused multiply-add: the ``llvm.fma``
+    intrinsic, one instruction on processors with FMA, else the C library's exact ``fma``).
+    Written out where the law wants one, so its bits do not depend on what a compiler chose
+    to contract."""
+    sig = types.float64(types.float64, types.float64, types.float64)
+
+    def codegen(context, builder, signature, args):
+        return builder.fma(*[context.cast(builder, v, ty, types.float64) for v, ty in zip(args, signature.args)])
+
+    return sig, codegen
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _dot(ax, ay, az, bx, by, bz):
+    """``a . b`` with two fused multiply-adds."""
+    return fma(az, bz, fma(ay, by, ax * bx))
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def linear_viscoelastic(nx, ny, nz, delta, vx, vy, vz, xi0, xi1, xi2,
                         kn, cn, kt, ct, mu, clamp, dt_hist):
     """Force on seed i of one contact, and the updated tangential spring.
@@ -76,39 +97,40 @@ def linear_viscoelastic(nx, ny, nz, delta, vx, vy, vz, xi0, xi1, xi2,
 
     Returns ``(fx, fy, fz, xi0, xi1, xi2)``.
 
-    Compiled on its own (not inlined into the sweeps) with the one fast-math flag
-    ``contract``: products and sums may fuse into FMAs, which shortens the law's
-    chain of dependent operations (rounding only, the same in every kernel that
-    calls it, so the sweep and the two-pass reference still agree bit for bit). No
-    flag that assumes finite values or reorders sums: the NaN guard still sees NaN.
+    Inlined into the kernels that call it (a call would make the caller spill and reload
+    every value it holds in a register: tray-1k, one thread, 0.955 of the time inlined), with
+    its products and sums written as explicit fused multiply-adds (:func:`fma`): they shorten
+    the law's chain of dependent operations and round once instead of twice. Every kernel
+    gets the same operations, so the sweep and the two-pass reference agree bit for bit, and
+    no fast-math flag is needed (the NaN guard still sees NaN).
     """
-    vn = vx * nx + vy * ny + vz * nz
-    fn = kn * delta - cn * vn
+    vn = _dot(vx, vy, vz, nx, ny, nz)
+    fn = fma(kn, delta, -(cn * vn))
     if clamp and fn < 0.0:
         fn = 0.0
-    tx = vx - vn * nx
-    ty = vy - vn * ny
-    tz = vz - vn * nz
+    tx = fma(-vn, nx, vx)
+    ty = fma(-vn, ny, vy)
+    tz = fma(-vn, nz, vz)
     # rotate the stored spring into the tangent plane, keeping its length
-    xin = xi0 * nx + xi1 * ny + xi2 * nz
+    xin = _dot(xi0, xi1, xi2, nx, ny, nz)
     if xin != 0.0:
-        old2 = xi0 * xi0 + xi1 * xi1 + xi2 * xi2
-        xi0 -= xin * nx
-        xi1 -= xin * ny
-        xi2 -= xin * nz
-        new2 = xi0 * xi0 + xi1 * xi1 + xi2 * xi2
+        old2 = _dot(xi0, xi1, xi2, xi0, xi1, xi2)
+        xi0 = fma(-xin, nx, xi0)
+        xi1 = fma(-xin, ny, xi1)
+        xi2 = fma(-xin, nz, xi2)
+        new2 = _dot(xi0, xi1, xi2, xi0, xi1, xi2)
         if new2 > 0.0:
             s = math.sqrt(old2 / new2)
             xi0 *= s
             xi1 *= s
             xi2 *= s
-    xi0 += tx * dt_hist
-    xi1 += ty * dt_hist
-    xi2 += tz * dt_hist
-    ftx = -(kt * xi0 + ct * tx)
-    fty = -(kt * xi1 + ct * ty)
-    ftz = -(kt * xi2 + ct * tz)
-    ft2 = ftx * ftx + fty * fty + ftz * ftz
+    xi0 = fma(tx, dt_hist, xi0)
+    xi1 = fma(ty, dt_hist, xi1)
+    xi2 = fma(tz, dt_hist, xi2)
+    ftx = -fma(kt, xi0, ct * tx)
+    fty = -fma(kt, xi1, ct * ty)
+    ftz = -fma(kt, xi2, ct * tz)
+    ft2 = _dot(ftx, fty, ftz, ftx, fty, ftz)
     fmax = mu * abs(fn)
     if ft2 > fmax * fmax:
         ft = math.sqrt(ft2)
@@ -116,13 +138,13 @@ def linear_viscoelastic(nx, ny, nz, delta, vx, vy, vz, xi0, xi1, xi2,
         ftx *= s
         fty *= s
         ftz *= s
-        xim = math.sqrt(xi0 * xi0 + xi1 * xi1 + xi2 * xi2)
+        xim = math.sqrt(_dot(xi0, xi1, xi2, xi0, xi1, xi2))
         if kt > 0.0 and xim > 0.0:
             s = fmax / (kt * xim)
             xi0 *= s
             xi1 *= s
             xi2 *= s
-    return fn * nx + ftx, fn * ny + fty, fn * nz + ftz, xi0, xi1, xi2
+    return fma(fn, nx, ftx), fma(fn, ny, fty), fma(fn, nz, ftz), xi0, xi1, xi2
 
 
 @njit(cache=True, error_model="numpy", inline="always")
