@@ -1,10 +1,16 @@
 """Engine: analytic cases and invariants (free flight, rolling, energy, momentum, neighbours)."""
+from fractions import Fraction
+
 import numba
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from numba import njit
 
 from vibroseed.engine import Engine, SimulationError
 from vibroseed.engine import params as P
+from vibroseed.engine.forces import fma
 from vibroseed.engine.neighbors import brute_force_pairs, build_upper_rows, wrap_positions
 
 from .conftest import M, PAPER_SW, R, make_params
@@ -345,3 +351,25 @@ def test_one_sweep_equals_the_two_passes(nblock):
         zero = np.all(got["wall_xi"] == 0.0, axis=2)
         for w in range(got["wall_xi"].shape[0]):
             assert np.all(zero[w][(got_flags[WALLS] >> w) & 1 == 0])
+
+
+@njit
+def _fma_of(a, b, c):
+    return fma(a, b, c)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.floats(-1e6, 1e6), st.floats(-1e6, 1e6), st.floats(-1e12, 1e12))
+def test_fma_rounds_once(a, b, c):
+    # the contact law's fused multiply-add: a * b + c computed exactly (rationals), then rounded
+    # once to the nearest double (Python's float of a Fraction rounds to nearest, ties to even, as
+    # IEEE 754 fma does); no tolerance: a fused multiply-add is exact up to that one rounding
+    assert _fma_of(a, b, c) == float(Fraction(a) * Fraction(b) + Fraction(c))
+
+
+def test_fma_differs_from_two_roundings():
+    # a case where rounding the product first loses the answer: (1 + 2^-30)^2 - (1 + 2^-29) is
+    # exactly 2^-60, which the unfused a * a - b rounds away to 0
+    a = 1.0 + 2.0**-30
+    assert a * a - (1.0 + 2.0**-29) == 0.0
+    assert _fma_of(a, a, -(1.0 + 2.0**-29)) == 2.0**-60
