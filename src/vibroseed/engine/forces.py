@@ -385,12 +385,7 @@ def _gather_kick(i, own, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass
         ty += ext_torque[u, 1]
         tz += ext_torque[u, 2]
     if not drift:  # a fused step keeps them in registers: the next kick is made here
-        force[u, 0] = fx
-        force[u, 1] = fy
-        force[u, 2] = fz
-        torque[u, 0] = tx
-        torque[u, 1] = ty
-        torque[u, 2] = tz
+        store_pair(u, force, torque, fx, fy, fz, tx, ty, tz)
     im = inv_mass[u]
     ii = inv_inertia[u]
     ax = fx * im * kick
@@ -410,7 +405,7 @@ def _gather_kick(i, own, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass
     if drift:  # the next step's first half: kick with the same a dt/2, predict, drift
         vx, vy, vz, wx, wy, wz, qx, qy, qz, rx, ry, rz, sx, sy, sz = _half_kick_predict_drift(
             vx, vy, vz, wx, wy, wz, ax, ay, az, bx, by, bz, dt)
-        _store_pair(u, vel_pred, omega_pred, qx, qy, qz, rx, ry, rz)
+        store_pair(u, vel_pred, omega_pred, qx, qy, qz, rx, ry, rz)
         px += sx
         py += sy
         pz += sz
@@ -430,7 +425,7 @@ def _gather_kick(i, own, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass
         ex = px + sx - pos_build[u, 0]
         ey = py + sy - pos_build[u, 1]
         ez = pz + sz - pos_build[u, 2]
-    _store_pair(u, vel, omega, vx, vy, vz, wx, wy, wz)
+    store_pair(u, vel, omega, vx, vy, vz, wx, wy, wz)
     if sx * sx + sy * sy + sz * sz > half_skin2:
         err[0] = ERR_RUNAWAY
         err[1] = i
@@ -618,7 +613,7 @@ def _store_box(box, row, xlo, xhi, ylo, yhi, zlo, zhi):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _store_pair(i, a, b, ax, ay, az, bx, by, bz):
+def store_pair(i, a, b, ax, ay, az, bx, by, bz):
     """Row i of two (N, 3) arrays: ``a[i] = (ax, ay, az)``, ``b[i] = (bx, by, bz)``."""
     a[i, 0] = ax
     a[i, 1] = ay
@@ -663,8 +658,8 @@ def kick_drift(pos, vel, omega, vel_pred, omega_pred, force, torque, inv_mass, i
             vel[i, 0], vel[i, 1], vel[i, 2], omega[i, 0], omega[i, 1], omega[i, 2],
             force[i, 0] * im * h, force[i, 1] * im * h, (force[i, 2] * im - g) * h,
             torque[i, 0] * ii * h, torque[i, 1] * ii * h, torque[i, 2] * ii * h, dt)
-        _store_pair(i, vel, omega, vx, vy, vz, wx, wy, wz)
-        _store_pair(i, vel_pred, omega_pred, qx, qy, qz, rx, ry, rz)
+        store_pair(i, vel, omega, vx, vy, vz, wx, wy, wz)
+        store_pair(i, vel_pred, omega_pred, qx, qy, qz, rx, ry, rz)
         pos[i, 0] += sx
         pos[i, 1] += sy
         pos[i, 2] += sz

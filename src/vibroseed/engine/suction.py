@@ -28,7 +28,7 @@ import math
 from numba import njit, prange
 
 from . import params as P
-from .forces import ERR_OVERLAP, linear_viscoelastic
+from .forces import ERR_OVERLAP, linear_viscoelastic, store_pair
 
 # plate types
 PLATE_NONE = 0
@@ -415,10 +415,5 @@ def suction_forces(pos, vel_pred, omega_pred, radius, p, S, t, holes, g_ax, g_ra
             plate_xi[i, 0] = 0.0
             plate_xi[i, 1] = 0.0
             plate_xi[i, 2] = 0.0
-        ext_force[i, 0] = fx
-        ext_force[i, 1] = fy
-        ext_force[i, 2] = fz
-        ext_torque[i, 0] = tx
-        ext_torque[i, 1] = ty
-        ext_torque[i, 2] = tz
+        store_pair(i, ext_force, ext_torque, fx, fy, fz, tx, ty, tz)
     return nh
