@@ -72,7 +72,7 @@ def fma(typingctx, a, b, c):
     sig = types.float64(types.float64, types.float64, types.float64)
 
     def codegen(context, builder, signature, args):
-        return builder.fma(*[context.cast(builder, v, ty, types.float64) for v, ty in zip(args, signature.args)])
+        return builder.fma(*args)  # the call has cast the arguments to the signature's float64
 
     return sig, codegen
 
