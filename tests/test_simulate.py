@@ -122,6 +122,21 @@ def test_cli_bench_json():
     assert case["particle_steps_per_second"] > 0
 
 
+def test_interleaved_ratio_times_whole_periods_of_both_beds():
+    """The alternating scaling measurement runs the small bed one whole period after each twentieth
+    of the large bed's, and refuses beds of different periods (bookkeeping only: no timing asserted)."""
+    from vibroseed.bed import build_bed
+    from vibroseed.bench import bench_scenario, interleaved_ratio
+
+    eng = build_bed(bench_scenario(300))
+    st = eng.state()
+    q = interleaved_ratio((300, st, 40), (300, st, 40), threads=1, periods=2, chunks=4)
+    assert q["large_steps"] == 2 * 40 and q["small_steps"] == 2 * 4 * 40
+    assert q["ratio"] == pytest.approx(q["large_ns_per_particle_step"] / q["small_ns_per_particle_step"])
+    with pytest.raises(ValueError, match="periods differ"):
+        interleaved_ratio((300, st, 40), (300, st, 41), threads=1)
+
+
 def test_cli_scenario_prints_resolved_toml():
     res = runner.invoke(app, ["scenario", "--set", "bed.seeds=77"])
     assert res.exit_code == 0 and "seeds = 77" in res.stdout and "kn = 15000.0" in res.stdout

@@ -57,21 +57,32 @@ def bench_scenario(n: int, overrides: list[str] | None = None):
                                 "tray.sides=\"periodic\"", *(overrides or [])])
 
 
+def warm_bed(case: str, log: Callable[[str], None] = print) -> tuple[int, dict, int]:
+    """A bench bed built, settled and vibrated for ``WARMUP_PERIODS`` periods: returns its seeds,
+    its state (:meth:`Engine.state`) and the steps of one vibration period."""
+    n = case_seeds(case)
+    s = bench_scenario(n)
+    log(f"{case}: building and settling {n} seeds ...")
+    eng = build_bed(s)
+    settle(eng, s)
+    eng.set_tray(SineTray(s.vibration.amplitude, s.vibration.frequency))
+    period = int(round(1.0 / (s.vibration.frequency * s.run.timestep)))
+    eng.run(WARMUP_PERIODS * period)  # warm-up: kernels compiled, the bed in its periodic state
+    return n, eng.state(), period
+
+
 def run_bench(cases: list[str], threads: list[int], steps: int | None = None,
-              log: Callable[[str], None] = print, repeats: int = 3) -> list[dict]:
-    """Time each case at each thread count; returns one record per (case, threads)."""
+              log: Callable[[str], None] = print, repeats: int = 3, states: dict | None = None) -> list[dict]:
+    """Time each case at each thread count; returns one record per (case, threads).
+
+    ``states``, if given, receives each case's warmed-up ``(seeds, state, period)``
+    (:func:`warm_bed`), for :func:`interleaved_ratio`."""
     out = []
     max_threads = numba.config.NUMBA_NUM_THREADS
     for case in cases:
-        n = case_seeds(case)
-        s = bench_scenario(n)
-        log(f"{case}: building and settling {n} seeds ...")
-        eng = build_bed(s)
-        settle(eng, s)
-        eng.set_tray(SineTray(s.vibration.amplitude, s.vibration.frequency))
-        period = int(round(1.0 / (s.vibration.frequency * s.run.timestep)))
-        eng.run(WARMUP_PERIODS * period)  # warm-up: kernels compiled, the bed in its periodic state
-        warm = eng.state()
+        n, warm, period = warm_bed(case, log)
+        if states is not None:
+            states[case] = (n, warm, period)
         nsteps = steps or period
         for th in threads:
             if th > max_threads:
@@ -98,3 +109,44 @@ def run_bench(cases: list[str], threads: list[int], steps: int | None = None,
             out.append(rec)
         numba.set_num_threads(max_threads)
     return out
+
+
+def interleaved_ratio(small: tuple[int, dict, int], large: tuple[int, dict, int], threads: int,
+                      periods: int = 1, chunks: int = 20) -> dict:
+    """Time per particle-step of a large bed against a small one, measured in alternation.
+
+    ``small`` and ``large`` are :func:`warm_bed` results with the same period. Each of the
+    large bed's ``periods`` periods is cut into ``chunks`` pieces, and after each piece the
+    small bed runs one whole period: both beds are timed over whole periods, and their
+    samples are spread evenly over the same stretch of wall time, so a slow spell of this
+    shared machine (they last seconds to minutes) slows both alike instead of one. Returns
+    both beds' mean nanoseconds per particle-step and their ratio (``ratio`` = large / small).
+    """
+    n_s, st_s, period = small
+    n_l, st_l, period_l = large
+    if period_l != period:
+        raise ValueError(f"interleaved_ratio: periods differ ({period} and {period_l} steps)")
+    numba.set_num_threads(threads)
+    try:
+        es, el = Engine.from_state(st_s), Engine.from_state(st_l)
+        es.run(10)  # (kernels loaded for this thread count)
+        el.run(10)
+        es, el = Engine.from_state(st_s), Engine.from_state(st_l)
+        edges = [round(period * c / chunks) for c in range(chunks + 1)]
+        t_small = t_large = 0.0
+        for _ in range(periods):
+            for c in range(chunks):
+                t0 = time.perf_counter()
+                el.run(edges[c + 1] - edges[c])
+                t1 = time.perf_counter()
+                es.run(period)
+                t2 = time.perf_counter()
+                t_large += t1 - t0
+                t_small += t2 - t1
+    finally:
+        numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    ns_s = t_small / (n_s * period * periods * chunks) * 1e9
+    ns_l = t_large / (n_l * period * periods) * 1e9
+    return {"small_seeds": n_s, "large_seeds": n_l, "threads": threads, "periods": periods, "chunks": chunks,
+            "small_steps": es.step_count - st_s["step_count"], "large_steps": el.step_count - st_l["step_count"],
+            "small_ns_per_particle_step": ns_s, "large_ns_per_particle_step": ns_l, "ratio": ns_l / ns_s}
