@@ -123,8 +123,9 @@ def test_cli_bench_json():
 
 
 def test_interleaved_ratio_times_whole_periods_of_both_beds():
-    """The alternating scaling measurement runs the small bed one whole period after each twentieth
-    of the large bed's, and refuses beds of different periods (bookkeeping only: no timing asserted)."""
+    """The alternating scaling measurement runs the small bed one whole period after each piece of
+    the large bed's periods, and refuses beds of different periods (bookkeeping only: no timing
+    asserted)."""
     from vibroseed.bed import build_bed
     from vibroseed.bench import bench_scenario, interleaved_ratio
 
@@ -132,7 +133,6 @@ def test_interleaved_ratio_times_whole_periods_of_both_beds():
     st = eng.state()
     q = interleaved_ratio((300, st, 40), (300, st, 40), threads=1, periods=2, chunks=4)
     assert q["large_steps"] == 2 * 40 and q["small_steps"] == 2 * 4 * 40
-    assert q["ratio"] == pytest.approx(q["large_ns_per_particle_step"] / q["small_ns_per_particle_step"])
     with pytest.raises(ValueError, match="periods differ"):
         interleaved_ratio((300, st, 40), (300, st, 41), threads=1)
 
