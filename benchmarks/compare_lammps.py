@@ -4,10 +4,10 @@
         [--steps N] [--warmup N] [--repeats 3] [--rounds 1] [--physics-seeds 3] [--physics-transient 0.6]
         [--physics-sample 0.4] [--no-speed] [--no-physics] [--json FILE]
 
-Speed. For each case (``vibroseed.bench``: tray-1k is 1000 seeds on the periodic 56 mm x 56 mm
+Speed. For each case (``vibroseed.studies.bench``: tray-1k is 1000 seeds on the periodic 56 mm x 56 mm
 patch, the paper's parameters, 10.5 Hz, 4 mm, 10 us; tray-8k and tray-32k the same layer with
 the side scaled by sqrt(N/1000)) vibroseed builds and settles the bed once. That settled bed
-(positions, velocities, spins) is exported to LAMMPS (``vibroseed.lammps``: pair_style
+(positions, velocities, spins) is exported to LAMMPS (``vibroseed.lammps.deck``: pair_style
 granular hooke + damping velocity + linear_history, fix wall/gran ... wiggle z), so both codes
 start from the same state. Each code then starts the vibration, runs ``--warmup`` steps
 untimed (default five periods: the bed's transient takes about three, and its first periods
@@ -48,16 +48,23 @@ from pathlib import Path
 import numba
 import numpy as np
 
-from vibroseed.bed import build_bed, settle
-from vibroseed.bench import CASES, WARMUP_PERIODS, bench_scenario
 from vibroseed.engine import Engine, SineTray
-from vibroseed.lammps import (export_deck, find_lammps, require_granular, run_deck, run_simulation_lammps,
-                              timed_loops)
-from vibroseed.simulate import run_simulation
+from vibroseed.lammps import (
+    export_deck,
+    find_lammps,
+    require_granular,
+    run_deck,
+    run_simulation_lammps,
+    timed_loops,
+)
+from vibroseed.runs.bed_setup import build_bed, settle
+from vibroseed.runs.simulate import run_simulation
+from vibroseed.studies.bench import CASES, WARMUP_PERIODS, bench_scenario
 
 
-def speed(case: str, threads: list[int], steps: int | None, warmup: int | None, repeats: int, work: Path,
-          log, rounds: int = 1) -> list[dict]:
+def speed(
+    case: str, threads: list[int], steps: int | None, warmup: int | None, repeats: int, work: Path, log, rounds: int = 1
+) -> list[dict]:
     n = CASES[case]
     s = bench_scenario(n)
     period = int(round(1.0 / (s.vibration.frequency * s.run.timestep)))
@@ -68,7 +75,7 @@ def speed(case: str, threads: list[int], steps: int | None, warmup: int | None, 
     eng = build_bed(s)
     settle(eng, s)
     state = {k: getattr(eng, k).copy() for k in ("pos", "vel", "omega", "radius", "mass")}
-    # vibroseed: the tray starts, warm-up (compiles), then timed runs per thread count (as vibroseed.bench)
+    # vibroseed: the tray starts, warm-up (compiles), then timed runs per thread count (as vibroseed.studies.bench)
     eng.set_tray(SineTray(s.vibration.amplitude, s.vibration.frequency))
     eng.run(max(nwarm, 1))
     warm = eng.state()
@@ -112,9 +119,18 @@ def speed(case: str, threads: list[int], steps: int | None, warmup: int | None, 
     for code in unit:
         for th in threads:
             w = walls[(code, th)]
-            rec = {"case": case, "seeds": n, "code": code, "threads": th, "steps": nsteps, "repeats": repeats,
-                   "rounds": rounds, "wall_s": statistics.median(w), "walls_s": w,
-                   "round_ratios": ratios[th]}
+            rec = {
+                "case": case,
+                "seeds": n,
+                "code": code,
+                "threads": th,
+                "steps": nsteps,
+                "repeats": repeats,
+                "rounds": rounds,
+                "wall_s": statistics.median(w),
+                "walls_s": w,
+                "round_ratios": ratios[th],
+            }
             rec["particle_steps_per_second"] = n * nsteps / rec["wall_s"]
             log(f"{case}: {code} {th} {unit[code]}: {rec['particle_steps_per_second']:.3e} particle-steps/s")
             recs.append(rec)
@@ -133,17 +149,29 @@ def physics(seeds: int, transient: float, sample: float, work: Path, log) -> dic
         lm = run_simulation_lammps(s, work / f"physics-seed{k}", mpi=2).summary
         log(f"physics seed {k}: LAMMPS done in {time.perf_counter() - t0:.0f} s")
         for code, sm in (("vibroseed", v), ("lammps", lm)):
-            h1 = next((h["amplitude"] for h in sm["H_harmonics"] if h["label"] == "f"), None) if sm["H_harmonics"] else None
-            out[code].append({"seed": k, "G0": sm["G0"], "H0": sm["H0"], "H1": h1, "h_s": sm["h_s"],
-                              "transient_periods": sm["transient_periods"]})
+            h1 = (
+                next((h["amplitude"] for h in sm["H_harmonics"] if h["label"] == "f"), None)
+                if sm["H_harmonics"]
+                else None
+            )
+            out[code].append(
+                {
+                    "seed": k,
+                    "G0": sm["G0"],
+                    "H0": sm["H0"],
+                    "H1": h1,
+                    "h_s": sm["h_s"],
+                    "transient_periods": sm["transient_periods"],
+                }
+            )
     return out
 
 
 def mapping(log) -> list[dict]:
     """Restitution of one normal collision in each code and in contact theory, per pair and law,
     at the benchmark's step (16 contact-start offsets within a step)."""
-    from vibroseed.collision import measure_spread
     from vibroseed.lammps import measure_restitution
+    from vibroseed.runs.collision import measure_spread
 
     rows = []
     for clamp in (False, True):
@@ -168,11 +196,19 @@ def main() -> None:
     ap.add_argument("--cases", default="tray-1k,tray-8k,tray-32k")
     ap.add_argument("--threads", default="1,2", help="numba threads / MPI ranks")
     ap.add_argument("--steps", type=int, default=None, help="timed steps per repeat (default: one period)")
-    ap.add_argument("--warmup", type=int, default=None,
-                    help="untimed steps after the tray starts (default: 5 periods, past the bed's transient)")
+    ap.add_argument(
+        "--warmup",
+        type=int,
+        default=None,
+        help="untimed steps after the tray starts (default: 5 periods, past the bed's transient)",
+    )
     ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument("--rounds", type=int, default=1,
-                    help="times each code is timed, in turns (the first alternating); the ratio of each round is shown")
+    ap.add_argument(
+        "--rounds",
+        type=int,
+        default=1,
+        help="times each code is timed, in turns (the first alternating); the ratio of each round is shown",
+    )
     ap.add_argument("--physics-seeds", type=int, default=3)
     ap.add_argument("--physics-transient", type=float, default=0.6, help="s (the paper: 0.8)")
     ap.add_argument("--physics-sample", type=float, default=0.4, help="s (the paper: 2)")
@@ -191,43 +227,69 @@ def main() -> None:
     tmp = tempfile.TemporaryDirectory()
     work = Path(a.work) if a.work else Path(tmp.name)
     work.mkdir(parents=True, exist_ok=True)
-    print(f"LAMMPS: {info['executable']} ({info['version']}); numba {numba.__version__}; "
-          f"{os.cpu_count()} cores; load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    print(
+        f"LAMMPS: {info['executable']} ({info['version']}); numba {numba.__version__}; "
+        f"{os.cpu_count()} cores; load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}"
+    )
     result = {"lammps": info["version"], "mapping": None, "speed": [], "physics": None}
     if not a.no_mapping:
         result["mapping"] = mapping(log)
-        print("\nthe mapping: restitution of one normal collision at 0.5 m/s, dt = 10 us, mean (min-max) over "
-              "16 contact starts within a step")
+        print(
+            "\nthe mapping: restitution of one normal collision at 0.5 m/s, dt = 10 us, mean (min-max) over "
+            "16 contact starts within a step"
+        )
         print(f"{'pair':10s} {'law':9s} {'closed form':>11s} {'LAMMPS':>22s} {'vibroseed':>22s}")
         for r in result["mapping"]:
             lm, v = r["lammps"], r["vibroseed"]
-            print(f"{r['pair']:10s} {'clamped' if r['clamped'] else 'eq. 1':9s} {r['theory']:11.4f} "
-                  f"{lm['restitution_mean']:7.4f} ({lm['restitution_min']:.3f}-{lm['restitution_max']:.3f}) "
-                  f"{v['restitution_mean']:7.4f} ({v['restitution_min']:.3f}-{v['restitution_max']:.3f})")
+            print(
+                f"{r['pair']:10s} {'clamped' if r['clamped'] else 'eq. 1':9s} {r['theory']:11.4f} "
+                f"{lm['restitution_mean']:7.4f} ({lm['restitution_min']:.3f}-{lm['restitution_max']:.3f}) "
+                f"{v['restitution_mean']:7.4f} ({v['restitution_min']:.3f}-{v['restitution_max']:.3f})"
+            )
     if not a.no_speed:
         for case in [c.strip() for c in a.cases.split(",") if c.strip()]:
             if case not in CASES:
                 sys.exit(f"--cases: {case!r} is not one of {', '.join(CASES)}")
             result["speed"] += speed(case, threads, a.steps, a.warmup, a.repeats, work, log, a.rounds)
-        print(f"\n{'case':9s} {'seeds':>6s} {'threads/ranks':>13s} {'vibroseed p-steps/s':>20s} "
-              f"{'LAMMPS p-steps/s':>17s} {'ratio':>6s}" + ("  ratio in each round" if a.rounds > 1 else ""))
+        print(
+            f"\n{'case':9s} {'seeds':>6s} {'threads/ranks':>13s} {'vibroseed p-steps/s':>20s} "
+            f"{'LAMMPS p-steps/s':>17s} {'ratio':>6s}" + ("  ratio in each round" if a.rounds > 1 else "")
+        )
         for case in dict.fromkeys(r["case"] for r in result["speed"]):
             for th in threads:
-                v = next(r for r in result["speed"] if r["case"] == case and r["code"] == "vibroseed" and r["threads"] == th)
-                lm = next(r for r in result["speed"] if r["case"] == case and r["code"] == "lammps" and r["threads"] == th)
-                print(f"{case:9s} {v['seeds']:6d} {th:13d} {v['particle_steps_per_second']:20.3e} "
-                      f"{lm['particle_steps_per_second']:17.3e} {v['particle_steps_per_second'] / lm['particle_steps_per_second']:6.2f}"
-                      + ("  " + " ".join(f"{x:.2f}" for x in v["round_ratios"]) if a.rounds > 1 else ""))
-        print(f"(median of {a.rounds} x {a.repeats} timed runs of {result['speed'][0]['steps']} steps each; "
-              "ratio = vibroseed / LAMMPS)")
+                v = next(
+                    r for r in result["speed"] if r["case"] == case and r["code"] == "vibroseed" and r["threads"] == th
+                )
+                lm = next(
+                    r for r in result["speed"] if r["case"] == case and r["code"] == "lammps" and r["threads"] == th
+                )
+                ours, theirs = v["particle_steps_per_second"], lm["particle_steps_per_second"]
+                print(
+                    f"{case:9s} {v['seeds']:6d} {th:13d} {ours:20.3e} {theirs:17.3e} {ours / theirs:6.2f}"
+                    + ("  " + " ".join(f"{x:.2f}" for x in v["round_ratios"]) if a.rounds > 1 else "")
+                )
+        print(
+            f"(median of {a.rounds} x {a.repeats} timed runs of {result['speed'][0]['steps']} steps each; "
+            "ratio = vibroseed / LAMMPS)"
+        )
     if not a.no_physics and a.physics_seeds > 0:
         ph = physics(a.physics_seeds, a.physics_transient, a.physics_sample, work, log)
         result["physics"] = ph
-        print(f"\nphysics, tray-1k, {a.physics_seeds} random seeds, transient {a.physics_transient} s, "
-              f"sample {a.physics_sample} s (mean +- std over seeds)")
-        print(f"{'quantity':18s} {'vibroseed':>22s} {'LAMMPS':>22s} {'difference':>11s} {'spread':>9s} {'diff/spread':>11s}")
-        for key, label, scale in (("G0", "G0 [mm]", 1e3), ("H0", "H0 [-]", 1.0), ("H1", "H at f, amp [-]", 1.0),
-                                  ("transient_periods", "transient periods", 1.0), ("h_s", "h_s [-]", 1.0)):
+        print(
+            f"\nphysics, tray-1k, {a.physics_seeds} random seeds, transient {a.physics_transient} s, "
+            f"sample {a.physics_sample} s (mean +- std over seeds)"
+        )
+        print(
+            f"{'quantity':18s} {'vibroseed':>22s} {'LAMMPS':>22s} {'difference':>11s} {'spread':>9s} "
+            f"{'diff/spread':>11s}"
+        )
+        for key, label, scale in (
+            ("G0", "G0 [mm]", 1e3),
+            ("H0", "H0 [-]", 1.0),
+            ("H1", "H at f, amp [-]", 1.0),
+            ("transient_periods", "transient periods", 1.0),
+            ("h_s", "h_s [-]", 1.0),
+        ):
             mv, sv, nv = _stats([r[key] for r in ph["vibroseed"]])
             ml, sl, nl = _stats([r[key] for r in ph["lammps"]])
             if mv is None or ml is None:
@@ -235,10 +297,15 @@ def main() -> None:
                 continue
             spread = math.sqrt(sv**2 + sl**2) if nv > 1 and nl > 1 else float("nan")
             d = ml - mv
-            print(f"{label:18s} {mv * scale:11.4g} +- {sv * scale:<7.3g} {ml * scale:11.4g} +- {sl * scale:<7.3g} "
-                  f"{d * scale:11.3g} {spread * scale:9.3g} {abs(d) / spread if spread > 0 else float('nan'):11.2f}"
-                  + (f"   (reached in {nv}/{a.physics_seeds} and {nl}/{a.physics_seeds} runs)"
-                     if min(nv, nl) < a.physics_seeds else ""))
+            print(
+                f"{label:18s} {mv * scale:11.4g} +- {sv * scale:<7.3g} {ml * scale:11.4g} +- {sl * scale:<7.3g} "
+                f"{d * scale:11.3g} {spread * scale:9.3g} {abs(d) / spread if spread > 0 else float('nan'):11.2f}"
+                + (
+                    f"   (reached in {nv}/{a.physics_seeds} and {nl}/{a.physics_seeds} runs)"
+                    if min(nv, nl) < a.physics_seeds
+                    else ""
+                )
+            )
     print(f"load after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     if a.json:
         Path(a.json).write_text(json.dumps(result, indent=2))

@@ -1,12 +1,18 @@
 """Checkpoints: atomic writes, exact resume of simulate and meter."""
+
 import os
 
 import numpy as np
 import pytest
 
-from vibroseed.checkpoint import CheckpointError, CheckpointTrigger, load_checkpoint, save_checkpoint
+from vibroseed.io.checkpoint import (
+    CheckpointError,
+    CheckpointTrigger,
+    load_checkpoint,
+    save_checkpoint,
+)
+from vibroseed.runs.simulate import run_simulation
 from vibroseed.scenario import load_scenario
-from vibroseed.simulate import run_simulation
 
 from .test_simulate import SMALL
 
@@ -77,7 +83,7 @@ def test_checkpoint_errors_name_the_problem(tmp_path):
 
 
 def test_meter_resumed_equals_uninterrupted(tmp_path):
-    from vibroseed.metering import run_metering
+    from vibroseed.metering.metering_run import run_metering
 
     from .test_metering import SMALL as METER
 
@@ -129,14 +135,17 @@ def _full_rows_state(st: dict) -> dict:
     """``st`` as states were saved before the list was packed (no ``list_layout`` key): rows of a
     fixed capacity holding every partner, the higher-numbered ones first, then the lower ones in
     increasing order, the two slots of a pair linked by ``mirror``, each with the contact flag."""
-    old = {k: v for k, v in st.items() if k not in ("up_start", "up_j", "slot_on", "contact", "lo_start",
-                                                     "lo_slot", "list_layout", "row_capacity")}
+    old = {
+        k: v
+        for k, v in st.items()
+        if k not in ("up_start", "up_j", "slot_on", "contact", "lo_start", "lo_slot", "list_layout", "row_capacity")
+    }
     us, uj = st["up_start"], st["up_j"]
     n = len(us) - 1
     rows = [[(int(uj[q]), q) for q in range(us[i], us[i + 1])] for i in range(n)]
     nup = np.array([len(r) for r in rows], np.int32)
     for i in range(n):
-        for j, q in rows[i][:nup[i]]:
+        for j, q in rows[i][: nup[i]]:
             rows[j].append((i, q))
     cap = max(len(r) for r in rows) + 1
     old["nbr"] = np.zeros((n, cap), np.int32)
@@ -163,8 +172,8 @@ def _full_rows_state(st: dict) -> dict:
 def test_a_state_saved_with_the_full_row_list_continues_the_same():
     # states written before the neighbour list was packed (session 6) hold fixed-capacity full
     # rows: loading one packs it, and the run continues bit for bit
-    from vibroseed.bed import build_bed
     from vibroseed.engine import Engine, SineTray
+    from vibroseed.runs.bed_setup import build_bed
     from vibroseed.scenario import load_scenario
 
     s = load_scenario(None, ["bed.seeds=60", "tray.length=0.015", "tray.width=0.015"])
@@ -174,7 +183,7 @@ def test_a_state_saved_with_the_full_row_list_continues_the_same():
     old = _full_rows_state(e.state())
     assert np.any(old["pair_on"]) and np.any(old["pair_xi"] != 0)  # contacts under way, springs loaded
     a, b = Engine.from_state(e.state()), Engine.from_state(old)
-    assert b.pairs == a.pairs and np.array_equal(b.slot_on[:b.pairs], a.slot_on[:a.pairs])
+    assert b.pairs == a.pairs and np.array_equal(b.slot_on[: b.pairs], a.slot_on[: a.pairs])
     a.run(200)
     b.run(200)
     assert np.array_equal(a.pos, b.pos) and np.array_equal(a.omega, b.omega)

@@ -1,10 +1,11 @@
 """One collision with the engine against the closed forms (restitution, contact time)."""
+
 import pytest
 
-from vibroseed.collision import measure_collision, measure_spread
-from vibroseed.contact import contact_time, restitution
+from vibroseed.physics.contact_theory import contact_time, restitution
+from vibroseed.runs.collision import measure_collision, measure_spread
 
-from .conftest import M, PAPER_SS, PAPER_SW, R
+from .conftest import PAPER_SS, PAPER_SW, M, R
 
 CASES = [("seed_wall", PAPER_SW, M), ("seed_seed", PAPER_SS, M / 2)]
 

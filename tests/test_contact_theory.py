@@ -1,11 +1,12 @@
 """Closed-form contact theory: the paper's parameters and the inverse relations."""
+
 import math
 
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from vibroseed import contact as C
+from vibroseed.physics import contact_theory as C
 from vibroseed.scenario import Scenario
 
 from .conftest import M

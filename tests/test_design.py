@@ -10,11 +10,28 @@ import pytest
 from scipy import optimize as so
 from typer.testing import CliRunner
 
-from vibroseed.calibrate import (CalibrationError, FitParam, Measurement, parse_fit, read_measurements,
-                                 run_calibration)
 from vibroseed.cli import app
-from vibroseed.evaluate import EvaluationError, SyntheticMeter, pool, poisson_pickup
-from vibroseed.optimize import OptimizeError, Spec, parse_constraint, parse_param, run_optimize
+from vibroseed.studies.calibrate import (
+    CalibrationError,
+    FitParam,
+    Measurement,
+    parse_fit,
+    read_measurements,
+    run_calibration,
+)
+from vibroseed.studies.evaluators import (
+    EvaluationError,
+    SyntheticMeter,
+    poisson_pickup,
+    pool,
+)
+from vibroseed.studies.optimize import (
+    OptimizeError,
+    Spec,
+    parse_constraint,
+    parse_param,
+    run_optimize,
+)
 
 F, V = "vibration.frequency", "suction.vacuum"
 SPACE = [f"{F}=8:16", f"{V}=1000:6000"]
@@ -23,8 +40,12 @@ SPACE = [f"{F}=8:16", f"{V}=1000:6000"]
 def _true_optimum(ev, objective=0):
     best = None
     for x0 in ([10.5, 3000.0], [12.0, 2000.0], [9.0, 4500.0]):
-        r = so.minimize(lambda x: -ev.probabilities({F: x[0], V: x[1]})[objective], x0, method="Nelder-Mead",
-                        options={"xatol": 1e-4, "fatol": 1e-9})
+        r = so.minimize(
+            lambda x: -ev.probabilities({F: x[0], V: x[1]})[objective],
+            x0,
+            method="Nelder-Mead",
+            options={"xatol": 1e-4, "fatol": 1e-9},
+        )
         if best is None or r.fun < best.fun:
             best = r
     return best.x, -best.fun
@@ -37,9 +58,15 @@ def test_parse_param_and_constraint():
     assert not parse_param(f"{F}=8:16:0.5").integer
     assert parse_param("tray.sides=walls,periodic").choices == ("walls", "periodic")
     assert parse_param(f"{V}=100:10000:log").log
-    for bad, msg in [(f"{F}", "expected"), ("frequency=1:2", "section.key"), (f"{F}=2:1", "HIGH > LOW"),
-                     (f"{F}=a:b", "not a number"), (f"{F}=1:2:5", "STEP"), (f"{F}=3", "two choices"),
-                     (f"{F}=0:2:log", "LOW > 0")]:
+    for bad, msg in [
+        (f"{F}", "expected"),
+        ("frequency=1:2", "section.key"),
+        (f"{F}=2:1", "HIGH > LOW"),
+        (f"{F}=a:b", "not a number"),
+        (f"{F}=1:2:5", "STEP"),
+        (f"{F}=3", "two choices"),
+        (f"{F}=0:2:log", "LOW > 0"),
+    ]:
         with pytest.raises(OptimizeError, match=msg):
             parse_param(bad)
     c = parse_constraint("miss_index<=0.05")
@@ -64,8 +91,12 @@ def test_synthetic_model_and_pooling():
     with pytest.raises(EvaluationError, match="synthetic evaluator takes only"):
         ev.check({"bed.seeds": 3})
     assert ev.evaluate([{F: -1.0}])[0]["status"] == "failed"
-    pooled = pool([{"status": "complete", "holes_scored": 100, "pass_index": 0.9, "G0": 1.0},
-                   {"status": "complete", "holes_scored": 300, "pass_index": 0.8, "G0": 3.0}])
+    pooled = pool(
+        [
+            {"status": "complete", "holes_scored": 100, "pass_index": 0.9, "G0": 1.0},
+            {"status": "complete", "holes_scored": 300, "pass_index": 0.8, "G0": 3.0},
+        ]
+    )
     assert pooled["pass_index"] == pytest.approx((90 + 240) / 400) and pooled["holes_scored"] == 400
     assert pooled["G0"] == 2.0 and pooled["pass_index_ci95"][0] < pooled["pass_index"] < pooled["pass_index_ci95"][1]
     assert pool([{"status": "complete"}, {"status": "failed", "error": "x"}])["status"] == "failed"
@@ -88,8 +119,13 @@ def test_optimize_finds_the_known_optimum_of_a_noisy_objective(tmp_path):
     assert lo < best["value"] < hi and 0.04 < hi - lo < 0.08
     rows = list(csv.DictReader(open(tmp_path / "trials.csv")))
     assert len(rows) == 40 and {r["state"] for r in rows} == {"COMPLETE"}
-    for name in ("pass_index_vs_frequency.png", "pass_index_vs_vacuum.png", "pass_index_map_frequency_vacuum.png",
-                 "importances.png", "study.db"):
+    for name in (
+        "pass_index_vs_frequency.png",
+        "pass_index_vs_vacuum.png",
+        "pass_index_map_frequency_vacuum.png",
+        "importances.png",
+        "study.db",
+    ):
         assert (tmp_path / name).is_file(), name
     imp = json.loads((tmp_path / "importances.json").read_text())["importances"]
     assert set(imp) == {F, V}
@@ -97,8 +133,13 @@ def test_optimize_finds_the_known_optimum_of_a_noisy_objective(tmp_path):
 
 def test_optimize_with_a_constraint(tmp_path):
     ev = SyntheticMeter(holes=400, seed=1)
-    spec = Spec([parse_param(v) for v in SPACE], objective="multiple_index", direction="minimize",
-                constraints=[parse_constraint("miss_index<=0.05")], evaluator="synthetic")
+    spec = Spec(
+        [parse_param(v) for v in SPACE],
+        objective="multiple_index",
+        direction="minimize",
+        constraints=[parse_constraint("miss_index<=0.05")],
+        evaluator="synthetic",
+    )
     rep = run_optimize(ev, spec, tmp_path, trials=40, batch=4)
     best = rep.best
     assert best["feasible"] and best["metrics"]["miss_index"] <= 0.05
@@ -107,8 +148,13 @@ def test_optimize_with_a_constraint(tmp_path):
     assert 0.02 < miss < 0.09
     # the true constrained optimum: minimise multiple subject to miss <= 0.05 (noise-free)
     cons = {"type": "ineq", "fun": lambda x: 0.05 - ev.probabilities({F: x[0], V: x[1]})[2]}
-    r = so.minimize(lambda x: ev.probabilities({F: x[0], V: x[1]})[1], [10.5, 4000], constraints=[cons],
-                    bounds=[(8, 16), (1000, 6000)], method="SLSQP")
+    r = so.minimize(
+        lambda x: ev.probabilities({F: x[0], V: x[1]})[1],
+        [10.5, 4000],
+        constraints=[cons],
+        bounds=[(8, 16), (1000, 6000)],
+        method="SLSQP",
+    )
     assert multiple < r.fun + 0.03
     rows = list(csv.DictReader(open(tmp_path / "trials.csv")))
     assert "miss_index<=0.05" in rows[0] and "feasible" in rows[0]
@@ -181,9 +227,26 @@ def test_optimize_unknown_metric_is_named(tmp_path):
 
 
 def test_cli_optimize_synthetic(tmp_path):
-    args = ["optimize", "--evaluator", "synthetic", "--vary", SPACE[0], "--vary", SPACE[1], "--trials", "12",
-            "--objective", "multiple_index", "--minimize", "--constraint", "miss_index<=0.05", "--confirm", "3",
-            "--out", str(tmp_path)]
+    args = [
+        "optimize",
+        "--evaluator",
+        "synthetic",
+        "--vary",
+        SPACE[0],
+        "--vary",
+        SPACE[1],
+        "--trials",
+        "12",
+        "--objective",
+        "multiple_index",
+        "--minimize",
+        "--constraint",
+        "miss_index<=0.05",
+        "--confirm",
+        "3",
+        "--out",
+        str(tmp_path),
+    ]
     res = CliRunner().invoke(app, args)
     assert res.exit_code == 0, res.output
     best = json.loads((tmp_path / "best.json").read_text())
@@ -211,8 +274,14 @@ def _measured(seed, holes=300):
     for i, (f, v) in enumerate(POINTS):
         p = np.array(truth.probabilities({F: f, V: v, **TRUE}))
         k = rng.multinomial(holes, p / p.sum())
-        data.append(Measurement(i + 2, {F: f, V: v}, holes=holes,
-                                counts=dict(zip(("pass_index", "multiple_index", "miss_index"), map(int, k)))))
+        data.append(
+            Measurement(
+                i + 2,
+                {F: f, V: v},
+                holes=holes,
+                counts=dict(zip(("pass_index", "multiple_index", "miss_index"), map(int, k))),
+            )
+        )
     return data
 
 
@@ -289,13 +358,23 @@ def test_cli_calibrate_synthetic(tmp_path):
     rows = ["vibration.frequency,suction.vacuum,holes,pass,multiple,miss,label"]
     for m in _measured(4):
         c = m.counts
-        rows.append(f"{m.point[F]},{m.point[V]},{m.holes},{c['pass_index']},{c['multiple_index']},"
-                    f"{c['miss_index']},")
+        rows.append(f"{m.point[F]},{m.point[V]},{m.holes},{c['pass_index']},{c['multiple_index']},{c['miss_index']},")
     f = tmp_path / "measured.csv"
     f.write_text("\n".join(rows) + "\n")
     out = tmp_path / "cal"
-    args = ["calibrate", "--evaluator", "synthetic", "--data", str(f), "--fit", "synthetic.strength=1:8",
-            "--fit", "synthetic.second_pick=0.005:0.2", "--out", str(out)]
+    args = [
+        "calibrate",
+        "--evaluator",
+        "synthetic",
+        "--data",
+        str(f),
+        "--fit",
+        "synthetic.strength=1:8",
+        "--fit",
+        "synthetic.second_pick=0.005:0.2",
+        "--out",
+        str(out),
+    ]
     res = CliRunner().invoke(app, args)
     assert res.exit_code == 0, res.output
     fit = json.loads((out / "fit.json").read_text())

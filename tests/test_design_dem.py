@@ -11,9 +11,15 @@ import pytest
 from typer.testing import CliRunner
 
 from vibroseed.cli import app
-from vibroseed.evaluate import DemEvaluator
-from vibroseed.repose import cone_radius, fit_flank, floor_layer, heap_surface, run_repose
+from vibroseed.runs.repose import (
+    cone_radius,
+    fit_flank,
+    floor_layer,
+    heap_surface,
+    run_repose,
+)
 from vibroseed.scenario import load_scenario
+from vibroseed.studies.evaluators import DemEvaluator
 
 from .test_examples import METERING_TINY
 
@@ -44,8 +50,17 @@ def test_repose_angle_rises_with_friction(tmp_path):
     threads = numba.get_num_threads()
     try:
         # the high-friction heap through the command line (writes summary.json, profile.csv, heap.png)
-        res = CliRunner().invoke(app, ["repose", "--out", str(tmp_path), "--threads", "1",
-                                       *sum((["--set", x] for x in [*HEAP, "contact.seed_seed.friction=0.5"]), [])])
+        res = CliRunner().invoke(
+            app,
+            [
+                "repose",
+                "--out",
+                str(tmp_path),
+                "--threads",
+                "1",
+                *sum((["--set", x] for x in [*HEAP, "contact.seed_seed.friction=0.5"]), []),
+            ],
+        )
         low = run_repose(load_scenario(None, [*HEAP, "contact.seed_seed.friction=0"])).summary
     finally:
         numba.set_num_threads(threads)
@@ -84,13 +99,21 @@ def test_design_study_example_runs(tmp_path):
     data = tmp_path / "measured.csv"
     # the example's table is read as in the study (it must parse); the smoke run fits one point of
     # it on the tiny bed's plate speed
-    from vibroseed.calibrate import read_measurements
+    from vibroseed.studies.calibrate import read_measurements
 
     assert read_measurements(EXAMPLE.parent / "measured.csv")[0].point["vibration.frequency"] == 10.5
     data.write_text("vibration.frequency,holes,pass,label\n10.5,250,240,paper's optimum (illustrative)\n")
-    env = {**os.environ, "OUT": str(tmp_path / "study"), "DATA": str(data), "TRIALS": "2", "CONFIRM": "0",
-           "CAL_ARGS": "--grid 1 --max-evals 2 --scan 0", "OPT_ARGS": "--startup 2",
-           "VARY1": "vibration.frequency=10:12", "VARY2": "suction.vacuum=2500:3500"}
+    env = {
+        **os.environ,
+        "OUT": str(tmp_path / "study"),
+        "DATA": str(data),
+        "TRIALS": "2",
+        "CONFIRM": "0",
+        "CAL_ARGS": "--grid 1 --max-evals 2 --scan 0",
+        "OPT_ARGS": "--startup 2",
+        "VARY1": "vibration.frequency=10:12",
+        "VARY2": "suction.vacuum=2500:3500",
+    }
     extra = sum((["--set", s] for s in METERING_TINY), []) + ["--workers", "1", "--threads-per-case", "1"]
     res = subprocess.run(["bash", str(EXAMPLE), *extra], env=env, capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stderr[-3000:]

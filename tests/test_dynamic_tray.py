@@ -10,18 +10,24 @@ import math
 import numpy as np
 import pytest
 
-from .conftest import M, PAPER_SW, R, make_params
-from vibroseed.contact import contact_time, restitution
 from vibroseed.engine import DynamicTray, Engine
 from vibroseed.engine import params as P
+from vibroseed.physics.contact_theory import contact_time, restitution
+
+from .conftest import PAPER_SW, M, R, make_params
 
 F = 10.5
 A = 4e-3
 
 
 def _single(z0, vz0, gravity, dt=1e-6):
-    return Engine(np.array([[0.01, 0.01, z0]]), np.array([[0.0, 0.0, vz0]]), np.array([R]),
-                  np.array([M]), make_params(dt=dt, gravity=gravity, lx=0.02, ly=0.02))
+    return Engine(
+        np.array([[0.01, 0.01, z0]]),
+        np.array([[0.0, 0.0, vz0]]),
+        np.array([R]),
+        np.array([M]),
+        make_params(dt=dt, gravity=gravity, lx=0.02, ly=0.02),
+    )
 
 
 def test_empty_tray_follows_its_steady_state():
@@ -58,8 +64,9 @@ def test_static_deflection_under_the_bed_weight():
     n = 9
     xy = np.array([[0.003 + 0.004 * (i % 3), 0.003 + 0.004 * (i // 3)] for i in range(n)])
     pos = np.column_stack([xy, np.full(n, R)])
-    eng = Engine(pos, np.zeros((n, 3)), np.full(n, R), np.full(n, M),
-                 make_params(dt=5e-6, gravity=9.81, lx=0.012, ly=0.012))
+    eng = Engine(
+        pos, np.zeros((n, 3)), np.full(n, R), np.full(n, M), make_params(dt=5e-6, gravity=9.81, lx=0.012, ly=0.012)
+    )
     tray = DynamicTray.from_suspension(0.0, F, 5e-3, 30.0, 1.0)
     eng.set_tray(tray)
     eng.run(int(0.5 / eng.dt))
@@ -78,8 +85,8 @@ def test_collision_with_a_light_tray(mass_ratio):
     eng = _single(R + 1e-5, -0.5, 0.0, dt=1e-7)
     tray = DynamicTray(0.0, F, tray_mass, tray_mass * (2 * math.pi * 20.0) ** 2, 0.0)
     eng.set_tray(tray)
-    p0 = M * eng.vel[0, 2] + tray_mass * eng.tray_state[1]
-    v_rel0 = eng.vel[0, 2] - eng.tray_state[1]
+    p0 = M * eng.vel[0, 2] + tray_mass * eng.tray_velocity
+    v_rel0 = eng.vel[0, 2] - eng.tray_velocity
     t_in = t_out = None
     for _ in range(20000):
         eng.run(1)
@@ -90,11 +97,11 @@ def test_collision_with_a_light_tray(mass_ratio):
             t_out = eng.time
             break
     assert t_out is not None
-    p1 = M * eng.vel[0, 2] + tray_mass * eng.tray_state[1]
+    p1 = M * eng.vel[0, 2] + tray_mass * eng.tray_velocity
     assert p1 == pytest.approx(p0, rel=1e-4)
     m_eff = M * tray_mass / (M + tray_mass)
     kn, cn = PAPER_SW[0], PAPER_SW[1]
-    e = -(eng.vel[0, 2] - eng.tray_state[1]) / v_rel0
+    e = -(eng.vel[0, 2] - eng.tray_velocity) / v_rel0
     assert e == pytest.approx(restitution(kn, cn, m_eff), rel=5e-3)
     assert t_out - t_in == pytest.approx(contact_time(kn, cn, m_eff), rel=5e-3)
 

@@ -1,4 +1,5 @@
 """Engine: analytic cases and invariants (free flight, rolling, energy, momentum, neighbours)."""
+
 from fractions import Fraction
 
 import numba
@@ -11,9 +12,13 @@ from numba import njit
 from vibroseed.engine import Engine, SimulationError
 from vibroseed.engine import params as P
 from vibroseed.engine.forces import fma
-from vibroseed.engine.neighbors import brute_force_pairs, build_upper_rows, wrap_positions
+from vibroseed.engine.neighbors import (
+    brute_force_pairs,
+    build_upper_rows,
+    wrap_positions,
+)
 
-from .conftest import M, PAPER_SW, R, make_params
+from .conftest import PAPER_SW, M, R, make_params
 
 
 def test_free_flight_is_exact_parabola():
@@ -32,8 +37,13 @@ def test_free_flight_is_exact_parabola():
 def test_sliding_sphere_ends_rolling_at_five_sevenths():
     g, v0, dt = 9.81, 0.1, 1e-6
     z0 = R - M * g / PAPER_SW[0]  # resting overlap
-    e = Engine(np.array([[0.01, 0.01, z0]]), np.array([[v0, 0.0, 0.0]]), np.array([R]), np.array([M]),
-               make_params(dt=dt, gravity=g, lx=0.5, ly=0.5))
+    e = Engine(
+        np.array([[0.01, 0.01, z0]]),
+        np.array([[v0, 0.0, 0.0]]),
+        np.array([R]),
+        np.array([M]),
+        make_params(dt=dt, gravity=g, lx=0.5, ly=0.5),
+    )
     t_roll = 2 * v0 / (7 * PAPER_SW[4] * g)  # closed form: sliding phase duration
     e.run(int(2.0 * t_roll / dt))
     # 5/7 for a solid sphere; 0.5 %: the tangential spring-dashpot's stick transient
@@ -63,8 +73,13 @@ def test_energy_conserved_without_damping_and_friction(rng):
     pos[:, 2] = R + 3.2 * R * np.arange(n) / 8  # a loose column, no initial overlap
     pos[:, :2] = np.array([(i % 4, (i // 4) % 2) for i in range(n)]) * 3.5 * R + 2 * R
     vel = rng.normal(0, 0.3, (n, 3))
-    e = Engine(pos, vel, np.full(n, R), np.full(n, M),
-               make_params(dt=5e-7, gravity=9.81, seed_seed=ss, seed_wall=sw, lx=lx, ly=lx))
+    e = Engine(
+        pos,
+        vel,
+        np.full(n, R),
+        np.full(n, M),
+        make_params(dt=5e-7, gravity=9.81, seed_seed=ss, seed_wall=sw, lx=lx, ly=lx),
+    )
     e0 = _energy(e, ss[0], sw[0], 9.81)
     for _ in range(20):
         e.run(1000)
@@ -132,7 +147,7 @@ def test_wrap_positions():
 
 
 def _dense_bed(capacity=16, n=400, steps=3000, slots_per_seed=6):
-    from vibroseed.bed import engine_params, insert_seeds
+    from vibroseed.runs.bed_setup import engine_params, insert_seeds
     from vibroseed.scenario import load_scenario
 
     s = load_scenario(None, [f"bed.seeds={n}", "tray.length=0.02", "tray.width=0.02"])
@@ -190,15 +205,17 @@ def test_a_bed_moving_as_one_keeps_its_list():
     g = np.stack(np.meshgrid(np.arange(4), np.arange(4), np.arange(4), indexing="ij"), -1).reshape(-1, 3)
     pos = 0.004 + g * 3.0 * R  # apart: no contacts
     vel = np.tile([0.05, -0.03, 1.0], (n, 1))
-    e = Engine(pos, vel, np.full(n, R), np.full(n, M), make_params(dt=1e-5, gravity=9.81, periodic=False,
-                                                                   lx=0.05, ly=0.05))
+    e = Engine(
+        pos, vel, np.full(n, R), np.full(n, M), make_params(dt=1e-5, gravity=9.81, periodic=False, lx=0.05, ly=0.05)
+    )
     e.run(2000)  # 20 mm up: about 160 skins
     assert e.rebuilds == 1 and np.ptp(e.pos[:, 2] - pos[:, 2]) < 1e-12
     # a relative velocity of 2 skins per 1000 steps (each seed +-1 skin) brings rebuilds back: the
     # spread reaches skin/2 every 500 steps
     vel[:, 0] += rng.choice([-1.0, 1.0], n) * 0.3 * R * 2 / (1000 * 1e-5) / 2
-    e = Engine(pos, vel, np.full(n, R), np.full(n, M), make_params(dt=1e-5, gravity=9.81, periodic=False,
-                                                                   lx=0.05, ly=0.05))
+    e = Engine(
+        pos, vel, np.full(n, R), np.full(n, M), make_params(dt=1e-5, gravity=9.81, periodic=False, lx=0.05, ly=0.05)
+    )
     e.run(2000)
     assert 4 <= e.rebuilds - 1 <= 6
 
@@ -215,7 +232,7 @@ def test_list_holds_every_contact_while_the_tray_carries_the_bed():
     touching_seen = 0
     for step in range(1200):
         e.run(1)
-        listed = set(zip(e._pair_owners().tolist(), e.up_j[:e.pairs].tolist()))
+        listed = set(zip(e._pair_owners().tolist(), e.up_j[: e.pairs].tolist()))
         touching = brute_force_pairs(e.pos, e.radius, lx, ly, e.params[P.PERIODIC] > 0, 0.0)
         assert touching <= listed, f"step {step}: contacts missing from the list: {touching - listed}"
         touching_seen += len(touching)
@@ -233,8 +250,7 @@ def test_runaway_overlap_stops_with_advice():
 def test_unstable_step_gives_nan_or_overlap_message():
     # a step 5x the stability limit: the guard stops it with a message, never silently
     pos = np.array([[0.01, 0.01, R * 0.999]])
-    e = Engine(pos, np.zeros((1, 3)), np.array([R]), np.array([M]),
-               make_params(dt=2e-4, gravity=9.81, max_overlap=0.5))
+    e = Engine(pos, np.zeros((1, 3)), np.array([R]), np.array([M]), make_params(dt=2e-4, gravity=9.81, max_overlap=0.5))
     with pytest.raises(SimulationError, match="timestep"):
         e.run(2000)
 
@@ -266,8 +282,8 @@ def test_pair_forces_are_exact_mirror_images(rng):
 def test_splitting_a_run_into_calls_changes_nothing(sides):
     # the next step's drift is fused into the force pass and lists are always rebuilt
     # after a drift, so where a run is cut into calls (output, checkpoints) must not matter
-    from vibroseed.bed import build_bed
     from vibroseed.engine import SineTray
+    from vibroseed.runs.bed_setup import build_bed
     from vibroseed.scenario import load_scenario
 
     s = load_scenario(None, ["bed.seeds=200", "tray.length=0.025", "tray.width=0.025", f'tray.sides="{sides}"'])
@@ -296,7 +312,7 @@ def test_packed_rows_and_their_transpose():
     # the lower rows list every slot exactly once, under its partner, partners in increasing order
     seen = np.zeros(m, int)
     for k in range(e.n):
-        slots = e.lo_slot[e.lo_start[k]:e.lo_start[k + 1]]
+        slots = e.lo_slot[e.lo_start[k] : e.lo_start[k + 1]]
         assert np.all(j[slots] == k)
         assert np.all(np.diff(owner[slots]) > 0)
         seen[slots] += 1
@@ -304,8 +320,9 @@ def test_packed_rows_and_their_transpose():
     # the rows are the list of every pair within the skin at the build positions
     from vibroseed.engine import params as P
 
-    half = brute_force_pairs(e.pos_build, e.radius, e.params[P.LX], e.params[P.LY], e.params[P.PERIODIC] > 0,
-                             e.params[P.SKIN])
+    half = brute_force_pairs(
+        e.pos_build, e.radius, e.params[P.LX], e.params[P.LY], e.params[P.PERIODIC] > 0, e.params[P.SKIN]
+    )
     assert len(half) > e.n and set(zip(owner.tolist(), j.tolist())) == half
 
 
@@ -314,35 +331,109 @@ def test_one_sweep_equals_the_two_passes(nblock):
     # the production sweep (contacts, gather, kick and drift per seed, blocks with deferred seeds)
     # against the two-pass reference: the same arithmetic in the same order, so the same bits,
     # whatever the number of blocks (threads)
-    from vibroseed.engine.forces import LOWER, WALLS, contacts_and_kick, pair_forces, walls_and_kick
+    from vibroseed.engine.forces import (
+        LOWER,
+        WALLS,
+        contacts_and_kick,
+        pair_forces,
+        walls_and_kick,
+    )
 
     e = _dense_bed(steps=6000)  # walled, landed: some 350 contacts, rows of every length
     assert len(e.contact_pairs()) > 100
 
     def arrays():
         st = e.state()
-        return {k: st[k].copy() for k in ("pos", "vel", "omega", "_vel_pred", "_omega_pred", "force", "torque",
-                                          "floor_fz", "wall_xi", "slot_on", "contact", "err")}
+        return {
+            k: st[k].copy()
+            for k in (
+                "pos",
+                "vel",
+                "omega",
+                "_vel_pred",
+                "_omega_pred",
+                "force",
+                "torque",
+                "floor_fz",
+                "wall_xi",
+                "slot_on",
+                "contact",
+                "err",
+            )
+        }
 
     def args(a):
-        return (a["pos"], a["vel"], a["omega"], a["_vel_pred"], a["_omega_pred"], e.radius, e.inv_mass,
-                e.inv_inertia, e.up_start)
+        return (
+            a["pos"],
+            a["vel"],
+            a["omega"],
+            a["_vel_pred"],
+            a["_omega_pred"],
+            e.radius,
+            e.inv_mass,
+            e.inv_inertia,
+            e.up_start,
+        )
 
     dt = e.dt
     for drift in (True, False):
         ref, got = arrays(), arrays()
         ref_flags, got_flags = e._flags.copy(), e._flags.copy()  # (rows LOWER and WALLS)
         assert ref_flags[WALLS].any() and not ref_flags[LOWER].any()  # seeds on the walls; lower flags clear
-        pair_forces(ref["pos"], ref["_vel_pred"], ref["_omega_pred"], e.radius, e.up_start, e.up_j, ref["slot_on"],
-                    ref_flags, ref["contact"], e.params, dt, ref["err"])
+        pair_forces(
+            ref["pos"],
+            ref["_vel_pred"],
+            ref["_omega_pred"],
+            e.radius,
+            e.up_start,
+            e.up_j,
+            ref["slot_on"],
+            ref_flags,
+            ref["contact"],
+            e.params,
+            dt,
+            ref["err"],
+        )
         assert ref_flags[LOWER].any()  # the flags the gather reads
-        tail = (e.params, e.tray_state[0], e.tray_state[1], 0.5 * dt, dt, drift, e.pos_build)
-        walls_and_kick(*args(ref), ref["slot_on"], ref_flags, ref["contact"], e.lo_start, e.lo_slot, ref["wall_xi"],
-                       ref["force"], ref["torque"], ref["floor_fz"], *tail, ref["err"], e.ext_force, e.ext_torque,
-                       False)
-        contacts_and_kick(*args(got), e.up_j, got["slot_on"], got_flags, got["contact"], e.lo_start, e.lo_slot,
-                          got["wall_xi"], got["force"], got["torque"], got["floor_fz"], *tail, got["err"], e.ext_force,
-                          e.ext_torque, False, np.zeros(e.n, np.int64), np.zeros((2 * nblock, 6)), nblock)
+        tail = (e.params, e.tray_z, e.tray_velocity, 0.5 * dt, dt, drift, e.pos_build)
+        walls_and_kick(
+            *args(ref),
+            ref["slot_on"],
+            ref_flags,
+            ref["contact"],
+            e.lo_start,
+            e.lo_slot,
+            ref["wall_xi"],
+            ref["force"],
+            ref["torque"],
+            ref["floor_fz"],
+            *tail,
+            ref["err"],
+            e.ext_force,
+            e.ext_torque,
+            False,
+        )
+        contacts_and_kick(
+            *args(got),
+            e.up_j,
+            got["slot_on"],
+            got_flags,
+            got["contact"],
+            e.lo_start,
+            e.lo_slot,
+            got["wall_xi"],
+            got["force"],
+            got["torque"],
+            got["floor_fz"],
+            *tail,
+            got["err"],
+            e.ext_force,
+            e.ext_torque,
+            False,
+            np.zeros(e.n, np.int64),
+            np.zeros((2 * nblock, 6)),
+            nblock,
+        )
         for k in ref:
             assert np.array_equal(ref[k], got[k]), (drift, k)
         assert not ref_flags[LOWER].any() and not got_flags[LOWER].any()  # each gather clears its flag

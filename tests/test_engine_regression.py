@@ -18,8 +18,8 @@ import numba
 import numpy as np
 import pytest
 
-from vibroseed.bed import engine_params
 from vibroseed.engine import Engine, SineTray
+from vibroseed.runs.bed_setup import engine_params
 from vibroseed.scenario import load_scenario
 
 DATA = np.load(Path(__file__).parent / "data" / "engine_regression.npz")

@@ -34,8 +34,7 @@ def test_example_runs(script, tmp_path):
     if script == "metering_speed_study.sh":
         tiny = [t for t in tiny if not t.startswith("suction.plate_speed")]
     extra = sum((["--set", s] for s in tiny), []) + ["--workers", "1"]
-    res = subprocess.run(["bash", str(EXAMPLES / script), *extra], env=env, capture_output=True, text=True,
-                         timeout=600)
+    res = subprocess.run(["bash", str(EXAMPLES / script), *extra], env=env, capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stderr[-2000:]
     with open(tmp_path / "results.csv") as fh:
         rows = list(csv.DictReader(fh))

@@ -1,4 +1,5 @@
 """Single seed on the vibrating tray: closed forms and the exact event-driven map."""
+
 import csv
 import math
 import time
@@ -7,8 +8,8 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from vibroseed import impact as I
 from vibroseed.cli import app
+from vibroseed.physics import impact_oscillator as I
 
 F = 10.5
 
@@ -80,8 +81,20 @@ def test_chattering_accumulates_then_sticks():
 
 def test_cli_impact_writes_tables_and_figures(tmp_path):
 
-    res = CliRunner().invoke(app, ["impact", "--out", str(tmp_path), "--kv", "1.2:1.6:0.2",
-                                   "--restitution", "0.5,0.7", "--bifurcation-points", "4"])
+    res = CliRunner().invoke(
+        app,
+        [
+            "impact",
+            "--out",
+            str(tmp_path),
+            "--kv",
+            "1.2:1.6:0.2",
+            "--restitution",
+            "0.5,0.7",
+            "--bifurcation-points",
+            "4",
+        ],
+    )
     assert res.exit_code == 0, res.output
     rows = list(csv.DictReader(open(tmp_path / "impact.csv")))
     assert len(rows) == 3 * 2
@@ -91,17 +104,37 @@ def test_cli_impact_writes_tables_and_figures(tmp_path):
     # fixed amplitude: Kv is varied by frequency
     assert float(r["amplitude"]) == 4e-3
     assert float(r["frequency"]) == pytest.approx(math.sqrt(1.2 * 9.81 / 4e-3) / (2 * math.pi))
-    for name in ("threshold_vs_restitution.csv", "threshold_vs_mass_ratio.csv", "fig3_velocity_vs_kv.png",
-                 "fig4_phase_vs_kv.png", "fig5_6_thresholds.png", "bifurcation.png"):
+    for name in (
+        "threshold_vs_restitution.csv",
+        "threshold_vs_mass_ratio.csv",
+        "fig3_velocity_vs_kv.png",
+        "fig4_phase_vs_kv.png",
+        "fig5_6_thresholds.png",
+        "bifurcation.png",
+    ):
         assert (tmp_path / name).stat().st_size > 0
     bad = CliRunner().invoke(app, ["impact", "--out", str(tmp_path), "--methods", "theory,lammps"])
     assert bad.exit_code == 2 and "allowed any of theory, event, dem" in bad.output
 
 
 def test_cli_impact_dem_column(tmp_path):
-    res = CliRunner().invoke(app, ["impact", "--out", str(tmp_path), "--kv", "0.8,1.3", "--methods",
-                                   "theory,dem", "--dem-periods", "25", "--no-sim-thresholds",
-                                   "--bifurcation-points", "0"])
+    res = CliRunner().invoke(
+        app,
+        [
+            "impact",
+            "--out",
+            str(tmp_path),
+            "--kv",
+            "0.8,1.3",
+            "--methods",
+            "theory,dem",
+            "--dem-periods",
+            "25",
+            "--no-sim-thresholds",
+            "--bifurcation-points",
+            "0",
+        ],
+    )
     assert res.exit_code == 0, res.output
     with open(tmp_path / "impact.csv") as fh:
         rows = list(csv.DictReader(fh))

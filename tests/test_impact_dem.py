@@ -6,11 +6,11 @@ import math
 import numpy as np
 import pytest
 
-from vibroseed import impact as I
-from vibroseed.contact import contact_time, damping_from_restitution
-from vibroseed.impact_dem import dem_orbit, step_noise
-from vibroseed.impact_study import keeps_bouncing, threshold_by_simulation
+from vibroseed.physics import impact_oscillator as I
+from vibroseed.physics.contact_theory import contact_time, damping_from_restitution
+from vibroseed.runs.single_seed import dem_orbit, step_noise
 from vibroseed.scenario import load_scenario
+from vibroseed.studies.impact_study import keeps_bouncing, threshold_by_simulation
 
 F = 10.5
 

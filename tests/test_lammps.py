@@ -14,15 +14,31 @@ import pytest
 from typer.testing import CliRunner
 
 from vibroseed.cli import app
-from vibroseed.lammps import (LammpsError, deck_text, export_deck, find_lammps, lammps_command, make_plan,
-                              measure_restitution, normalised_deck, require_granular, summarise)
+from vibroseed.lammps import (
+    LammpsError,
+    deck_text,
+    export_deck,
+    find_lammps,
+    lammps_command,
+    make_plan,
+    measure_restitution,
+    normalised_deck,
+    require_granular,
+    summarise,
+)
+from vibroseed.runs.simulate import run_simulation
 from vibroseed.scenario import load_scenario
-from vibroseed.simulate import run_simulation
 
 DATA = Path(__file__).parent / "data" / "lammps_paper"
 runner = CliRunner()
-TINY = ["bed.seeds=80", "tray.length=0.012", "tray.width=0.012", "run.transient=0.1", "run.sample=0.2",
-        "run.sample_rate=500"]
+TINY = [
+    "bed.seeds=80",
+    "tray.length=0.012",
+    "tray.width=0.012",
+    "run.transient=0.1",
+    "run.sample=0.2",
+    "run.sample_rate=500",
+]
 
 
 def _lammps_or_skip() -> str:
@@ -52,12 +68,21 @@ def test_paper_deck_matches_reviewed_reference(tmp_path):
 
 
 def test_deck_maps_the_scenario(tmp_path):
-    s = load_scenario(None, ['tray.sides="walls"', "contact.clamp_normal_force=true", "vibration.frequency=12.5",
-                             "vibration.amplitude=0.003"])
+    s = load_scenario(
+        None,
+        [
+            'tray.sides="walls"',
+            "contact.clamp_normal_force=true",
+            "vibration.frequency=12.5",
+            "vibration.amplitude=0.003",
+        ],
+    )
     text = deck_text(s, make_plan(s))
     kn, cn, kt, ct, mu = s.pair_parameters("seed_wall")
-    wall = (f"hooke {kn!r} {cn!r} tangential linear_history {kt!r} {ct / cn!r} {mu!r} damping velocity "
-            "rolling none twisting none limit_damping")
+    wall = (
+        f"hooke {kn!r} {cn!r} tangential linear_history {kt!r} {ct / cn!r} {mu!r} damping velocity "
+        "rolling none twisting none limit_damping"
+    )
     assert f"fix floor_vib tray wall/gran granular {wall} zplane -0.003 NULL wiggle z 0.003 0.08" in text
     assert "boundary f f fm" in text and "xplane 0.0 0.056 wiggle z" in text and "yplane 0.0 0.056" in text
     assert text.count("limit_damping") == 7  # the pair; floor, x and y walls, static and vibrating
@@ -109,9 +134,11 @@ def test_missing_lammps_is_a_clear_error(tmp_path, monkeypatch):
 
 def test_lammps_without_granular_is_refused(tmp_path):
     fake = tmp_path / "lmp"
-    fake.write_text("#!/bin/sh\ncat <<'EOF'\n\nLarge-scale Atomic/Molecular Massively Parallel Simulator - "
-                    "1 Jan 2020\n\nInstalled packages:\n\nKSPACE MOLECULE\n\n* Atom styles:\n\natomic full\n\n"
-                    "* Pair styles:\n\nlj/cut\n\n* Fix styles\n\nnve\n\nEOF\n")
+    fake.write_text(
+        "#!/bin/sh\ncat <<'EOF'\n\nLarge-scale Atomic/Molecular Massively Parallel Simulator - "
+        "1 Jan 2020\n\nInstalled packages:\n\nKSPACE MOLECULE\n\n* Atom styles:\n\natomic full\n\n"
+        "* Pair styles:\n\nlj/cut\n\n* Fix styles\n\nnve\n\nEOF\n"
+    )
     fake.chmod(0o755)
     with pytest.raises(LammpsError, match="lacks package GRANULAR, atom_style sphere, pair_style granular"):
         require_granular(str(fake))
@@ -121,12 +148,26 @@ def test_lammps_without_granular_is_refused(tmp_path):
 
 def test_summarise_reproduces_vibroseeds_analysis():
     """The read-back's analysis, fed vibroseed's own series, gives vibroseed's summary."""
-    for extra in ([], ["run.transient=\"auto\"", "run.transient_max=0.6"]):
+    for extra in ([], ['run.transient="auto"', "run.transient_max=0.6"]):
         s = load_scenario(None, TINY + extra)
         r = run_simulation(s)
         sm = r.summary
-        mine, window, _ = summarise(s, r.t, r.G, r.h_v, r.tray_z, r.floor_force, r.v_mean, np.zeros_like(r.t),
-                                    r.h_s, sm["settle_time_s"], 0, 0, sm["wall_time_s"], 80 * s.seed_mass)
+        mine, window, _ = summarise(
+            s,
+            r.t,
+            r.G,
+            r.h_v,
+            r.tray_z,
+            r.floor_force,
+            r.v_mean,
+            np.zeros_like(r.t),
+            r.h_s,
+            sm["settle_time_s"],
+            0,
+            0,
+            sm["wall_time_s"],
+            80 * s.seed_mass,
+        )
         assert window == r.window
         skip = {"granular_temperature", "temperature_ratio", "regime", "particle_steps_per_second", "warnings"}
         for k, v in sm.items():
@@ -161,8 +202,17 @@ def test_bridge_end_to_end(tmp_path):
     assert res.exit_code == 0, res.output
     sm = json.loads((out / "summary.json").read_text())
     assert sm["engine"] == "lammps" and sm["status"] == "complete" and sm["n_seeds"] == 80
-    for k in ("kv", "h_s", "G0", "H0", "G_harmonics", "H_harmonics", "transient_periods", "wall_time_s",
-              "particle_steps_per_second"):
+    for k in (
+        "kv",
+        "h_s",
+        "G0",
+        "H0",
+        "G_harmonics",
+        "H_harmonics",
+        "transient_periods",
+        "wall_time_s",
+        "particle_steps_per_second",
+    ):
         assert k in sm
     assert (out / "series.png").is_file() and (out / "lammps" / "in.vibroseed").is_file()
     ser = np.genfromtxt(out / "series.csv", delimiter=",", names=True)
@@ -182,8 +232,8 @@ def test_bridge_end_to_end(tmp_path):
 def test_benchmark_deck_times_the_vibration_runs(tmp_path):
     """The benchmark's deck: a bed vibroseed settled, no settling, warm-up, then the timed runs,
     whose Loop times the benchmark reads."""
-    from vibroseed.bed import build_bed
     from vibroseed.lammps import run_deck, timed_loops
+    from vibroseed.runs.bed_setup import build_bed
 
     s = load_scenario(None, TINY)
     eng = build_bed(s)
@@ -212,8 +262,18 @@ def test_lammps_tangential_spring_and_dashpot_are_vibroseeds():
     r, m, pp = s.seed.radius, s.seed_mass, s.pair_parameters("seed_wall")
     dt, v0, steps = 1e-7, 1e-4, 1500
     z0 = r - m * 9.81 / pp[0]
-    p = P.pack(dt=dt, gravity=9.81, lx=0.05, ly=0.05, periodic=True, clamp=False, max_overlap=0.5, skin=1e-4,
-               seed_seed=pp, seed_wall=pp)
+    p = P.pack(
+        dt=dt,
+        gravity=9.81,
+        lx=0.05,
+        ly=0.05,
+        periodic=True,
+        clamp=False,
+        max_overlap=0.5,
+        skin=1e-4,
+        seed_seed=pp,
+        seed_wall=pp,
+    )
     eng = Engine(np.array([[0.025, 0.025, z0]]), np.array([[v0, 0.0, 0.0]]), np.array([r]), np.array([m]), p)
     eng.run(steps)
     vel, om = single_seed(pp, r, m, dt, z0, (v0, 0.0, 0.0), steps, gravity=9.81)
@@ -228,9 +288,11 @@ def test_lammps_tangential_spring_and_dashpot_are_vibroseeds():
 def test_log_reader():
     from vibroseed.lammps import parse_log
 
-    log = ("print \"VIBROSEED vibration start step ${v0}\"\nVIBROSEED vibration start step 100\n"
-           "   Step c_mean[1] \n       100 0.5 \nWARNING: something (src/x.cpp:1)\n       101 0.25 \n"
-           "Loop time of 1.5 on 2 procs for 1 steps with 80 atoms\n\n       7 junk\n")
+    log = (
+        'print "VIBROSEED vibration start step ${v0}"\nVIBROSEED vibration start step 100\n'
+        "   Step c_mean[1] \n       100 0.5 \nWARNING: something (src/x.cpp:1)\n       101 0.25 \n"
+        "Loop time of 1.5 on 2 procs for 1 steps with 80 atoms\n\n       7 junk\n"
+    )
     p = parse_log(log)
     assert p["markers"] == [(0, "vibration start step 100")]
     assert p["blocks"][0]["rows"] == [[100.0, 0.5], [101.0, 0.25]]

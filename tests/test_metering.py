@@ -9,18 +9,26 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from vibroseed import suction as su
-from vibroseed.bed import engine_params
 from vibroseed.cli import app
 from vibroseed.engine import Engine, StaticTray
-from vibroseed.engine import suction as K
-from vibroseed.metering import metering_summary, run_metering
+from vibroseed.engine import plate as K
+from vibroseed.metering import airflow as su
+from vibroseed.metering.metering_run import metering_summary, run_metering
+from vibroseed.physics.statistics import wilson_interval
+from vibroseed.runs.bed_setup import engine_params
 from vibroseed.scenario import load_scenario
 
 # a small, fast metering case: a 20 mm patch with a thin bed, the plate turning 2x faster
-SMALL = ["bed.seeds=150", "tray.length=0.02", "tray.width=0.02", "run.transient=0.1",
-         "run.settle_energy_ratio=1e-3", "suction.plate_speed=30", "suction.holes_scored=8",
-         "suction.clearance=0.0102"]
+SMALL = [
+    "bed.seeds=150",
+    "tray.length=0.02",
+    "tray.width=0.02",
+    "run.transient=0.1",
+    "run.settle_energy_ratio=1e-3",
+    "suction.plate_speed=30",
+    "suction.holes_scored=8",
+    "suction.clearance=0.0102",
+]
 
 
 def test_force_law_limits():
@@ -107,8 +115,7 @@ def test_a_blocked_hole_draws_a_second_seed_much_less():
     blocked = _hanging(s, [second])
     blocked.run(1)
     pull_blocked = np.linalg.norm(blocked.ext_force[1])
-    lone = Engine(np.array([second]), np.zeros((1, 3)), np.array([r]), np.array([s.seed_mass]),
-                  engine_params(s))
+    lone = Engine(np.array([second]), np.zeros((1, 3)), np.array([r]), np.array([s.seed_mass]), engine_params(s))
     lone.set_tray(StaticTray())
     lone.set_suction(su.pack(s))
     lone.run(1)
@@ -143,8 +150,13 @@ def test_gridded_field_equals_the_analytic_law(tmp_path):
     forces = []
     for S, g in ((S_an, None), (S_gr, grid)):
         r = s.seed.radius
-        eng = Engine(np.array([[0.5 * s.tray.length + 2e-3, 0.5 * s.tray.width, s.suction.clearance - r - 1e-3]]),
-                     np.zeros((1, 3)), np.array([r]), np.array([s.seed_mass]), engine_params(s))
+        eng = Engine(
+            np.array([[0.5 * s.tray.length + 2e-3, 0.5 * s.tray.width, s.suction.clearance - r - 1e-3]]),
+            np.zeros((1, 3)),
+            np.array([r]),
+            np.array([s.seed_mass]),
+            engine_params(s),
+        )
         eng.set_tray(StaticTray())
         eng.set_suction(S, g)
         eng.run(1)
@@ -158,7 +170,7 @@ def test_field_file_errors(tmp_path):
     with pytest.raises(Exception, match="columns"):
         su.load_field(bad)
     with pytest.raises(Exception, match="field_flow"):
-        load_scenario(None, [f"suction.field_file=\"{bad}\""])
+        load_scenario(None, [f'suction.field_file="{bad}"'])
 
 
 def _wilson_reference(k, n, z=1.959963984540054):
@@ -171,15 +183,19 @@ def _wilson_reference(k, n, z=1.959963984540054):
 
 
 def test_scoring_and_wilson_intervals():
-    rows = ([{"seeds_held": 1, "scored": True}] * 96 + [{"seeds_held": 2, "scored": True}] * 3
-            + [{"seeds_held": 0, "scored": True}] + [{"seeds_held": 5, "scored": False}] * 7)
+    rows = (
+        [{"seeds_held": 1, "scored": True}] * 96
+        + [{"seeds_held": 2, "scored": True}] * 3
+        + [{"seeds_held": 0, "scored": True}]
+        + [{"seeds_held": 5, "scored": False}] * 7
+    )
     sm = metering_summary(rows)
     assert sm["holes_scored"] == 100
     assert (sm["pass_index"], sm["multiple_index"], sm["miss_index"]) == (0.96, 0.03, 0.01)
     for name, k in (("pass_index", 96), ("multiple_index", 3), ("miss_index", 1)):
         assert sm[f"{name}_ci95"] == pytest.approx(_wilson_reference(k, 100), abs=1e-12)
-    assert su.wilson_interval(96, 100) == pytest.approx((0.9016, 0.9843), abs=1e-4)  # textbook value
-    assert su.wilson_interval(0, 10)[0] == 0.0
+    assert wilson_interval(96, 100) == pytest.approx((0.9016, 0.9843), abs=1e-4)  # textbook value
+    assert wilson_interval(0, 10)[0] == 0.0
 
 
 def test_metering_run_without_vacuum_picks_nothing():
@@ -194,8 +210,19 @@ def test_cli_meter_writes_holes_and_summary(tmp_path):
     res = CliRunner().invoke(app, args)
     assert res.exit_code == 0, res.output
     sm = json.loads((tmp_path / "summary.json").read_text())
-    for key in ("pass_index", "multiple_index", "miss_index", "pass_index_ci95", "holes_scored", "G0", "H0",
-                "frequency", "amplitude", "vacuum", "plate_speed"):
+    for key in (
+        "pass_index",
+        "multiple_index",
+        "miss_index",
+        "pass_index_ci95",
+        "holes_scored",
+        "G0",
+        "H0",
+        "frequency",
+        "amplitude",
+        "vacuum",
+        "plate_speed",
+    ):
         assert key in sm
     assert sm["holes_scored"] == 8 and sm["status"] == "complete"
     assert sm["pass_index"] + sm["multiple_index"] + sm["miss_index"] == pytest.approx(1.0)
@@ -218,8 +245,8 @@ def test_hand_over_happens_within_two_steps_of_the_angle(monkeypatch):
     # already falling off the mouth (this once zeroed every count after ~17 s of a run)
     import math
 
-    from vibroseed import metering as M
-    from vibroseed import suction as su_mod
+    from vibroseed.metering import airflow as su_mod
+    from vibroseed.metering import metering_run as M
 
     s = load_scenario(None, SMALL)
     th_exit = su_mod.handover_angle(s)
@@ -241,7 +268,7 @@ def test_hand_over_happens_within_two_steps_of_the_angle(monkeypatch):
 def test_steps_until_next_hole():
     import math
 
-    from vibroseed.metering import _steps_until
+    from vibroseed.metering.metering_run import _steps_until
 
     now = np.array([0.1, -0.5, 2.0])
     # nearest hole below 0.3 rad is at 0.1: 0.2 rad at 1 rad/s with 1 ms steps -> 200 steps

@@ -1,8 +1,9 @@
 """G, h_v, H, periodic-state detection and spectra on constructed signals."""
+
 import numpy as np
 import pytest
 
-from vibroseed import metrics as mt
+from vibroseed.physics import bed_metrics as mt
 
 
 def test_g_and_hv_on_hand_built_bed():
@@ -22,8 +23,13 @@ def test_single_layer_hv_is_one():
 def _synthetic(spp, periods, f):
     t = np.arange(spp * periods) / (spp * f)
     w = 2 * np.pi * f
-    x = (2.0 + 0.7 * np.cos(w * t + 0.3) + 0.2 * np.cos(2 * w * t - 1.1)
-         + 0.05 * np.cos(3 * w * t + 2.0) + 0.1 * np.cos(0.5 * w * t + 0.9))
+    x = (
+        2.0
+        + 0.7 * np.cos(w * t + 0.3)
+        + 0.2 * np.cos(2 * w * t - 1.1)
+        + 0.05 * np.cos(3 * w * t + 2.0)
+        + 0.1 * np.cos(0.5 * w * t + 0.9)
+    )
     return t, x
 
 

@@ -3,7 +3,11 @@
 import numpy as np
 import pytest
 
-from vibroseed.population import bed_collisions, classify_regime, granular_temperature
+from vibroseed.physics.bed_regime import (
+    bed_collisions,
+    classify_regime,
+    granular_temperature,
+)
 
 W = 0.3  # N, bed weight
 
@@ -12,7 +16,7 @@ def _signal(periods=10, spp=100, off=10, on=70):
     """Tray force W except samples [off, on) of each period (flight); mean velocity = phase."""
     f = np.full(periods * spp, W)
     for k in range(periods):
-        f[k * spp + off:k * spp + on] = 0.0
+        f[k * spp + off : k * spp + on] = 0.0
     v = np.tile(np.arange(spp) / spp, periods)
     return f, v
 

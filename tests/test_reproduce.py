@@ -13,8 +13,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from vibroseed.reproduce import (FULL, QUICK, Plan, ReproduceError, SweepStage, estimate_seconds, findings,
-                                 reproduce, stage_cases)
+from vibroseed.studies.findings import findings
+from vibroseed.studies.reproduce import (
+    ReproduceError,
+    estimate_seconds,
+    reproduce,
+    stage_cases,
+)
+from vibroseed.studies.reproduce_plan import FULL, QUICK, Plan, SweepStage
 
 from .test_metering import SMALL as SMALL_METERING
 from .test_sweep import TINY
@@ -22,13 +28,19 @@ from .test_sweep import TINY
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 METERING_TINY = (*SMALL_METERING[:-2], "suction.holes_scored=2", "suction.clearance=0.0102")
 TINY_PLAN = Plan(
-    mode="tiny", contact_phases=2, impact_kv=(1.0, 2.0, 0.25), impact_methods=("theory", "event"),
+    mode="tiny",
+    contact_phases=2,
+    impact_kv=(1.0, 2.0, 0.25),
+    impact_methods=("theory", "event"),
     impact_dem_periods=20,
-    sweeps=(SweepStage("transient", "simulate", (), tuple(TINY), 1, "transient"),
-            SweepStage("frequency", "simulate", ("vibration.frequency=10,12,14",), tuple(TINY), 1, "frequency"),
-            SweepStage("layers", "simulate", ("bed.seeds=30,40,50",), tuple(TINY[1:]), 1, "layers"),
-            SweepStage("metering", "meter", ("vibration.frequency=10.5,13",), METERING_TINY, 1, "metering")),
-    notes=("a tiny plan for the tests",))
+    sweeps=(
+        SweepStage("transient", "simulate", (), tuple(TINY), 1, "transient"),
+        SweepStage("frequency", "simulate", ("vibration.frequency=10,12,14",), tuple(TINY), 1, "frequency"),
+        SweepStage("layers", "simulate", ("bed.seeds=30,40,50",), tuple(TINY[1:]), 1, "layers"),
+        SweepStage("metering", "meter", ("vibration.frequency=10.5,13",), METERING_TINY, 1, "metering"),
+    ),
+    notes=("a tiny plan for the tests",),
+)
 
 
 @pytest.fixture(scope="module")
@@ -77,15 +89,29 @@ def _chromium() -> str | None:
     return shutil.which("chromium") or shutil.which("chromium-browser") or shutil.which("google-chrome")
 
 
-PROBE = ("<script>window.addEventListener('load',()=>{const im=[...document.images];"
-         "const bad=im.filter(i=>!(i.complete&&i.naturalWidth>0));"
-         "document.body.setAttribute('data-images',im.length+':'+bad.length);});</script>")
+PROBE = (
+    "<script>window.addEventListener('load',()=>{const im=[...document.images];"
+    "const bad=im.filter(i=>!(i.complete&&i.naturalWidth>0));"
+    "document.body.setAttribute('data-images',im.length+':'+bad.length);});</script>"
+)
 
 
 def _render(browser: str, page: Path) -> tuple[int, int]:
     """(images, images that failed to load) as Chromium sees the page after its load event."""
-    res = subprocess.run([browser, "--headless", "--no-sandbox", "--disable-gpu", "--virtual-time-budget=10000",
-                          "--dump-dom", page.as_uri()], capture_output=True, text=True, timeout=120)
+    res = subprocess.run(
+        [
+            browser,
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--virtual-time-budget=10000",
+            "--dump-dom",
+            page.as_uri(),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     m = re.search(r'data-images="(\d+):(\d+)"', res.stdout)
     assert m, f"chromium did not render the page: {res.stderr[-1500:]}"
     return int(m.group(1)), int(m.group(2))
@@ -105,8 +131,19 @@ def test_report_renders_in_headless_chromium_with_every_image(tiny_run, tmp_path
     page.write_text(broken)
     assert _render(browser, page) == (n_img + 1, 1)
     shot = tmp_path / "shot.png"
-    subprocess.run([browser, "--headless", "--no-sandbox", "--disable-gpu", f"--screenshot={shot}",
-                    "--window-size=1200,1600", (out / "report.html").as_uri()], capture_output=True, timeout=120)
+    subprocess.run(
+        [
+            browser,
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            f"--screenshot={shot}",
+            "--window-size=1200,1600",
+            (out / "report.html").as_uri(),
+        ],
+        capture_output=True,
+        timeout=120,
+    )
     import matplotlib.image as mpimg
 
     pixels = mpimg.imread(shot)
@@ -133,6 +170,7 @@ def test_documented_plans_validate_and_the_quick_one_is_cheaper():
 
 # ---------------------------------------------------------------- findings on hand-built results
 
+
 def _write_sweep(folder: Path, rows: list[dict]) -> None:
     folder.mkdir(parents=True)
     with open(folder / "results.csv", "w", newline="") as fh:
@@ -142,8 +180,15 @@ def _write_sweep(folder: Path, rows: list[dict]) -> None:
 
 
 def _metering_row(f, p, lo, hi, holes=100):
-    return {"case": f"c{f}", "vibration.frequency": f, "status": "complete", "pass_index": p,
-            "pass_index_lo": lo, "pass_index_hi": hi, "holes_scored": holes}
+    return {
+        "case": f"c{f}",
+        "vibration.frequency": f,
+        "status": "complete",
+        "pass_index": p,
+        "pass_index_lo": lo,
+        "pass_index_hi": hi,
+        "holes_scored": holes,
+    }
 
 
 def _verdict(out, topic):
@@ -152,20 +197,31 @@ def _verdict(out, topic):
 
 def test_metering_verdicts_follow_the_numbers(tmp_path):
     good = tmp_path / "good"
-    _write_sweep(good / "metering", [_metering_row(10, 0.80, 0.7, 0.88), _metering_row(10.5, 0.97, 0.92, 0.99),
-                                     _metering_row(12, 0.85, 0.77, 0.91), _metering_row(14, 0.7, 0.6, 0.79)])
+    _write_sweep(
+        good / "metering",
+        [
+            _metering_row(10, 0.80, 0.7, 0.88),
+            _metering_row(10.5, 0.97, 0.92, 0.99),
+            _metering_row(12, 0.85, 0.77, 0.91),
+            _metering_row(14, 0.7, 0.6, 0.79),
+        ],
+    )
     assert _verdict(good, "pass index against frequency") == "agrees"
     flat = tmp_path / "flat"
-    _write_sweep(flat / "metering", [_metering_row(10, 0.5, 0.4, 0.6), _metering_row(12, 0.45, 0.35, 0.55),
-                                     _metering_row(14, 0.4, 0.3, 0.5)])
+    _write_sweep(
+        flat / "metering",
+        [_metering_row(10, 0.5, 0.4, 0.6), _metering_row(12, 0.45, 0.35, 0.55), _metering_row(14, 0.4, 0.3, 0.5)],
+    )
     assert _verdict(flat, "pass index against frequency") == "differs"
     assert _verdict(tmp_path / "none", "pass index against frequency") == "not run"
 
 
 def test_frequency_and_layer_verdicts_use_the_trend(tmp_path):
     def rows(key, xs, h0):
-        return [{"case": f"c{x}", key: x, "status": "complete", "H0": h, "G0": 0.005, "kv": 1 + x / 10,
-                 "h_s": 3 + x / 1000} for x, h in zip(xs, h0)]
+        return [
+            {"case": f"c{x}", key: x, "status": "complete", "H0": h, "G0": 0.005, "kv": 1 + x / 10, "h_s": 3 + x / 1000}
+            for x, h in zip(xs, h0)
+        ]
 
     _write_sweep(tmp_path / "up" / "frequency", rows("vibration.frequency", [10, 12, 14], [1.0, 1.2, 1.5]))
     _write_sweep(tmp_path / "down" / "frequency", rows("vibration.frequency", [10, 12, 14], [1.5, 1.2, 1.0]))

@@ -1,8 +1,17 @@
 """Scenario defaults, overrides and every validation error path."""
+
 import pytest
 
-from vibroseed.scenario import (DEFAULT_SEEDS, Scenario, ScenarioError, dump_scenario, load_scenario,
-                                n_seeds, parse_override, with_overrides)
+from vibroseed.scenario import (
+    DEFAULT_SEEDS,
+    Scenario,
+    ScenarioError,
+    dump_scenario,
+    load_scenario,
+    n_seeds,
+    parse_override,
+    with_overrides,
+)
 
 
 def test_defaults_are_the_paper():
@@ -41,22 +50,25 @@ def test_layers():
     assert n_seeds(s) == round(2 * 0.056**2 / (2 * 3**0.5 * 1.4e-3**2))
 
 
-@pytest.mark.parametrize("override,key,allowed", [
-    ("seed.colour=1", "seed.colour", "allowed here: density, mass, radius, size_distribution"),
-    ('vibration.frequency="fast"', "vibration.frequency", "valid number"),
-    ("contact.seed_seed.kn=-5", "contact.seed_seed.kn", "greater than 0"),
-    ("contact.seed_wall.friction=-0.1", "contact.seed_wall.friction", "greater than or equal to 0"),
-    ("run.timestep=0", "run.timestep", "greater than 0"),
-    ("run.timestep=-1e-5", "run.timestep", "greater than 0"),
-    ("bed.seeds=100000", "bed.seeds", "does not fit"),
-    ('tray.sides="round"', "tray.sides", "'walls' or 'periodic'"),
-    ("tray.length=0.005", "tray.length", "too small for periodic"),
-    ("run.transient=-1", "transient", ">= 0"),
-    ('run.transient="soon"', "run.transient", "auto"),
-    ("contact.seed_seed.restitution=1.5", "contact.seed_seed.restitution", "less than or equal to 1"),
-    ("vibration.amplitude=-0.001", "vibration.amplitude", "greater than or equal to 0"),
-    ("bed.seeds=0", "bed.seeds", "greater than 0"),
-])
+@pytest.mark.parametrize(
+    "override,key,allowed",
+    [
+        ("seed.colour=1", "seed.colour", "allowed here: density, mass, radius, size_distribution"),
+        ('vibration.frequency="fast"', "vibration.frequency", "valid number"),
+        ("contact.seed_seed.kn=-5", "contact.seed_seed.kn", "greater than 0"),
+        ("contact.seed_wall.friction=-0.1", "contact.seed_wall.friction", "greater than or equal to 0"),
+        ("run.timestep=0", "run.timestep", "greater than 0"),
+        ("run.timestep=-1e-5", "run.timestep", "greater than 0"),
+        ("bed.seeds=100000", "bed.seeds", "does not fit"),
+        ('tray.sides="round"', "tray.sides", "'walls' or 'periodic'"),
+        ("tray.length=0.005", "tray.length", "too small for periodic"),
+        ("run.transient=-1", "transient", ">= 0"),
+        ('run.transient="soon"', "run.transient", "auto"),
+        ("contact.seed_seed.restitution=1.5", "contact.seed_seed.restitution", "less than or equal to 1"),
+        ("vibration.amplitude=-0.001", "vibration.amplitude", "greater than or equal to 0"),
+        ("bed.seeds=0", "bed.seeds", "greater than 0"),
+    ],
+)
 def test_errors_name_key_value_and_allowed(override, key, allowed):
     with pytest.raises(ScenarioError) as err:
         load_scenario(None, [override])

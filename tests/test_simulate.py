@@ -1,4 +1,5 @@
 """The simulate protocol end to end on a small bed, and the command line."""
+
 import json
 
 import numpy as np
@@ -7,14 +8,30 @@ from typer.testing import CliRunner
 
 from vibroseed.cli import app
 from vibroseed.engine import SimulationError
+from vibroseed.runs.simulate import run_simulation
 from vibroseed.scenario import load_scenario
-from vibroseed.simulate import run_simulation
 
-SMALL = ["bed.seeds=150", "tray.length=0.02", "tray.width=0.02", "run.transient=0.2", "run.sample=0.2",
-         "run.sample_rate=500"]
+SMALL = [
+    "bed.seeds=150",
+    "tray.length=0.02",
+    "tray.width=0.02",
+    "run.transient=0.2",
+    "run.sample=0.2",
+    "run.sample_rate=500",
+]
 
-REQUIRED = ("kv", "h_s", "G0", "H0", "G_harmonics", "H_harmonics", "transient_periods", "n_seeds",
-            "wall_time_s", "particle_steps_per_second")
+REQUIRED = (
+    "kv",
+    "h_s",
+    "G0",
+    "H0",
+    "G_harmonics",
+    "H_harmonics",
+    "transient_periods",
+    "n_seeds",
+    "wall_time_s",
+    "particle_steps_per_second",
+)
 
 
 @pytest.fixture(scope="module")
@@ -104,8 +121,9 @@ def test_cli_contact_json(tmp_path):
 
 
 def test_cli_contact_measure(tmp_path):
-    res = runner.invoke(app, ["contact", "--measure", "--phases", "4", "--out", str(tmp_path),
-                              "--set", "run.timestep=1e-6"])
+    res = runner.invoke(
+        app, ["contact", "--measure", "--phases", "4", "--out", str(tmp_path), "--set", "run.timestep=1e-6"]
+    )
     assert res.exit_code == 0, res.output
     pairs = {p["pair"]: p for p in json.loads((tmp_path / "contact.json").read_text())["pairs"]}
     for p in pairs.values():
@@ -114,9 +132,11 @@ def test_cli_contact_measure(tmp_path):
 
 
 def test_cli_bench_json():
-    res = runner.invoke(app, ["bench", "--cases", "tray-1k", "--threads", "1", "--steps", "50", "--repeats", "2", "--json"])
+    res = runner.invoke(
+        app, ["bench", "--cases", "tray-1k", "--threads", "1", "--steps", "50", "--repeats", "2", "--json"]
+    )
     assert res.exit_code == 0, res.output
-    data = json.loads(res.stdout[res.stdout.index("{"):])
+    data = json.loads(res.stdout[res.stdout.index("{") :])
     case = data["cases"][0]
     assert case["seeds"] == 1000 and case["threads"] == 1 and case["steps"] == 50 and case["repeats"] == 2
     assert case["particle_steps_per_second"] > 0
@@ -126,8 +146,8 @@ def test_interleaved_ratio_times_whole_periods_of_both_beds():
     """The alternating scaling measurement runs the small bed one whole period after each piece of
     the large bed's periods, and refuses beds of different periods (bookkeeping only: no timing
     asserted)."""
-    from vibroseed.bed import build_bed
-    from vibroseed.bench import bench_scenario, interleaved_ratio
+    from vibroseed.runs.bed_setup import build_bed
+    from vibroseed.studies.bench import bench_scenario, interleaved_ratio
 
     eng = build_bed(bench_scenario(300))
     st = eng.state()
@@ -143,7 +163,7 @@ def test_cli_scenario_prints_resolved_toml():
 
 
 def test_auto_transient_starts_window_after_detected_periodic_state():
-    s = load_scenario(None, [*SMALL[:3], "run.transient=\"auto\"", "run.sample=0.2", "run.sample_rate=500"])
+    s = load_scenario(None, [*SMALL[:3], 'run.transient="auto"', "run.sample=0.2", "run.sample_rate=500"])
     r = run_simulation(s)
     sm = r.summary
     assert sm["periodic_state_reached"]

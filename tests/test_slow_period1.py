@@ -1,11 +1,12 @@
 """Slow validation (not in CI): one seed on the vibrating floor settles into the period-1 orbit."""
+
 import math
 
 import numpy as np
 import pytest
 
-from vibroseed.contact import damping_from_restitution
 from vibroseed.engine import Engine, SineTray
+from vibroseed.physics.contact_theory import damping_from_restitution
 
 from .conftest import M, R, make_params
 
@@ -24,8 +25,13 @@ def test_single_seed_period_one_orbit_at_kv_1_3():
     # instead off the orbit (10 deg late, 10 % too fast) and check that it settles onto it
     t0 = math.radians(delta + 10.0) / omega
     z0 = A * math.sin(omega * t0) + R + 1e-7
-    eng = Engine(np.array([[0.01, 0.01, z0]]), np.array([[0.0, 0.0, 1.1 * g * T / 2]]), np.array([R]),
-                 np.array([M]), make_params(dt=dt, gravity=g, seed_wall=(kn, cn, 0.0, 0.0, 0.0)))
+    eng = Engine(
+        np.array([[0.01, 0.01, z0]]),
+        np.array([[0.0, 0.0, 1.1 * g * T / 2]]),
+        np.array([R]),
+        np.array([M]),
+        make_params(dt=dt, gravity=g, seed_wall=(kn, cn, 0.0, 0.0, 0.0)),
+    )
     eng.set_tray(SineTray(A, f))
     eng.step_count = round(t0 / dt)
     chunk = 20
@@ -54,8 +60,8 @@ def test_bed_takes_off_near_the_inelastic_bed_phase():
     # where sin(phi) = 1/Kv (34.3 deg) with the tray's velocity A w cos(phi). The real bed
     # is slightly elastic and compressible and "leaves" when the floor force falls below
     # 0.1 of its weight, a little before the last seed lifts off: 5 deg and 10 % bound that.
+    from vibroseed.runs.simulate import run_simulation
     from vibroseed.scenario import load_scenario
-    from vibroseed.simulate import run_simulation
 
     sm = run_simulation(load_scenario(None, ["bed.seeds=1000", "run.sample=1.0"])).summary
     assert sm["bed_takeoff_phase_deg"] == pytest.approx(sm["inelastic_takeoff_phase_deg"], abs=5.0)

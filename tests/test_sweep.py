@@ -7,10 +7,23 @@ import pytest
 from typer.testing import CliRunner
 
 from vibroseed.cli import app
-from vibroseed.sweep import SweepError, default_layout, expand, parse_vary, run_sweep
+from vibroseed.studies.sweep import (
+    SweepError,
+    default_layout,
+    expand,
+    parse_vary,
+    run_sweep,
+)
 
-TINY = ["bed.seeds=40", "tray.length=0.012", "tray.width=0.012", "run.settle_energy_ratio=1e-3", "run.transient=0.1",
-        "run.sample=0.1", "run.sample_rate=500"]
+TINY = [
+    "bed.seeds=40",
+    "tray.length=0.012",
+    "tray.width=0.012",
+    "run.settle_energy_ratio=1e-3",
+    "run.transient=0.1",
+    "run.sample=0.1",
+    "run.sample_rate=500",
+]
 
 
 def test_parse_vary_range_and_list():
@@ -18,8 +31,13 @@ def test_parse_vary_range_and_list():
     assert parse_vary("bed.seeds=100:300:100") == ("bed.seeds", [100, 200, 300])
     assert parse_vary("vibration.frequency=10,10.5,11") == ("vibration.frequency", [10, 10.5, 11])
     assert parse_vary("tray.sides=walls,periodic") == ("tray.sides", ["walls", "periodic"])
-    for bad in ("vibration.frequency", "frequency=1:2:1", "vibration.frequency=2:1:1",
-                "vibration.frequency=1:2:0", "vibration.frequency=a:b:c"):
+    for bad in (
+        "vibration.frequency",
+        "frequency=1:2:1",
+        "vibration.frequency=2:1:1",
+        "vibration.frequency=1:2:0",
+        "vibration.frequency=a:b:c",
+    ):
         with pytest.raises(SweepError):
             parse_vary(bad)
 
@@ -74,8 +92,16 @@ def test_sweep_on_local_dask_cluster_resumes_and_isolates_failures(tmp_path):
 
 
 def test_cli_sweep(tmp_path):
-    args = ["sweep", "--out", str(tmp_path), "--vary", "vibration.amplitude=0.003,0.004", "--workers", "1",
-            *sum((["--set", s] for s in TINY), [])]
+    args = [
+        "sweep",
+        "--out",
+        str(tmp_path),
+        "--vary",
+        "vibration.amplitude=0.003,0.004",
+        "--workers",
+        "1",
+        *sum((["--set", s] for s in TINY), []),
+    ]
     res = CliRunner().invoke(app, args)
     assert res.exit_code == 0, res.output
     assert (tmp_path / "results.csv").is_file()
@@ -87,12 +113,13 @@ def test_cli_sweep(tmp_path):
 
 
 def test_results_csv_takes_every_column(tmp_path):
-    from vibroseed.sweep import write_results
+    from vibroseed.studies.sweep import write_results
 
     cases = expand(["vibration.frequency=10,11"])
     (tmp_path / cases[0].name).mkdir()
-    (tmp_path / cases[0].name / "summary.json").write_text(json.dumps(
-        {"status": "complete", "pass_index": 0.5, "pass_index_ci95": [0.4, 0.6]}))
+    (tmp_path / cases[0].name / "summary.json").write_text(
+        json.dumps({"status": "complete", "pass_index": 0.5, "pass_index_ci95": [0.4, 0.6]})
+    )
     write_results(tmp_path, cases)  # the second case is pending: no interval columns
     with open(tmp_path / "results.csv") as fh:
         rows = list(csv.DictReader(fh))

@@ -1,4 +1,5 @@
 """ParaView output, read back with an independent reader (meshio)."""
+
 import math
 import xml.etree.ElementTree as ET
 
@@ -7,12 +8,12 @@ import pytest
 
 meshio = pytest.importorskip("meshio")
 
-from vibroseed import suction as su  # noqa: E402
-from vibroseed.bed import build_bed, settle  # noqa: E402
 from vibroseed.engine import SineTray  # noqa: E402
-from vibroseed.engine import suction as K  # noqa: E402
+from vibroseed.engine import plate as K  # noqa: E402
+from vibroseed.io.paraview import VtkSeries  # noqa: E402
+from vibroseed.metering import airflow as su  # noqa: E402
+from vibroseed.runs.bed_setup import build_bed, settle  # noqa: E402
 from vibroseed.scenario import load_scenario  # noqa: E402
-from vibroseed.vtk_output import VtkSeries  # noqa: E402
 
 from .test_metering import SMALL as METER  # noqa: E402
 
@@ -34,7 +35,7 @@ def test_frames_read_back_exactly(tmp_path):
     pvd = ET.parse(tmp_path / "vtk" / "seeds.pvd").getroot()
     sets = pvd.findall("./Collection/DataSet")
     assert [float(d.get("timestep")) for d in sets] == pytest.approx([w[0] for w in written], rel=1e-12)
-    for d, (t, pos, vel, om, tz) in zip(sets, written):
+    for d, (_t, pos, vel, om, _tz) in zip(sets, written):
         m = meshio.read(tmp_path / "vtk" / d.get("file"))
         assert np.array_equal(m.points, pos)
         assert np.array_equal(m.point_data["radius"].ravel(), eng.radius)
@@ -69,9 +70,16 @@ def test_resumed_series_continues_and_replaces_later_frames(tmp_path):
 
     def eng(t):
         n = 40
-        return SimpleNamespace(pos=t + 1e-3 * rng.random((n, 3)), vel=rng.normal(size=(n, 3)),
-                               omega=rng.normal(size=(n, 3)), radius=np.full(n, 1e-3), n=n, time=t, tray_z=0.0,
-                               suction_params=np.zeros(25))
+        return SimpleNamespace(
+            pos=t + 1e-3 * rng.random((n, 3)),
+            vel=rng.normal(size=(n, 3)),
+            omega=rng.normal(size=(n, 3)),
+            radius=np.full(n, 1e-3),
+            n=n,
+            time=t,
+            tray_z=0.0,
+            plate=None,
+        )
 
     a = VtkSeries(tmp_path, 1, 0.02, 0.02, walls=True)
     for t in (0.1, 0.2, 0.3):
@@ -91,7 +99,7 @@ def test_trajectory_and_animation(tmp_path):
     from typer.testing import CliRunner
 
     from vibroseed.cli import app
-    from vibroseed.trajectory import read_trajectory
+    from vibroseed.io.trajectory import read_trajectory
 
     out = tmp_path / "run"
     sets = sum((["--set", x] for x in METER), [])

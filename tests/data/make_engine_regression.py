@@ -15,13 +15,20 @@ from pathlib import Path
 import numba
 import numpy as np
 
-from vibroseed.bed import build_bed, engine_params, settle
 from vibroseed.engine import Engine, SineTray
+from vibroseed.runs.bed_setup import build_bed, engine_params, settle
 from vibroseed.scenario import load_scenario
 
-CASES = {"periodic": ["bed.seeds=80", "tray.length=0.012", "tray.width=0.012"],
-         "walls_clamped": ["bed.seeds=80", "tray.length=0.012", "tray.width=0.012", 'tray.sides="walls"',
-                           "contact.clamp_normal_force=true"]}
+CASES = {
+    "periodic": ["bed.seeds=80", "tray.length=0.012", "tray.width=0.012"],
+    "walls_clamped": [
+        "bed.seeds=80",
+        "tray.length=0.012",
+        "tray.width=0.012",
+        'tray.sides="walls"',
+        "contact.clamp_normal_force=true",
+    ],
+}
 STEPS = 300
 
 

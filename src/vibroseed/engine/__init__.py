@@ -31,8 +31,17 @@ def _isolate_kernel_cache() -> None:
 _isolate_kernel_cache()
 
 from . import params  # noqa: E402
+from .plate import PlateDescription  # noqa: E402
 from .system import Engine, SimulationError  # noqa: E402
 from .tray import DynamicTray, SineTray, StaticTray, tray_kinematics  # noqa: E402
 
-__all__ = ["DynamicTray", "Engine", "SimulationError", "SineTray", "StaticTray", "params",
-           "tray_kinematics"]
+__all__ = [
+    "DynamicTray",
+    "Engine",
+    "PlateDescription",
+    "SimulationError",
+    "SineTray",
+    "StaticTray",
+    "params",
+    "tray_kinematics",
+]

@@ -12,13 +12,14 @@ from __future__ import annotations
 from numba import njit
 
 from .integrate import STATUS_OK, advance
+from .tray import TRAY_V
 
 #: Columns of the event log.
-EV_START = 0   # step number at which the contact began (first step with a tray force)
-EV_END = 1     # step number of the first step without it (-1: still in contact)
-EV_V_IN = 2    # seed's vertical velocity [m/s] at the last step before the contact
+EV_START = 0  # step number at which the contact began (first step with a tray force)
+EV_END = 1  # step number of the first step without it (-1: still in contact)
+EV_V_IN = 2  # seed's vertical velocity [m/s] at the last step before the contact
 EV_TRAY_V_IN = 3  # tray velocity [m/s] then
-EV_V_OUT = 4   # seed's vertical velocity [m/s] at the first step after the contact
+EV_V_OUT = 4  # seed's vertical velocity [m/s] at the first step after the contact
 EV_TRAY_V_OUT = 5  # tray velocity [m/s] then
 EV_COLUMNS = 6
 
@@ -35,14 +36,14 @@ def tray_contact_events(seed, log, seeds, nl, p, step0, nsteps, nlog, tray_state
     ``seeds`` and ``nl`` are the array tuples of :mod:`vibroseed.engine.integrate`, ``nblock``
     as for ``advance``.
     """
-    vel = seeds[1]
-    floor_fz = seeds[10]
+    vel = seeds.vel
+    floor_fz = seeds.floor_fz
     in_contact = floor_fz[seed] != 0.0
     if in_contact and log[nlog, EV_START] != log[nlog, EV_START]:  # NaN: not begun yet
         log[nlog, EV_START] = step0
         log[nlog, EV_END] = -1
     v_prev = vel[seed, 2]
-    tv_prev = tray_state[1]
+    tv_prev = tray_state[TRAY_V]
     for s in range(nsteps):
         done, status, _ = advance(seeds, nl, p, step0 + s, 1, tray_state, sx, err, False, nblock)
         if status != STATUS_OK:
@@ -56,11 +57,11 @@ def tray_contact_events(seed, log, seeds, nl, p, step0, nsteps, nlog, tray_state
         elif in_contact and not touching:
             log[nlog, EV_END] = step0 + s + 1
             log[nlog, EV_V_OUT] = vel[seed, 2]
-            log[nlog, EV_TRAY_V_OUT] = tray_state[1]
+            log[nlog, EV_TRAY_V_OUT] = tray_state[TRAY_V]
             nlog += 1
             if nlog == log.shape[0]:
                 return s + 1, nlog, STATUS_OK
         in_contact = touching
         v_prev = vel[seed, 2]
-        tv_prev = tray_state[1]
+        tv_prev = tray_state[TRAY_V]
     return nsteps, nlog, STATUS_OK

@@ -17,16 +17,16 @@ In the row, the own-row sum and the gather, the seed, slot, partner and
 lower-row indices are unsigned copies (``np.uint64``): numba wraps a signed
 index that might be negative around (``a[k + len(a)]``) with a few extra
 instructions per access, and in the pair loop those and the registers they hold
-cost about a tenth of the step (the row starts and the wall index, read once per
-seed, stay signed: no measurable gain). Unsigned indices change no bit.
+cost a measurable part of the step (the row starts and the wall index, read once per
+seed, stay signed). Unsigned indices change no bit. The measurements behind this and
+the other choices below are in ``docs/decisions.md``.
 
 A seed's lower row is read only when ``flags[LOWER]`` flags it: each row that finds a contact
 sets its partner's flag, and the partner's gather reads and clears it (a row's partners
 in another thread's block are all deferred, gathered after every row is done, so no
 flag is read while another thread may set it; two threads may set one flag, both to 1).
 A seed in flight then skips its lower row with one well-predicted branch instead of a
-loop of a few trips whose exit the processor mispredicts (tray-1k, one thread, lock-step
-against the loop: 0.96 of the time, in flight and in contact alike). Same bits: a lower
+loop of a few trips whose exit the processor mispredicts. Same bits: a lower
 slot is on exactly when its row found the contact this step.
 
 Likewise a seed out of contact with the walls reads one byte, ``flags[WALLS]``, instead of
@@ -49,7 +49,23 @@ from numba import njit, prange, types
 from numba.extending import intrinsic
 
 from . import params as P
-from .neighbors import C_CX, C_CY, C_CZ, C_FX, C_FY, C_FZ, C_XI, minimum_image
+from .codes import (
+    ERR_CODE,
+    ERR_NAN,
+    ERR_OVERLAP,
+    ERR_PARTNER,
+    ERR_RUNAWAY,
+    ERR_SEED,
+    N_WALLS,
+    REBUILD_DUE,
+    WALL_FLOOR,
+    WALL_X0,
+    WALL_XL,
+    WALL_Y0,
+    wall_partner,
+)
+from .neighbors import C_CX, C_CY, C_CZ, C_FX, C_FY, C_FZ, C_XI
+from .space import minimum_image
 
 #: Rows of ``flags`` (one byte per seed each): the lower row has a contact this step (set by
 #: the rows, cleared by the seed's gather); the bits of the walls the seed touched (bit w:
@@ -57,10 +73,9 @@ from .neighbors import C_CX, C_CY, C_CZ, C_FX, C_FY, C_FZ, C_XI, minimum_image
 LOWER = 0
 WALLS = 1
 
-ERR_NONE = 0
-ERR_OVERLAP = 1
-ERR_NAN = 2
-ERR_RUNAWAY = 3
+#: Columns of a box of displacements [m] (the rebuild test's, :func:`_flag_rebuild`).
+BOX_XLO, BOX_XHI, BOX_YLO, BOX_YHI, BOX_ZLO, BOX_ZHI = range(6)
+BOX_SIZE = 6
 
 
 @intrinsic
@@ -84,8 +99,7 @@ def _dot(ax, ay, az, bx, by, bz):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def linear_viscoelastic(nx, ny, nz, delta, vx, vy, vz, xi0, xi1, xi2,
-                        kn, cn, kt, ct, mu, clamp, dt_hist):
+def linear_viscoelastic(nx, ny, nz, delta, vx, vy, vz, xi0, xi1, xi2, kn, cn, kt, ct, mu, clamp, dt_hist):
     """Force on seed i of one contact, and the updated tangential spring.
 
     ``f_n = kn delta - cn v_n`` along ``n`` (clamped at >= 0 if ``clamp``);
@@ -98,7 +112,7 @@ def linear_viscoelastic(nx, ny, nz, delta, vx, vy, vz, xi0, xi1, xi2,
     Returns ``(fx, fy, fz, xi0, xi1, xi2)``.
 
     Inlined into the kernels that call it (a call would make the caller spill and reload
-    every value it holds in a register: tray-1k, one thread, 0.955 of the time inlined), with
+    every value it holds in a register), with
     its products and sums written as explicit fused multiply-adds (:func:`fma`): they shorten
     the law's chain of dependent operations and round once instead of twice. Every kernel
     gets the same operations, so the sweep and the two-pass reference agree bit for bit, and
@@ -161,9 +175,24 @@ def _wall(i, w, ux, uy, uz, delta, vel, omega, r, wall_vz, wall_xi, p, clamp, dt
     vy = vel[i, 1] - (wz * ux - wx * uz)
     vz = vel[i, 2] - wall_vz - (wx * uy - wy * ux)
     fx, fy, fz, x0, x1, x2 = linear_viscoelastic(
-        ux, uy, uz, delta, vx, vy, vz,
-        wall_xi[w, i, 0], wall_xi[w, i, 1], wall_xi[w, i, 2],
-        p[P.SW_KN], p[P.SW_CN], p[P.SW_KT], p[P.SW_CT], p[P.SW_MU], clamp, dt_hist)
+        ux,
+        uy,
+        uz,
+        delta,
+        vx,
+        vy,
+        vz,
+        wall_xi[w, i, 0],
+        wall_xi[w, i, 1],
+        wall_xi[w, i, 2],
+        p[P.SW_KN],
+        p[P.SW_CN],
+        p[P.SW_KT],
+        p[P.SW_CT],
+        p[P.SW_MU],
+        clamp,
+        dt_hist,
+    )
     wall_xi[w, i, 0] = x0
     wall_xi[w, i, 1] = x1
     wall_xi[w, i, 2] = x2
@@ -225,9 +254,9 @@ def _pair_row(i, pos, vel_pred, omega_pred, radius, up_start, up_j, slot_on, fla
         uz = dz * inv
         delta = rs - d
         if delta > maxov * min(ri, rj):
-            err[0] = ERR_OVERLAP
-            err[1] = i
-            err[2] = j
+            err[ERR_CODE] = ERR_OVERLAP
+            err[ERR_SEED] = i
+            err[ERR_PARTNER] = j
         # contact-point velocity of i relative to j: v_i - v_j - (r_i w_i + r_j w_j) x n
         wx = ri * omega_pred[u, 0] + rj * omega_pred[j, 0]
         wy = ri * omega_pred[u, 1] + rj * omega_pred[j, 1]
@@ -236,9 +265,24 @@ def _pair_row(i, pos, vel_pred, omega_pred, radius, up_start, up_j, slot_on, fla
         vy = vel_pred[u, 1] - vel_pred[j, 1] - (wz * ux - wx * uz)
         vz = vel_pred[u, 2] - vel_pred[j, 2] - (wx * uy - wy * ux)
         cfx, cfy, cfz, x0, x1, x2 = linear_viscoelastic(
-            ux, uy, uz, delta, vx, vy, vz,
-            contact[s, C_XI], contact[s, C_XI + 1], contact[s, C_XI + 2],
-            kn, cn, kt, ct, mu, clamp, dt_hist)
+            ux,
+            uy,
+            uz,
+            delta,
+            vx,
+            vy,
+            vz,
+            contact[s, C_XI],
+            contact[s, C_XI + 1],
+            contact[s, C_XI + 2],
+            kn,
+            cn,
+            kt,
+            ct,
+            mu,
+            clamp,
+            dt_hist,
+        )
         contact[s, C_XI] = x0
         contact[s, C_XI + 1] = x1
         contact[s, C_XI + 2] = x2
@@ -303,9 +347,38 @@ def _own_sum(i, up_start, slot_on, contact):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _gather_kick(i, own, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, slot_on, flags,
-                 contact, lo_start, lo_slot, wall_xi, force, torque, floor_fz, p, floor_z, floor_vz, kick, dt_hist,
-                 drift, pos_build, err, ext_force, ext_torque, has_ext):
+def _gather_kick(
+    i,
+    own,
+    pos,
+    vel,
+    omega,
+    vel_pred,
+    omega_pred,
+    radius,
+    inv_mass,
+    inv_inertia,
+    slot_on,
+    flags,
+    contact,
+    lo_start,
+    lo_slot,
+    wall_xi,
+    force,
+    torque,
+    floor_fz,
+    p,
+    floor_z,
+    floor_vz,
+    kick,
+    dt_hist,
+    drift,
+    pos_build,
+    err,
+    ext_force,
+    ext_torque,
+    has_ext,
+):
     """Seed i in pass 2 (:func:`walls_and_kick`): its total force and torque, walls, kick, drift.
 
     ``own`` is the sum over seed i's own row (:func:`_own_sum`). Returns the seed's
@@ -342,24 +415,25 @@ def _gather_kick(i, own, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass
     ffz = 0.0
     on = np.int64(flags[WALLS, u])  # bit w: seed i's spring on wall w may be set
     now = on
-    for w in range(5 if walls else 1):
-        if w == 0:
+    for w in range(N_WALLS if walls else 1):
+        if w == WALL_FLOOR:
             ux, uy, uz, delta = 0.0, 0.0, 1.0, r - (pos[u, 2] - floor_z)
-        elif w == 1:
+        elif w == WALL_X0:
             ux, uy, uz, delta = 1.0, 0.0, 0.0, r - pos[u, 0]
-        elif w == 2:
+        elif w == WALL_XL:
             ux, uy, uz, delta = -1.0, 0.0, 0.0, r - (lx - pos[u, 0])
-        elif w == 3:
+        elif w == WALL_Y0:
             ux, uy, uz, delta = 0.0, 1.0, 0.0, r - pos[u, 1]
-        else:
+        else:  # WALL_YL
             ux, uy, uz, delta = 0.0, -1.0, 0.0, r - (ly - pos[u, 1])
         if delta > 0.0:
             if delta > maxov * r:
-                err[0] = ERR_OVERLAP
-                err[1] = i
-                err[2] = -1 - w
+                err[ERR_CODE] = ERR_OVERLAP
+                err[ERR_SEED] = i
+                err[ERR_PARTNER] = wall_partner(w)
             wfx, wfy, wfz, wtx, wty, wtz = _wall(
-                u, w, ux, uy, uz, delta, vel_pred, omega_pred, r, floor_vz, wall_xi, p, clamp, dt_hist)
+                u, w, ux, uy, uz, delta, vel_pred, omega_pred, r, floor_vz, wall_xi, p, clamp, dt_hist
+            )
             fx += wfx
             fy += wfy
             fz += wfz
@@ -400,11 +474,12 @@ def _gather_kick(i, own, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass
     vx, vy, vz = vel[u, 0] + ax, vel[u, 1] + ay, vel[u, 2] + az  # the kick that ends this step
     wx, wy, wz = omega[u, 0] + bx, omega[u, 1] + by, omega[u, 2] + bz
     if not (math.isfinite(vx + vy + vz + px + py + pz)):
-        err[0] = ERR_NAN
-        err[1] = i
+        err[ERR_CODE] = ERR_NAN
+        err[ERR_SEED] = i
     if drift:  # the next step's first half: kick with the same a dt/2, predict, drift
         vx, vy, vz, wx, wy, wz, qx, qy, qz, rx, ry, rz, sx, sy, sz = _half_kick_predict_drift(
-            vx, vy, vz, wx, wy, wz, ax, ay, az, bx, by, bz, dt)
+            vx, vy, vz, wx, wy, wz, ax, ay, az, bx, by, bz, dt
+        )
         store_pair(u, vel_pred, omega_pred, qx, qy, qz, rx, ry, rz)
         px += sx
         py += sy
@@ -427,14 +502,14 @@ def _gather_kick(i, own, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass
         ez = pz + sz - pos_build[u, 2]
     store_pair(u, vel, omega, vx, vy, vz, wx, wy, wz)
     if sx * sx + sy * sy + sz * sz > half_skin2:
-        err[0] = ERR_RUNAWAY
-        err[1] = i
+        err[ERR_CODE] = ERR_RUNAWAY
+        err[ERR_SEED] = i
     return ex, ey, ez
 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _flag_rebuild(xlo, xhi, ylo, yhi, zlo, zhi, p, err):
-    """``err[3] = 1`` if the seeds' displacements since the list was built, all within the box
+    """``err[REBUILD_DUE] = 1`` if the seeds' displacements since the list was built, all within the box
     ``[xlo, xhi] x [ylo, yhi] x [zlo, zhi]`` [m], might have changed a pair's separation by more
     than the skin.
 
@@ -451,13 +526,41 @@ def _flag_rebuild(xlo, xhi, ylo, yhi, zlo, zhi, p, err):
     hy = 0.5 * (yhi - ylo)
     hz = 0.5 * (zhi - zlo)
     if not (hx * hx + hy * hy + hz * hz <= (0.5 * p[P.SKIN]) ** 2):
-        err[3] = 1
+        err[REBUILD_DUE] = 1
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
-def walls_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, up_start, slot_on, flags,
-                   contact, lo_start, lo_slot, wall_xi, force, torque, floor_fz, p, floor_z, floor_vz, kick, dt_hist,
-                   drift, pos_build, err, ext_force, ext_torque, has_ext):
+def walls_and_kick(
+    pos,
+    vel,
+    omega,
+    vel_pred,
+    omega_pred,
+    radius,
+    inv_mass,
+    inv_inertia,
+    up_start,
+    slot_on,
+    flags,
+    contact,
+    lo_start,
+    lo_slot,
+    wall_xi,
+    force,
+    torque,
+    floor_fz,
+    p,
+    floor_z,
+    floor_vz,
+    kick,
+    dt_hist,
+    drift,
+    pos_build,
+    err,
+    ext_force,
+    ext_torque,
+    has_ext,
+):
     """Pass 2: each seed's total force and torque, the tray walls, gravity, the kick.
 
     Seed i sums its contacts in row order: for a partner ``j > i`` the
@@ -472,7 +575,7 @@ def walls_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_
     ``force``/``torque`` receive (on a step without ``drift``, the last of
     a call, whose state the caller sees) the total contact force and torque on each
     seed (plus ``ext_force``/``ext_torque`` when ``has_ext``: suction and the
-    suction plate, :mod:`vibroseed.engine.suction`); ``floor_fz`` (on that step too, and
+    suction plate, :mod:`vibroseed.engine.plate`); ``floor_fz`` (on that step too, and
     every step for a dynamic tray) the vertical force of the tray (floor and side walls) on
     it, whose sum with opposite sign drives a dynamic tray. ``flags`` (uint8, two rows of
     one byte per seed: ``LOWER`` and ``WALLS``) are kept as the module docstring says. Velocities get
@@ -482,27 +585,86 @@ def walls_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_
     With ``drift`` the next step's first half follows at once (this seed's
     forces are final, and pass 1 has read every position): ``v += a dt/2``,
     the predicted ``v + a dt/2``, ``x += v dt`` (as :func:`kick_drift`).
-    ``err[3] = 1`` flags that the seeds' displacements from where the list
+    ``err[REBUILD_DUE] = 1`` flags that the seeds' displacements from where the list
     was built, then (or, without ``drift``, after their next drift), may
     have brought a pair outside the list into contact (:func:`_flag_rebuild`),
     so the list is rebuilt before the next force evaluation.
     """
-    box = np.empty((pos.shape[0], 6))  # each seed's displacement, as a box of one point
+    box = np.empty((pos.shape[0], BOX_SIZE))  # each seed's displacement, as a box of one point
     for i in prange(pos.shape[0]):
         own = _own_sum(i, up_start, slot_on, contact)
-        ex, ey, ez = _gather_kick(i, own, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia,
-                                  slot_on, flags, contact, lo_start, lo_slot, wall_xi, force, torque, floor_fz, p,
-                                  floor_z, floor_vz, kick, dt_hist, drift, pos_build, err, ext_force, ext_torque,
-                                  has_ext)
+        ex, ey, ez = _gather_kick(
+            i,
+            own,
+            pos,
+            vel,
+            omega,
+            vel_pred,
+            omega_pred,
+            radius,
+            inv_mass,
+            inv_inertia,
+            slot_on,
+            flags,
+            contact,
+            lo_start,
+            lo_slot,
+            wall_xi,
+            force,
+            torque,
+            floor_fz,
+            p,
+            floor_z,
+            floor_vz,
+            kick,
+            dt_hist,
+            drift,
+            pos_build,
+            err,
+            ext_force,
+            ext_torque,
+            has_ext,
+        )
         _store_box(box, i, ex, ex, ey, ey, ez, ez)
     _flag_rebuild_boxes(box, pos.shape[0], p, err)
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
-def contacts_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, up_start, up_j,
-                      slot_on, flags, contact, lo_start, lo_slot, wall_xi, force, torque, floor_fz, p, floor_z,
-                      floor_vz, kick, dt_hist, drift, pos_build, err, ext_force, ext_torque, has_ext, deferred, boxes,
-                      nblock):
+def contacts_and_kick(
+    pos,
+    vel,
+    omega,
+    vel_pred,
+    omega_pred,
+    radius,
+    inv_mass,
+    inv_inertia,
+    up_start,
+    up_j,
+    slot_on,
+    flags,
+    contact,
+    lo_start,
+    lo_slot,
+    wall_xi,
+    force,
+    torque,
+    floor_fz,
+    p,
+    floor_z,
+    floor_vz,
+    kick,
+    dt_hist,
+    drift,
+    pos_build,
+    err,
+    ext_force,
+    ext_torque,
+    has_ext,
+    deferred,
+    boxes,
+    nblock,
+):
     """Passes 1 and 2 in one sweep over the seeds: the same arithmetic, each seed's data touched once.
 
     Seed i's forces are final as soon as row i of pass 1 is done: its
@@ -534,8 +696,9 @@ def contacts_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, i
         nd = 0
         bxlo, bxhi, bylo, byhi, bzlo, bzhi = _empty_box()  # the block's box of displacements
         for i in range(lo, hi):
-            own = _pair_row(i, pos, vel_pred, omega_pred, radius, up_start, up_j, slot_on, flags, contact, p, dt_hist,
-                            err)
+            own = _pair_row(
+                i, pos, vel_pred, omega_pred, radius, up_start, up_j, slot_on, flags, contact, p, dt_hist, err
+            )
             # the lower row lists partners in increasing order, and slots in seed order: its first
             # slot lies below row lo exactly when the lowest partner is below the block
             # (nothing lies below the first block: there the test is skipped, a branch always predicted)
@@ -544,10 +707,38 @@ def contacts_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, i
                 deferred[lo + nd] = i
                 nd += 1
             else:
-                ex, ey, ez = _gather_kick(i, own, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass,
-                                          inv_inertia, slot_on, flags, contact, lo_start, lo_slot, wall_xi, force,
-                                          torque, floor_fz, p, floor_z, floor_vz, kick, dt_hist, drift, pos_build, err,
-                                          ext_force, ext_torque, has_ext)
+                ex, ey, ez = _gather_kick(
+                    i,
+                    own,
+                    pos,
+                    vel,
+                    omega,
+                    vel_pred,
+                    omega_pred,
+                    radius,
+                    inv_mass,
+                    inv_inertia,
+                    slot_on,
+                    flags,
+                    contact,
+                    lo_start,
+                    lo_slot,
+                    wall_xi,
+                    force,
+                    torque,
+                    floor_fz,
+                    p,
+                    floor_z,
+                    floor_vz,
+                    kick,
+                    dt_hist,
+                    drift,
+                    pos_build,
+                    err,
+                    ext_force,
+                    ext_torque,
+                    has_ext,
+                )
                 bxlo, bxhi, bylo, byhi, bzlo, bzhi = _grow_box(bxlo, bxhi, bylo, byhi, bzlo, bzhi, ex, ey, ez)
         if lo + nd < hi:
             deferred[lo + nd] = -1  # the end of this block's list
@@ -564,10 +755,38 @@ def contacts_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, i
                 break
             i = deferred[q]
             own = _own_sum(i, up_start, slot_on, contact)
-            ex, ey, ez = _gather_kick(i, own, pos, vel, omega, vel_pred, omega_pred, radius, inv_mass,
-                                      inv_inertia, slot_on, flags, contact, lo_start, lo_slot, wall_xi, force,
-                                      torque, floor_fz, p, floor_z, floor_vz, kick, dt_hist, drift, pos_build, err,
-                                      ext_force, ext_torque, has_ext)
+            ex, ey, ez = _gather_kick(
+                i,
+                own,
+                pos,
+                vel,
+                omega,
+                vel_pred,
+                omega_pred,
+                radius,
+                inv_mass,
+                inv_inertia,
+                slot_on,
+                flags,
+                contact,
+                lo_start,
+                lo_slot,
+                wall_xi,
+                force,
+                torque,
+                floor_fz,
+                p,
+                floor_z,
+                floor_vz,
+                kick,
+                dt_hist,
+                drift,
+                pos_build,
+                err,
+                ext_force,
+                ext_torque,
+                has_ext,
+            )
             dxlo, dxhi, dylo, dyhi, dzlo, dzhi = _grow_box(dxlo, dxhi, dylo, dyhi, dzlo, dzhi, ex, ey, ez)
         _store_box(boxes, nblock + b, dxlo, dxhi, dylo, dyhi, dzlo, dzhi)
     _flag_rebuild_boxes(boxes, 2 * nblock, p, err)
@@ -580,12 +799,12 @@ def _flag_rebuild_boxes(box, rows, p, err):
     be compiled as a parallel reduction of its own, one more thread launch per step for each."""
     xlo, xhi, ylo, yhi, zlo, zhi = _empty_box()
     for r in range(rows):
-        xlo = min(xlo, box[r, 0])
-        xhi = max(xhi, box[r, 1])
-        ylo = min(ylo, box[r, 2])
-        yhi = max(yhi, box[r, 3])
-        zlo = min(zlo, box[r, 4])
-        zhi = max(zhi, box[r, 5])
+        xlo = min(xlo, box[r, BOX_XLO])
+        xhi = max(xhi, box[r, BOX_XHI])
+        ylo = min(ylo, box[r, BOX_YLO])
+        yhi = max(yhi, box[r, BOX_YHI])
+        zlo = min(zlo, box[r, BOX_ZLO])
+        zhi = max(zhi, box[r, BOX_ZHI])
     _flag_rebuild(xlo, xhi, ylo, yhi, zlo, zhi, p, err)
 
 
@@ -598,18 +817,19 @@ def _empty_box():
 @njit(cache=True, error_model="numpy", inline="always")
 def _grow_box(xlo, xhi, ylo, yhi, zlo, zhi, ex, ey, ez):
     """The box grown to hold the displacement ``(ex, ey, ez)`` (scalars in and out: a tuple
-    carried through the loop and indexed was about 8 % slower on tray-1k)."""
+    carried through the loop and indexed was slower, ``docs/decisions.md``)."""
     return min(xlo, ex), max(xhi, ex), min(ylo, ey), max(yhi, ey), min(zlo, ez), max(zhi, ez)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _store_box(box, row, xlo, xhi, ylo, yhi, zlo, zhi):
-    box[row, 0] = xlo
-    box[row, 1] = xhi
-    box[row, 2] = ylo
-    box[row, 3] = yhi
-    box[row, 4] = zlo
-    box[row, 5] = zhi
+    """Row ``row`` of ``box`` (columns ``BOX_*``) set to the box ``[xlo, xhi] x [ylo, yhi] x [zlo, zhi]``."""
+    box[row, BOX_XLO] = xlo
+    box[row, BOX_XHI] = xhi
+    box[row, BOX_YLO] = ylo
+    box[row, BOX_YHI] = yhi
+    box[row, BOX_ZLO] = zlo
+    box[row, BOX_ZHI] = zhi
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -636,8 +856,7 @@ def _half_kick_predict_drift(vx, vy, vz, wx, wy, wz, ax, ay, az, bx, by, bz, dt)
     wx += bx
     wy += by
     wz += bz
-    return (vx, vy, vz, wx, wy, wz, vx + ax, vy + ay, vz + az, wx + bx, wy + by, wz + bz,
-            vx * dt, vy * dt, vz * dt)
+    return (vx, vy, vz, wx, wy, wz, vx + ax, vy + ay, vz + az, wx + bx, wy + by, wz + bz, vx * dt, vy * dt, vz * dt)
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
@@ -655,9 +874,20 @@ def kick_drift(pos, vel, omega, vel_pred, omega_pred, force, torque, inv_mass, i
         im = inv_mass[i]
         ii = inv_inertia[i]
         vx, vy, vz, wx, wy, wz, qx, qy, qz, rx, ry, rz, sx, sy, sz = _half_kick_predict_drift(
-            vel[i, 0], vel[i, 1], vel[i, 2], omega[i, 0], omega[i, 1], omega[i, 2],
-            force[i, 0] * im * h, force[i, 1] * im * h, (force[i, 2] * im - g) * h,
-            torque[i, 0] * ii * h, torque[i, 1] * ii * h, torque[i, 2] * ii * h, dt)
+            vel[i, 0],
+            vel[i, 1],
+            vel[i, 2],
+            omega[i, 0],
+            omega[i, 1],
+            omega[i, 2],
+            force[i, 0] * im * h,
+            force[i, 1] * im * h,
+            (force[i, 2] * im - g) * h,
+            torque[i, 0] * ii * h,
+            torque[i, 1] * ii * h,
+            torque[i, 2] * ii * h,
+            dt,
+        )
         store_pair(i, vel, omega, vx, vy, vz, wx, wy, wz)
         store_pair(i, vel_pred, omega_pred, qx, qy, qz, rx, ry, rz)
         pos[i, 0] += sx

@@ -28,22 +28,19 @@ is kept as the reference the tests compare with). A call ends on a whole step (p
 and velocities at the same time), so the engine's state between calls is
 the plain velocity-Verlet state.
 
-The arrays travel in two tuples: ``seeds = (pos, vel, omega, vel_pred,
-omega_pred, radius, inv_mass, inv_inertia, force, torque, floor_fz,
-wall_xi)`` and the neighbour list ``nl = (up_start, up_j, slot_on,
-contact, lo_start, lo_slot, pos_build, nbr_new, nup_new, start_new, j_new,
-on_new, xi_new, scratch, boxes, flags)`` (packed rows, :mod:`vibroseed.engine.neighbors`;
-``nbr_new`` to ``xi_new`` are scratch for rebuilds; ``scratch``, one integer
-per seed, holds the sweep's deferred seeds and a rebuild's row counts; ``boxes``,
-two rows of six per thread, the sweep's boxes of displacements; ``flags``, two bytes
-per seed, flag a seed whose lower row has a contact this step (all clear between sweeps)
-and the walls whose springs it may hold (:mod:`vibroseed.engine.forces`).
-The tray's state ``tray_state = [z, v, a]`` is kept for every mode, so the floor's height is read the same way
-whether it is prescribed or dynamic. ``sx`` is the suction tuple ``(S,
-holes, grid_axial, grid_radial, grid_u_axial, grid_u_radial, ext_force,
-ext_torque, plate_xi)``; with ``S[0] = 0`` (no plate) it is not touched,
-otherwise the suction and plate forces are evaluated after the drift, with
-the same predicted velocities as the contacts.
+The arrays travel in three named tuples (:mod:`vibroseed.engine.arrays`): ``seeds``
+(:class:`~vibroseed.engine.arrays.SeedArrays`), the neighbour list ``nl``
+(:class:`~vibroseed.engine.arrays.NeighbourList`: packed rows, :mod:`vibroseed.engine.neighbors`,
+with the scratch of rebuilds and of the sweep: ``scratch``, one integer per seed, holds the
+sweep's deferred seeds and a rebuild's row counts; ``boxes``, two rows per thread, the sweep's
+boxes of displacements; ``flags``, two bytes per seed, flag a seed whose lower row has a contact
+this step (all clear between sweeps) and the walls whose springs it may hold,
+:mod:`vibroseed.engine.forces`) and the plate's ``sx``
+(:class:`~vibroseed.engine.arrays.PlateArrays`); with ``sx.params[S_TYPE] = PLATE_NONE`` (no plate)
+it is not touched, otherwise the suction and plate forces are evaluated after the drift, with
+the same predicted velocities as the contacts. The tray's state ``tray_state`` (slots
+``TRAY_Z``, ``TRAY_V``, ``TRAY_A`` of :mod:`vibroseed.engine.tray`) is kept for every mode, so
+the floor's height is read the same way whether it is prescribed or dynamic.
 
 Rebuilds happen at step boundaries, so a capacity overflow can hand control
 back to Python in a consistent state: :func:`advance` returns how many steps
@@ -55,10 +52,17 @@ from __future__ import annotations
 from numba import njit
 
 from . import params as P
+from .codes import ERR_CODE, REBUILD_DUE, REBUILDS
 from .forces import contacts_and_kick, kick_drift
-from .neighbors import adopt_upper_rows, build_upper_rows, fill_lower_rows, row_starts, wrap_positions
-from .suction import PLATE_NONE, S_TYPE, suction_forces
-from .tray import tray_acceleration, tray_kinematics
+from .neighbors import (
+    adopt_upper_rows,
+    build_upper_rows,
+    fill_lower_rows,
+    row_starts,
+    wrap_positions,
+)
+from .plate import PLATE_NONE, S_TYPE, suction_forces
+from .tray import TRAY_A, TRAY_V, TRAY_Z, tray_acceleration, tray_kinematics
 
 STATUS_OK = 0
 STATUS_OVERFLOW = -1
@@ -74,26 +78,35 @@ def rebuild(pos, radius, p, nl):
     ``up_j.shape[0]``, nothing was changed but the periodic wrap, and the
     caller must grow the arrays (:func:`fits`).
     """
-    up_start, up_j, slot_on, contact, lo_start, lo_slot, pos_build, nbr_new, nup_new, start_new, j_new, on_new, \
-        xi_new, count = nl[:14]
     if p[P.PERIODIC] > 0.0:
         wrap_positions(pos, p[P.LX], p[P.LY])
-    most = build_upper_rows(pos, radius, p[P.LX], p[P.LY], p[P.PERIODIC] > 0.0, p[P.SKIN], nbr_new, nup_new)
-    if most > nbr_new.shape[1] - 1:
+    most = build_upper_rows(pos, radius, p[P.LX], p[P.LY], p[P.PERIODIC] > 0.0, p[P.SKIN], nl.nbr_new, nl.nup_new)
+    if most > nl.nbr_new.shape[1] - 1:
         return most, -1
-    total = row_starts(nup_new, start_new)
-    if total > up_j.shape[0]:
+    total = row_starts(nl.nup_new, nl.start_new)
+    if total > nl.up_j.shape[0]:
         return most, total
-    adopt_upper_rows(up_start, up_j, slot_on, contact, nbr_new, nup_new, start_new, j_new, on_new, xi_new)
-    fill_lower_rows(up_start, up_j, lo_start, lo_slot, count)
-    pos_build[:] = pos
+    adopt_upper_rows(
+        nl.up_start,
+        nl.up_j,
+        nl.slot_on,
+        nl.contact,
+        nl.nbr_new,
+        nl.nup_new,
+        nl.start_new,
+        nl.j_new,
+        nl.on_new,
+        nl.xi_new,
+    )
+    fill_lower_rows(nl.up_start, nl.up_j, nl.lo_start, nl.lo_slot, nl.scratch)
+    nl.pos_build[:] = pos
     return most, total
 
 
 @njit(cache=True, error_model="numpy")
 def fits(nl, most, total):
     """Whether a build's ``(most, total)`` fitted the list's arrays (see :func:`rebuild`)."""
-    return most <= nl[7].shape[1] - 1 and 0 <= total <= nl[1].shape[0]
+    return most <= nl.nbr_new.shape[1] - 1 and 0 <= total <= nl.up_j.shape[0]
 
 
 @njit(cache=True, error_model="numpy")
@@ -109,19 +122,35 @@ def _sum(a):
 def _prescribed(p, t, tray_state):
     mode = int(p[P.TRAY_MODE])
     zw, vw = tray_kinematics(mode, p[P.TRAY_AMP], p[P.TRAY_OMEGA], t)
-    tray_state[0] = zw
-    tray_state[1] = vw
-    tray_state[2] = -p[P.TRAY_OMEGA] ** 2 * zw if mode == P.TRAY_SINE else 0.0
+    tray_state[TRAY_Z] = zw
+    tray_state[TRAY_V] = vw
+    tray_state[TRAY_A] = -(p[P.TRAY_OMEGA] ** 2) * zw if mode == P.TRAY_SINE else 0.0
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
 def _suction(pos, vel_pred, omega_pred, radius, p, sx, t, dt_hist, err):
     """Suction and plate forces into sx's ext arrays; returns whether there are any."""
-    S = sx[0]
-    if S[S_TYPE] == PLATE_NONE:
+    if sx.params[S_TYPE] == PLATE_NONE:
         return False
-    suction_forces(pos, vel_pred, omega_pred, radius, p, S, t, sx[1], sx[2], sx[3], sx[4], sx[5], sx[6], sx[7],
-                   sx[8], dt_hist, err)
+    suction_forces(
+        pos,
+        vel_pred,
+        omega_pred,
+        radius,
+        p,
+        sx.params,
+        t,
+        sx.holes,
+        sx.grid_axial,
+        sx.grid_radial,
+        sx.grid_u_axial,
+        sx.grid_u_radial,
+        sx.ext_force,
+        sx.ext_torque,
+        sx.plate_xi,
+        dt_hist,
+        err,
+    )
     return True
 
 
@@ -131,15 +160,55 @@ def _forces(seeds, nl, p, t, floor_z, floor_vz, kick, dt_hist, drift, sx, err, n
 
     Compiled without numba's reference counting (``_nrt=False``, as is :func:`_suction`, and so
     everything they call): numba counts references to the arrays taken out of the tuples and
-    passed on, every step (NRT_incref and NRT_decref: 1.9 % of the samples of a tray-1k profile
-    before, none after). Nothing below allocates an array (a kernel that did would not compile).
+    passed on, every step (NRT_incref and NRT_decref, seen in profiles: ``docs/decisions.md``).
+    Nothing below allocates an array (a kernel that did would not compile).
     """
     pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, force, torque, floor_fz, wall_xi = seeds
-    up_start, up_j, slot_on, contact, lo_start, lo_slot, pos_build = nl[:7]
+    up_start, up_j, slot_on, contact, lo_start, lo_slot, pos_build = (
+        nl.up_start,
+        nl.up_j,
+        nl.slot_on,
+        nl.contact,
+        nl.lo_start,
+        nl.lo_slot,
+        nl.pos_build,
+    )
     ext = _suction(pos, vel_pred, omega_pred, radius, p, sx, t, dt_hist, err)
-    contacts_and_kick(pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, up_start, up_j, slot_on,
-                      nl[15], contact, lo_start, lo_slot, wall_xi, force, torque, floor_fz, p, floor_z, floor_vz, kick,
-                      dt_hist, drift, pos_build, err, sx[6], sx[7], ext, nl[13], nl[14], nblock)
+    contacts_and_kick(
+        pos,
+        vel,
+        omega,
+        vel_pred,
+        omega_pred,
+        radius,
+        inv_mass,
+        inv_inertia,
+        up_start,
+        up_j,
+        slot_on,
+        nl.flags,
+        contact,
+        lo_start,
+        lo_slot,
+        wall_xi,
+        force,
+        torque,
+        floor_fz,
+        p,
+        floor_z,
+        floor_vz,
+        kick,
+        dt_hist,
+        drift,
+        pos_build,
+        err,
+        sx.ext_force,
+        sx.ext_torque,
+        ext,
+        nl.scratch,
+        nl.boxes,
+        nblock,
+    )
 
 
 @njit(cache=True, error_model="numpy")
@@ -149,24 +218,24 @@ def evaluate_forces(seeds, nl, p, t, tray_state, sx, err, nblock):
     A dynamic tray keeps its ``z, v`` and gets its acceleration; a prescribed
     one is set to its motion at ``t``. The dashpots see the current velocities.
     """
-    seeds[3][:] = seeds[1]  # predicted velocities = current ones
-    seeds[4][:] = seeds[2]
+    seeds.vel_pred[:] = seeds.vel  # predicted velocities = current ones
+    seeds.omega_pred[:] = seeds.omega
     if int(p[P.TRAY_MODE]) != P.TRAY_DYNAMIC:
         _prescribed(p, t, tray_state)
-    _forces(seeds, nl, p, t, tray_state[0], tray_state[1], 0.0, 0.0, False, sx, err, nblock)
+    _forces(seeds, nl, p, t, tray_state[TRAY_Z], tray_state[TRAY_V], 0.0, 0.0, False, sx, err, nblock)
     if int(p[P.TRAY_MODE]) == P.TRAY_DYNAMIC:
-        tray_state[2] = tray_acceleration(p, t, tray_state[0], tray_state[1], _sum(seeds[10]))
+        tray_state[TRAY_A] = tray_acceleration(p, t, tray_state[TRAY_Z], tray_state[TRAY_V], _sum(seeds.floor_fz))
 
 
 @njit(cache=True, error_model="numpy")
 def _rebuild_flagged(pos, radius, p, nl, err):
-    """Rebuild the list (flagged by ``err[3]``); returns a status."""
-    err[3] = 0
+    """Rebuild the list (flagged by ``err[REBUILD_DUE]``); returns a status."""
+    err[REBUILD_DUE] = 0
     most, total = rebuild(pos, radius, p, nl)
     if not fits(nl, most, total):
-        err[3] = 1  # still due once the caller has grown the list
+        err[REBUILD_DUE] = 1  # still due once the caller has grown the list
         return STATUS_OVERFLOW
-    err[5] += 1
+    err[REBUILDS] += 1
     return STATUS_OK
 
 
@@ -182,14 +251,14 @@ def advance(seeds, nl, p, step0, nsteps, tray_state, sx, err, drifted, nblock):
     The list is always rebuilt right after a drift, whether that drift
     ends a fused step or opens a call, so where the caller splits a run
     into calls changes nothing: a rebuild flagged on a call's last step
-    (``err[3]``) waits for the next call's first drift.
+    (``err[REBUILD_DUE]``) waits for the next call's first drift.
 
     Returns ``(steps_done, status, drifted)``: status 0 done,
     ``STATUS_OVERFLOW`` the list needs more room (the caller grows it as a
     build finds it needs, rebuilds, and calls again with
     the returned ``drifted``), or a
-    positive ``forces.ERR_*`` code with the seeds involved in ``err[1:3]``
-    (the run stops). ``err[5]`` counts the rebuilds made. With status 0 the
+    positive ``codes.ERR_*`` code with the seed and its partner in ``err[ERR_SEED]``,
+    ``err[ERR_PARTNER]`` (the run stops). ``err[REBUILDS]`` counts the rebuilds made. With status 0 the
     state is a whole step (``drifted`` False).
     """
     pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, force, torque, floor_fz, wall_xi = seeds
@@ -201,27 +270,27 @@ def advance(seeds, nl, p, step0, nsteps, tray_state, sx, err, drifted, nblock):
         return 0, STATUS_OK, drifted
     if not drifted:
         kick_drift(pos, vel, omega, vel_pred, omega_pred, force, torque, inv_mass, inv_inertia, g, dt)
-        if err[3] != 0:
+        if err[REBUILD_DUE] != 0:
             status = _rebuild_flagged(pos, radius, p, nl, err)
             if status != STATUS_OK:
                 return 0, status, True
     for s in range(nsteps):
         t = (step0 + s + 1) * dt
         if dynamic:
-            tray_state[1] += tray_state[2] * h
-            tray_state[0] += tray_state[1] * dt
-            vw = tray_state[1] + tray_state[2] * h  # predicted, as for the seeds' dashpots
+            tray_state[TRAY_V] += tray_state[TRAY_A] * h
+            tray_state[TRAY_Z] += tray_state[TRAY_V] * dt
+            vw = tray_state[TRAY_V] + tray_state[TRAY_A] * h  # predicted, as for the seeds' dashpots
         else:
             _prescribed(p, t, tray_state)
-            vw = tray_state[1]
+            vw = tray_state[TRAY_V]
         more = s < nsteps - 1
-        _forces(seeds, nl, p, t, tray_state[0], vw, h, dt, more, sx, err, nblock)
+        _forces(seeds, nl, p, t, tray_state[TRAY_Z], vw, h, dt, more, sx, err, nblock)
         if dynamic:
-            tray_state[2] = tray_acceleration(p, t, tray_state[0], vw, _sum(floor_fz))
-            tray_state[1] += tray_state[2] * h
-        if err[0] != 0:
-            return s + 1, err[0], more
-        if more and err[3] != 0:
+            tray_state[TRAY_A] = tray_acceleration(p, t, tray_state[TRAY_Z], vw, _sum(floor_fz))
+            tray_state[TRAY_V] += tray_state[TRAY_A] * h
+        if err[ERR_CODE] != 0:
+            return s + 1, err[ERR_CODE], more
+        if more and err[REBUILD_DUE] != 0:
             status = _rebuild_flagged(pos, radius, p, nl, err)
             if status != STATUS_OK:
                 return s + 1, status, True

@@ -33,6 +33,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
+from .space import minimum_image, minimum_image_array
+
 #: Most cells along z; seeds above are folded into the top cell (still exact,
 #: only slower), so a seed tossed far up cannot blow up memory.
 MAX_CELLS_Z = 4096
@@ -53,22 +55,6 @@ def _cell_of(x, y, z, zmin, csx, csy, csz, nx, ny, nz):
     cy = min(max(cy, 0), ny - 1)
     cz = min(max(cz, 0), nz - 1)
     return cx, cy, cz
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def minimum_image(dx, dy, lx, ly):
-    """The periodic image of a separation ``(dx, dy)`` [m] nearest to zero, for separations
-    within one period (positions wrapped at the last rebuild; a listed pair's separation changed by
-    less than a skin since, though the pair may have travelled far)."""
-    if dx > 0.5 * lx:
-        dx -= lx
-    elif dx < -0.5 * lx:
-        dx += lx
-    if dy > 0.5 * ly:
-        dy -= ly
-    elif dy < -0.5 * ly:
-        dy += ly
-    return dx, dy
 
 
 @njit(cache=True, error_model="numpy")
@@ -137,7 +123,7 @@ def _scan_run(a, b, i, xi, yi, zi, ri, cpos, order, wrap, lx, ly, nbr, cap, coun
     the count grows by the test's outcome, so a later partner overwrites a candidate that
     failed (column ``cap`` is the spare that takes writes past a full row). A test true for
     about one candidate in eight, taken as a branch, was mispredicted often enough to cost
-    a third of the build (tray-1k: 0.65 of the time with it, 100 000 seeds 0.72). ``wrap``:
+    a large part of the build (``docs/decisions.md``). ``wrap``:
     apply the periodic minimum image (only seeds in the grid's outer cells need it).
     """
     for s in range(a, b):
@@ -203,8 +189,9 @@ def build_upper_rows(pos, radius, lx, ly, periodic, skin, nbr, nup):
                 x2 = x2 + nx if x2 < 0 else x2 - nx  # (no integer modulo: it is slow)
             if whole:
                 col = (x2 * ny + cy - 1) * nz
-                count = _scan_run(start[col], start[col + 3 * nz], i, xi, yi, zi, ri, cpos, order, wrap, lx, ly,
-                                  nbr, cap, count)
+                count = _scan_run(
+                    start[col], start[col + 3 * nz], i, xi, yi, zi, ri, cpos, order, wrap, lx, ly, nbr, cap, count
+                )
                 continue
             for dy in range(-1, 2):
                 y2 = cy + dy
@@ -213,8 +200,9 @@ def build_upper_rows(pos, radius, lx, ly, periodic, skin, nbr, nup):
                         continue
                     y2 = y2 + ny if y2 < 0 else y2 - ny
                 col = (x2 * ny + y2) * nz
-                count = _scan_run(start[col + za], start[col + zb + 1], i, xi, yi, zi, ri, cpos, order, wrap, lx,
-                                  ly, nbr, cap, count)
+                count = _scan_run(
+                    start[col + za], start[col + zb + 1], i, xi, yi, zi, ri, cpos, order, wrap, lx, ly, nbr, cap, count
+                )
         nup[i] = count
     most = 0
     for i in range(n):
@@ -296,13 +284,13 @@ def fill_lower_rows(up_start, up_j, lo_start, lo_slot, fill):
         fill[j] += 1
 
 
-def brute_force_pairs(pos: np.ndarray, radius: np.ndarray, lx: float, ly: float,
-                      periodic: bool, skin: float) -> set[tuple[int, int]]:
+def brute_force_pairs(
+    pos: np.ndarray, radius: np.ndarray, lx: float, ly: float, periodic: bool, skin: float
+) -> set[tuple[int, int]]:
     """All pairs ``i < j`` within ``r_i + r_j + skin`` by checking every pair (tests only)."""
     d = pos[:, None, :] - pos[None, :, :]
     if periodic:
-        d[..., 0] -= lx * np.round(d[..., 0] / lx)
-        d[..., 1] -= ly * np.round(d[..., 1] / ly)
+        minimum_image_array(d, lx, ly)
     r2 = np.einsum("ijk,ijk->ij", d, d)
     rc = radius[:, None] + radius[None, :] + skin
     i, j = np.nonzero(np.triu(r2 < rc * rc, k=1))

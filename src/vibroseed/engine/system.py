@@ -15,10 +15,27 @@ import numba
 import numpy as np
 
 from . import params as P
-from .forces import ERR_NAN, ERR_OVERLAP, ERR_RUNAWAY, WALLS
+from .arrays import NeighbourList, PlateArrays, SeedArrays
+from .codes import (
+    ERR_CODE,
+    ERR_NAN,
+    ERR_OVERLAP,
+    ERR_PARTNER,
+    ERR_RUNAWAY,
+    ERR_SEED,
+    ERR_SIZE,
+    N_WALLS,
+    REBUILD_DUE,
+    REBUILDS,
+    WALL_NAMES,
+    wall_of_partner,
+)
+from .forces import BOX_SIZE, WALLS
 from .integrate import STATUS_OK, STATUS_OVERFLOW, advance, evaluate_forces, rebuild
 from .neighbors import C_COLUMNS, C_XI, fill_lower_rows
-from .tray import DynamicTray, SineTray, StaticTray, tray_acceleration
+from .plate import PlateDescription
+from .space import minimum_image_array, sphere_inertia
+from .tray import TRAY_A, TRAY_STATE_SIZE, TRAY_V, TRAY_Z, DynamicTray, SineTray, StaticTray, tray_acceleration
 
 #: Initial row capacity of a build's scratch rows (a seed's partners j > i, found by the
 #: cell search before packing); on overflow it grows to the longest row plus CAPACITY_MARGIN.
@@ -47,8 +64,17 @@ class Engine:
     Moments of inertia are those of solid spheres, ``2/5 m r^2``.
     """
 
-    def __init__(self, pos, vel, radius, mass, params, omega=None, capacity: int = INITIAL_CAPACITY,
-                 slots_per_seed: float = INITIAL_SLOTS_PER_SEED):
+    def __init__(
+        self,
+        pos,
+        vel,
+        radius,
+        mass,
+        params,
+        omega=None,
+        capacity: int = INITIAL_CAPACITY,
+        slots_per_seed: float = INITIAL_SLOTS_PER_SEED,
+    ):
         self.pos = np.ascontiguousarray(pos, dtype=np.float64).copy()
         n = self.pos.shape[0]
         self.vel = np.ascontiguousarray(vel, dtype=np.float64).copy()
@@ -60,33 +86,58 @@ class Engine:
         if np.any(self.radius <= 0) or np.any(self.mass <= 0):
             raise ValueError("radii and masses must be > 0")
         self.inv_mass = 1.0 / self.mass
-        self.inv_inertia = 1.0 / (0.4 * self.mass * self.radius**2)
+        self.inv_inertia = 1.0 / sphere_inertia(self.mass, self.radius)
         self.params = np.asarray(params, dtype=np.float64).copy()
         self.force = np.zeros((n, 3))
         self._vel_pred = np.zeros((n, 3))
         self._omega_pred = np.zeros((n, 3))
         self.torque = np.zeros((n, 3))
         self.floor_fz = np.zeros(n)
-        self.wall_xi = np.zeros((P.N_WALLS, n, 3))  # wall-major: the floor's springs are one stream
+        self.wall_xi = np.zeros((N_WALLS, n, 3))  # wall-major: the floor's springs are one stream
         self.pos_build = self.pos.copy()
-        self.err = np.zeros(6, dtype=np.int64)
+        self.err = np.zeros(ERR_SIZE, dtype=np.int64)
         #: tray height [m], velocity [m/s], acceleration [m/s^2] at the current step
-        self.tray_state = np.zeros(3)
+        self.tray_state = np.zeros(TRAY_STATE_SIZE)
         self._init_suction()
         self.step_count = 0
         self._list_builds = 0
         self._allocate_list(capacity, max(1, int(slots_per_seed * n)), keep=False)
         self._rebuild()
-        evaluate_forces(self._seeds, self._nl, self.params, self.time, self.tray_state, self._sx, self.err,
-                        numba.get_num_threads())
+        evaluate_forces(
+            self._seeds, self._nl, self.params, self.time, self.tray_state, self._sx, self.err, numba.get_num_threads()
+        )
         self._check()
 
     # -- full state, for checkpoints ---------------------------------------
     #: arrays that make up the state (scratch arrays are rebuilt on load)
-    STATE_ARRAYS = ("pos", "vel", "omega", "_vel_pred", "_omega_pred", "radius", "mass", "params", "force",
-                    "torque", "floor_fz", "wall_xi", "pos_build", "err", "tray_state", "suction_params", "holes",
-                    "ext_force", "ext_torque", "plate_xi", "up_start", "up_j", "slot_on", "contact", "lo_start",
-                    "lo_slot")
+    STATE_ARRAYS = (
+        "pos",
+        "vel",
+        "omega",
+        "_vel_pred",
+        "_omega_pred",
+        "radius",
+        "mass",
+        "params",
+        "force",
+        "torque",
+        "floor_fz",
+        "wall_xi",
+        "pos_build",
+        "err",
+        "tray_state",
+        "suction_params",
+        "holes",
+        "ext_force",
+        "ext_torque",
+        "plate_xi",
+        "up_start",
+        "up_j",
+        "slot_on",
+        "contact",
+        "lo_start",
+        "lo_slot",
+    )
 
     def state(self) -> dict:
         """Everything the next step depends on, as arrays and ints: positions, velocities,
@@ -103,7 +154,7 @@ class Engine:
         return st
 
     @classmethod
-    def from_state(cls, st: dict) -> "Engine":
+    def from_state(cls, st: dict) -> Engine:
         """An engine in the state ``st`` of :meth:`state` (no rebuild, no force evaluation)."""
         eng = cls.__new__(cls)
         if "list_layout" not in st:
@@ -111,7 +162,7 @@ class Engine:
         for k in cls.STATE_ARRAYS:
             setattr(eng, k, np.ascontiguousarray(st[k]).copy())
         eng.inv_mass = 1.0 / eng.mass
-        eng.inv_inertia = 1.0 / (0.4 * eng.mass * eng.radius**2)
+        eng.inv_inertia = 1.0 / sphere_inertia(eng.mass, eng.radius)
         eng._grid = tuple(np.ascontiguousarray(st[f"grid{q}"]).copy() for q in range(4))
         eng._pack_suction()
         eng.step_count = int(st["step_count"])
@@ -121,15 +172,42 @@ class Engine:
 
     # -- the arrays as the kernels take them (integrate's module docstring) --
     @property
-    def _seeds(self) -> tuple:
-        return (self.pos, self.vel, self.omega, self._vel_pred, self._omega_pred, self.radius, self.inv_mass,
-                self.inv_inertia, self.force, self.torque, self.floor_fz, self.wall_xi)
+    def _seeds(self) -> SeedArrays:
+        return SeedArrays(
+            self.pos,
+            self.vel,
+            self.omega,
+            self._vel_pred,
+            self._omega_pred,
+            self.radius,
+            self.inv_mass,
+            self.inv_inertia,
+            self.force,
+            self.torque,
+            self.floor_fz,
+            self.wall_xi,
+        )
 
     @property
-    def _nl(self) -> tuple:
-        return (self.up_start, self.up_j, self.slot_on, self.contact, self.lo_start, self.lo_slot, self.pos_build,
-                self._nbr_new, self._nup_new, self._start_new, self._j_new, self._on_new, self._xi_new, self._scratch,
-                self._boxes, self._flags)
+    def _nl(self) -> NeighbourList:
+        return NeighbourList(
+            self.up_start,
+            self.up_j,
+            self.slot_on,
+            self.contact,
+            self.lo_start,
+            self.lo_slot,
+            self.pos_build,
+            self._nbr_new,
+            self._nup_new,
+            self._start_new,
+            self._j_new,
+            self._on_new,
+            self._xi_new,
+            self._scratch,
+            self._boxes,
+            self._flags,
+        )
 
     # -- properties ---------------------------------------------------------
     @property
@@ -148,7 +226,7 @@ class Engine:
     @property
     def rebuilds(self) -> int:
         """Neighbour-list builds so far (start-up, growth and during stepping)."""
-        return self._list_builds + int(self.err[5])
+        return self._list_builds + int(self.err[REBUILDS])
 
     @property
     def capacity(self) -> int:
@@ -176,14 +254,25 @@ class Engine:
         if mode == P.TRAY_SINE:
             return SineTray(self.params[P.TRAY_AMP], f)
         if mode == P.TRAY_DYNAMIC:
-            return DynamicTray(self.params[P.TRAY_AMP], f, self.params[P.TRAY_MASS],
-                               self.params[P.TRAY_K], self.params[P.TRAY_C])
+            return DynamicTray(
+                self.params[P.TRAY_AMP], f, self.params[P.TRAY_MASS], self.params[P.TRAY_K], self.params[P.TRAY_C]
+            )
         return StaticTray()
 
     @property
     def tray_z(self) -> float:
         """The floor's height [m] now (prescribed or dynamic)."""
-        return float(self.tray_state[0])
+        return float(self.tray_state[TRAY_Z])
+
+    @property
+    def tray_velocity(self) -> float:
+        """The floor's velocity [m/s] now (prescribed or dynamic)."""
+        return float(self.tray_state[TRAY_V])
+
+    @property
+    def tray_acceleration(self) -> float:
+        """The floor's acceleration [m/s^2] now (prescribed or dynamic)."""
+        return float(self.tray_state[TRAY_A])
 
     def set_tray(self, tray) -> None:
         """Switch the tray motion and restart the clock at t = 0.
@@ -201,26 +290,29 @@ class Engine:
             self.params[P.TRAY_C] = tray.damping
             self.params[P.TRAY_FORCE] = tray.drive_force
             self.params[P.TRAY_PHASE] = tray.drive_phase
-            self.tray_state[0] = 0.0
-            self.tray_state[1] = tray.amplitude * tray.omega
-            self.tray_state[2] = tray_acceleration(self.params, 0.0, 0.0, self.tray_state[1],
-                                                   float(np.sum(self.floor_fz)))
+            self.tray_state[TRAY_Z] = 0.0
+            self.tray_state[TRAY_V] = tray.amplitude * tray.omega
+            self.tray_state[TRAY_A] = tray_acceleration(
+                self.params, 0.0, 0.0, self.tray_state[TRAY_V], float(np.sum(self.floor_fz))
+            )
         else:
             z, v = tray.position(0.0), tray.velocity(0.0)
-            self.tray_state[:] = (float(z), float(v), -tray.omega**2 * float(z))
+            self.tray_state[TRAY_Z] = float(z)
+            self.tray_state[TRAY_V] = float(v)
+            self.tray_state[TRAY_A] = -(tray.omega**2) * float(z)
 
     def memory_bytes(self) -> int:
         """Bytes held by the engine's arrays: the state, the neighbour list and the scratch."""
         arrays = {}
         for v in vars(self).values():
-            for a in (v if isinstance(v, tuple) else (v,)):
+            for a in v if isinstance(v, tuple) else (v,):
                 if isinstance(a, np.ndarray):
                     arrays[id(a)] = a.nbytes  # each array once (the kernels' tuples repeat them)
         return sum(arrays.values())
 
     def kinetic_energy(self) -> np.ndarray:
         """Translational plus rotational kinetic energy of each seed [J]."""
-        inertia = 0.4 * self.mass * self.radius**2
+        inertia = sphere_inertia(self.mass, self.radius)
         return 0.5 * self.mass * np.einsum("ij,ij->i", self.vel, self.vel) + 0.5 * inertia * np.einsum(
             "ij,ij->i", self.omega, self.omega
         )
@@ -232,8 +324,7 @@ class Engine:
         j = self.up_j[: self.pairs].astype(np.int64)
         d = self.pos[i] - self.pos[j]
         if periodic:
-            d[:, 0] -= lx * np.round(d[:, 0] / lx)
-            d[:, 1] -= ly * np.round(d[:, 1] / ly)
+            minimum_image_array(d, lx, ly)
         touch = np.einsum("ij,ij->i", d, d) < (self.radius[i] + self.radius[j]) ** 2
         return [(int(a), int(b)) for a, b in zip(i[touch], j[touch])]
 
@@ -243,9 +334,18 @@ class Engine:
         left = int(nsteps)
         drifted = False
         while left > 0:
-            done, status, drifted = advance(self._seeds, self._nl, self.params, self.step_count, left,
-                                            self.tray_state, self._sx, self.err, drifted,
-                                            numba.get_num_threads())
+            done, status, drifted = advance(
+                self._seeds,
+                self._nl,
+                self.params,
+                self.step_count,
+                left,
+                self.tray_state,
+                self._sx,
+                self.err,
+                drifted,
+                numba.get_num_threads(),
+            )
             self.step_count += done
             left -= done
             self._handle(status)
@@ -266,9 +366,20 @@ class Engine:
         nlog = 0
         left = int(nsteps)
         while left > 0:
-            done, nlog, status = tray_contact_events(seed, log, self._seeds, self._nl, self.params,
-                                                     self.step_count, left, nlog, self.tray_state, self._sx,
-                                                     self.err, numba.get_num_threads())
+            done, nlog, status = tray_contact_events(
+                seed,
+                log,
+                self._seeds,
+                self._nl,
+                self.params,
+                self.step_count,
+                left,
+                nlog,
+                self.tray_state,
+                self._sx,
+                self.err,
+                numba.get_num_threads(),
+            )
             self.step_count += done
             left -= done
             if nlog == log.shape[0]:
@@ -286,7 +397,7 @@ class Engine:
 
     # -- suction plate ------------------------------------------------------
     def _init_suction(self) -> None:
-        from .suction import H_COLUMNS, MAX_ACTIVE, S_SIZE
+        from .plate import H_COLUMNS, MAX_ACTIVE, S_SIZE
 
         n = self.n
         self.suction_params = np.zeros(S_SIZE)
@@ -298,10 +409,17 @@ class Engine:
         self._pack_suction()
 
     def _pack_suction(self) -> None:
-        self._sx = (self.suction_params, self.holes, *self._grid, self.ext_force, self.ext_torque, self.plate_xi)
+        self._sx = PlateArrays(
+            self.suction_params, self.holes, *self._grid, self.ext_force, self.ext_torque, self.plate_xi
+        )
+
+    @property
+    def plate(self) -> PlateDescription | None:
+        """The suction plate installed (:meth:`set_suction`), as files and figures draw it; None without one."""
+        return PlateDescription.from_params(self.suction_params)
 
     def set_suction(self, params: np.ndarray, grid=None) -> None:
-        """Install a suction plate (parameter vector of :func:`vibroseed.suction.pack`) and
+        """Install a suction plate (parameter vector of :func:`vibroseed.metering.airflow.pack`) and
         optionally a gridded air field ``(axial, radial, u_axial, u_radial)``; the suction
         forces are evaluated from the next step on."""
         self.suction_params[:] = params
@@ -362,7 +480,7 @@ class Engine:
         self._on_new = np.zeros(slots, dtype=np.uint8)
         self._xi_new = np.zeros((slots, 3))
         self._scratch = np.zeros(n, dtype=np.int64)
-        self._boxes = np.zeros((2 * numba.config.NUMBA_NUM_THREADS, 6))  # the sweep's displacement boxes
+        self._boxes = np.zeros((2 * numba.config.NUMBA_NUM_THREADS, BOX_SIZE))  # the sweep's displacement boxes
         # the sweep's flags (forces.LOWER, forces.WALLS): a seed's lower row has a contact (all clear
         # between sweeps); the walls whose springs may be set (clear only where they are zero)
         self._flags = np.zeros((2, n), dtype=np.uint8)
@@ -373,7 +491,7 @@ class Engine:
         while True:
             most, total = rebuild(self.pos, self.radius, self.params, self._nl)
             self._list_builds += 1
-            self.err[3] = 0  # the list is fresh
+            self.err[REBUILD_DUE] = 0  # the list is fresh
             if most > self.capacity:
                 self._allocate_scratch(most + CAPACITY_MARGIN)
             elif total > self.slot_capacity:
@@ -382,15 +500,14 @@ class Engine:
                 return
 
     def _check(self) -> None:
-        code, i, j = int(self.err[0]), int(self.err[1]), int(self.err[2])
+        code, i, j = int(self.err[ERR_CODE]), int(self.err[ERR_SEED]), int(self.err[ERR_PARTNER])
         if code == 0:
             return
-        self.err[:4] = 0
+        self.err[[ERR_CODE, ERR_SEED, ERR_PARTNER, REBUILD_DUE]] = 0
         t = self.time
         if code == ERR_OVERLAP:
-            walls = {0: "the floor", 1: "the wall x = 0", 2: "the wall x = length", 3: "the wall y = 0",
-                     4: "the wall y = width", 6: "the suction plate"}
-            who = f"seeds {i} and {j}" if j >= 0 else f"seed {i} and {walls.get(-1 - j, f'wall {-1 - j}')}"
+            wall = wall_of_partner(j)
+            who = f"seeds {i} and {j}" if j >= 0 else f"seed {i} and {WALL_NAMES.get(wall, f'wall {wall}')}"
             raise SimulationError(
                 f"t = {t:.6g} s: the overlap of {who} exceeds run.max_overlap = "
                 f"{self.params[P.MAX_OVERLAP]} x radius. The contacts are too soft for the impact "
@@ -433,7 +550,7 @@ def _packed_list_state(st: dict) -> dict:
     st["slot_on"] = np.zeros(slots, dtype=np.uint8)
     st["slot_on"][:m] = on[upper]
     st["contact"] = np.zeros((slots, C_COLUMNS))
-    st["contact"][:m, C_XI:C_XI + 3] = xi[upper]
+    st["contact"][:m, C_XI : C_XI + 3] = xi[upper]
     st["lo_start"] = np.zeros(n + 1, dtype=np.int64)
     st["lo_slot"] = np.zeros(slots, dtype=np.int32)
     fill_lower_rows(st["up_start"], st["up_j"], st["lo_start"], st["lo_slot"], np.zeros(n, dtype=np.int64))
@@ -446,5 +563,5 @@ def _wall_bits(wall_xi: np.ndarray) -> np.ndarray:
     """Each seed's wall bits (``forces.WALLS``): bit w set where its spring on wall w is nonzero."""
     bits = np.zeros(wall_xi.shape[1], dtype=np.uint8)
     for w in range(wall_xi.shape[0]):
-        bits |= (np.any(wall_xi[w] != 0.0, axis=1).astype(np.uint8) << w)
+        bits |= np.any(wall_xi[w] != 0.0, axis=1).astype(np.uint8) << w
     return bits

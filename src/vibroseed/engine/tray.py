@@ -14,6 +14,12 @@ import numpy as np
 from numba import njit
 
 from . import params as P
+from .space import STANDARD_GRAVITY
+
+#: Slots of the engine's ``tray_state``: the floor's height [m], velocity [m/s] and
+#: acceleration [m/s^2] at the current step.
+TRAY_Z, TRAY_V, TRAY_A = range(3)
+TRAY_STATE_SIZE = 3
 
 
 @njit(cache=True)
@@ -63,7 +69,7 @@ class SineTray:
     def velocity(self, t):
         return self.amplitude * self.omega * np.cos(self.omega * np.asarray(t, dtype=float))
 
-    def vibration_intensity(self, gravity: float = 9.81) -> float:
+    def vibration_intensity(self, gravity: float = STANDARD_GRAVITY) -> float:
         """Kv = A omega^2 / g."""
         return self.amplitude * self.omega**2 / gravity
 
@@ -115,8 +121,9 @@ class DynamicTray:
             raise ValueError(f"DynamicTray.damping = {self.damping}: must be >= 0")
 
     @classmethod
-    def from_suspension(cls, amplitude: float, frequency: float, mass: float,
-                        natural_frequency: float, damping_ratio: float) -> "DynamicTray":
+    def from_suspension(
+        cls, amplitude: float, frequency: float, mass: float, natural_frequency: float, damping_ratio: float
+    ) -> DynamicTray:
         """From the empty tray's natural frequency f_n [Hz] and damping ratio zeta:
         ``k = M (2 pi f_n)^2``, ``c = 2 zeta M (2 pi f_n)``."""
         wn = 2.0 * math.pi * natural_frequency
@@ -157,6 +164,6 @@ class DynamicTray:
     def velocity(self, t):
         return self.empty_motion.velocity(t)
 
-    def vibration_intensity(self, gravity: float = 9.81) -> float:
+    def vibration_intensity(self, gravity: float = STANDARD_GRAVITY) -> float:
         """Nominal Kv = A omega^2 / g of the empty tray."""
         return self.empty_motion.vibration_intensity(gravity)

@@ -1,0 +1,226 @@
+"""The ``vibroseed`` command: thin wrappers around the Python API."""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+from rich.progress import (
+    BarColumn,
+    Progress,
+    TextColumn,
+    TimeElapsedColumn,
+    TimeRemainingColumn,
+)
+from rich.table import Table
+
+from vibroseed.engine import SimulationError
+from vibroseed.io.files import OutputError, prepare_out_dir
+from vibroseed.scenario import (
+    Scenario,
+    ScenarioError,
+    dump_scenario,
+    load_scenario,
+    scenario_from_dict,
+)
+
+app = typer.Typer(
+    add_completion=False, no_args_is_help=True, help="Simulate and design vibrating air-suction seed-metering devices."
+)
+console = Console(stderr=True, soft_wrap=True)
+
+ScenarioArg = Annotated[Path | None, typer.Argument(help="scenario TOML (default: the paper's)")]
+SetOpt = Annotated[list[str] | None, typer.Option("--set", help="override section.key=value")]
+OutOpt = Annotated[Path, typer.Option("--out", help="output folder")]
+ForceOpt = Annotated[bool, typer.Option("--force", help="overwrite a finished run in --out")]
+ThreadsOpt = Annotated[int | None, typer.Option("--threads", help="numba threads (default: all cores)")]
+CheckpointOpt = Annotated[
+    float | None,
+    typer.Option(
+        "--checkpoint-every",
+        help="save the full state to OUT/checkpoint.h5 every this many seconds of simulated "
+        "time (atomic writes; the first after settling)",
+    ),
+]
+VtkOpt = Annotated[
+    int | None,
+    typer.Option(
+        "--vtk-every", help="write ParaView files (OUT/vtk/*.pvd) every N-th sample (simulate) or plate check (meter)"
+    ),
+]
+TrajOpt = Annotated[
+    int | None,
+    typer.Option(
+        "--trajectory-every",
+        help="save positions and velocities to OUT/trajectory.h5 every N-th sample (simulate) "
+        "or plate check (meter), for 'vibroseed animate'",
+    ),
+]
+ResumeOpt = Annotated[
+    bool,
+    typer.Option("--resume", help="continue the run in --out from its checkpoint.h5 (with the scenario stored there)"),
+]
+
+
+def _fail(msg: str, code: int = 2) -> None:
+    console.print(f"[bold red]error:[/] {msg}", highlight=False)
+    raise typer.Exit(code)
+
+
+def _load(scenario: Path | None, overrides: list[str] | None) -> Scenario:
+    try:
+        return load_scenario(scenario, overrides or [])
+    except ScenarioError as err:
+        _fail(str(err))
+        raise  # unreachable
+
+
+def _threads(n: int | None) -> None:
+    if n is not None:
+        import numba
+
+        if not 1 <= n <= numba.config.NUMBA_NUM_THREADS:
+            _fail(f"--threads {n}: allowed 1 to {numba.config.NUMBA_NUM_THREADS}")
+        numba.set_num_threads(n)
+
+
+def _print_reports(s: Scenario) -> None:
+    table = Table(title="contact pairs (what the parameters really give)")
+    for col in ("pair", "mass used", "e", "e if M = m", "tc [us]", "steps/contact", "advised dt [us]"):
+        table.add_column(col)
+    for r in s.contact_reports():
+        table.add_row(
+            r.pair,
+            r.mass_convention,
+            f"{r.restitution:.3f}",
+            f"{r.restitution_whole_seed_mass:.3f}",
+            f"{r.contact_time * 1e6:.1f}",
+            f"{r.steps_per_contact:.1f}",
+            f"{r.advised_timestep * 1e6:.2f}",
+        )
+    console.print(table)
+    for r in s.contact_reports():
+        for w in r.warnings:
+            console.print(f"[yellow]warning:[/] {w}", highlight=False)
+
+
+def _start_run(
+    scenario: Path | None,
+    set_: list[str] | None,
+    out: Path,
+    force: bool,
+    threads: int | None,
+    resume: bool = False,
+    kind: str = "simulate",
+    checkpoint_every: float | None = None,
+) -> tuple[Scenario, Path]:
+    """Load the scenario (``resume``: the one in the folder's checkpoint), set threads, claim
+    the output folder (never over a finished run), write the resolved scenario and print the
+    contact report."""
+    from vibroseed.io.checkpoint import (
+        CHECKPOINT_NAME,
+        CheckpointError,
+        load_checkpoint,
+    )
+
+    if checkpoint_every is not None and not checkpoint_every > 0:
+        _fail(f"--checkpoint-every {checkpoint_every}: must be > 0 seconds of simulated time")
+    if resume:
+        if scenario is not None or set_:
+            _fail("--resume continues the scenario stored in the checkpoint: drop SCENARIO and --set")
+        try:
+            text = load_checkpoint(out / CHECKPOINT_NAME, kind)[0]
+        except CheckpointError as err:
+            _fail(str(err))
+        s = scenario_from_dict(tomllib.loads(text))
+    else:
+        s = _load(scenario, set_)
+    _threads(threads)
+    try:
+        out_dir = prepare_out_dir(out, "summary.json", force)
+    except OutputError as err:
+        _fail(str(err))
+    (out_dir / "scenario.toml").write_text(dump_scenario(s))
+    _print_reports(s)
+    return s, out_dir
+
+
+class _Frames:
+    """Several frame writers offered the engine together."""
+
+    def __init__(self, writers):
+        self.writers = writers
+
+    def offer(self, eng) -> None:
+        for w in self.writers:
+            w.offer(eng)
+
+
+def _run_options(
+    run,
+    s: Scenario,
+    out_dir: Path,
+    checkpoint_every: float | None,
+    resume: bool,
+    vtk_every: int | None,
+    trajectory_every: int | None = None,
+):
+    """``run`` with the checkpoint, ParaView and trajectory options of ``simulate``/``meter``."""
+    import functools
+
+    from vibroseed.io.checkpoint import CHECKPOINT_NAME
+    from vibroseed.io.paraview import VtkSeries
+    from vibroseed.io.trajectory import TrajectoryWriter
+
+    writers = []
+    try:
+        if vtk_every is not None:
+            writers.append(VtkSeries(out_dir, vtk_every, s.tray.length, s.tray.width, s.tray.sides == "walls"))
+        if trajectory_every is not None:
+            writers.append(TrajectoryWriter(out_dir, trajectory_every))
+    except ValueError as err:  # the interval, named with its option
+        _fail(str(err))
+    frames = _Frames(writers) if writers else None
+    ck = out_dir / CHECKPOINT_NAME
+    return functools.partial(
+        run,
+        checkpoint=ck if checkpoint_every is not None else None,
+        checkpoint_every=checkpoint_every,
+        resume_from=ck if resume else None,
+        frames=frames,
+    )
+
+
+def _with_progress(run, s: Scenario):
+    """``run(s, progress)`` under a progress bar with ETA; numerical trouble and an interruption
+    before anything was computed end the command with a message."""
+    with Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        TextColumn("{task.percentage:>5.1f}%"),
+        TimeElapsedColumn(),
+        TimeRemainingColumn(),
+        console=console,
+    ) as bar:
+        task = bar.add_task("starting", total=1.0)
+
+        def progress(frac: float, msg: str) -> None:
+            bar.update(task, completed=frac, description=msg)
+
+        try:
+            return run(s, progress)
+        except SimulationError as err:
+            _fail(str(err), 3)
+        except KeyboardInterrupt:
+            _fail("interrupted before vibration started (while settling): nothing to write", 130)
+
+
+def _print_new_warnings(s: Scenario, warnings: list[str]) -> None:
+    """The run's warnings not already shown with the contact report."""
+    printed = {w for r in s.contact_reports() for w in r.warnings}
+    for w in warnings:
+        if w not in printed:
+            console.print(f"[yellow]warning:[/] {w}", highlight=False)

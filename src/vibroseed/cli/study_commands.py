@@ -1,0 +1,115 @@
+"""Commands of many runs: ``sweep`` and ``bench``."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+from vibroseed.cli.app import OutOpt, ScenarioArg, SetOpt, _fail, app, console
+
+
+@app.command()
+def bench(
+    cases: Annotated[
+        str, typer.Option(help="comma-separated: tray-1k,tray-8k,tray-32k, or any tray-N / tray-Nk")
+    ] = "tray-1k,tray-8k,tray-32k",
+    threads: Annotated[str, typer.Option(help="comma-separated thread counts")] = "1,2",
+    steps: Annotated[int | None, typer.Option(help="timed steps per repeat (default: one vibration period)")] = None,
+    repeats: Annotated[int, typer.Option(help="timed repeats per case; the median is reported")] = 3,
+    as_json: Annotated[bool, typer.Option("--json", help="print one JSON object")] = False,
+) -> None:
+    """Engine throughput in particle-steps per second."""
+    from vibroseed.studies.bench import run_bench
+
+    try:
+        recs = run_bench(
+            [c.strip() for c in cases.split(",") if c.strip()],
+            [int(t) for t in threads.split(",") if t.strip()],
+            steps,
+            log=(lambda m: console.print(m, highlight=False)),
+            repeats=repeats,
+        )
+    except ValueError as err:
+        _fail(str(err))
+    if as_json:
+        print(json.dumps({"cases": recs}, indent=2))
+    else:
+        for r in recs:
+            print(
+                f"{r['case']:9s} seeds {r['seeds']:6d} threads {r['threads']} "
+                f"{r['particle_steps_per_second']:.3e} particle-steps/s"
+            )
+
+
+@app.command()
+def sweep(
+    scenario: ScenarioArg = None,
+    set_: SetOpt = None,
+    out: OutOpt = Path("out/sweep"),
+    vary: Annotated[
+        list[str] | None, typer.Option("--vary", help="KEY=START:STOP:STEP or KEY=a,b,c; repeat for a grid")
+    ] = None,
+    command: Annotated[str, typer.Option(help="what each case runs")] = "simulate",
+    seeds: Annotated[int, typer.Option(help="random seeds per point (run.random_seed = 1..N)")] = 1,
+    scheduler: Annotated[
+        str | None, typer.Option(help="address of a running Dask scheduler (default: a local cluster)")
+    ] = None,
+    workers: Annotated[
+        int | None, typer.Option(help="local cluster: cases run at once (default: one per core)")
+    ] = None,
+    threads_per_case: Annotated[int | None, typer.Option(help="numba threads per case")] = None,
+) -> None:
+    """Many cases of one command on a Dask cluster; resumable (finished cases are skipped)."""
+    from vibroseed.studies.sweep import SweepError, plot_results, run_sweep
+
+    if not vary:
+        _fail("--vary KEY=START:STOP:STEP (or KEY=a,b,c) is required")
+    with Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        TextColumn("{task.completed}/{task.total}"),
+        TimeElapsedColumn(),
+        console=console,
+    ) as bar:
+        task = bar.add_task("starting the cluster", total=None)
+
+        def progress(done: int, running: int, left: int, eta: float | None) -> None:
+            eta_text = f", ETA {eta:.0f} s" if eta is not None else ""
+            bar.update(
+                task,
+                completed=done,
+                total=done + left,
+                description=f"cases: {done} done, {running} running, {left - running} waiting{eta_text}",
+            )
+
+        try:
+            rep = run_sweep(
+                command,
+                vary,
+                out,
+                str(scenario) if scenario else None,
+                set_ or [],
+                seeds,
+                scheduler,
+                workers,
+                threads_per_case,
+                progress,
+            )
+        except SweepError as err:
+            _fail(str(err))
+    files = plot_results(out)
+    console.print(
+        f"{len(rep.cases)} cases: {rep.skipped} finished before, {rep.ran} run now, {len(rep.failed)} failed",
+        highlight=False,
+    )
+    for f in rep.failed:
+        console.print(f"[red]failed:[/] {f}", highlight=False)
+    if rep.interrupted:
+        console.print("[yellow]interrupted:[/] the finished cases are saved; run the same command to resume")
+    print(f"wrote {rep.results}" + (f" and {len(files)} figures" if files else ""))
+    if rep.interrupted:
+        raise typer.Exit(130)

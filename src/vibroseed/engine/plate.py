@@ -1,0 +1,520 @@
+"""Air suction: the rotating suction plate, its holes, and the forces they exert.
+
+Compiled kernels only; the physics is documented in :mod:`vibroseed.metering.airflow`
+and the parameter vector ``S`` is built there. Per step
+(:func:`suction_forces`):
+
+1. the holes in the bed patch with vacuum on are found from the plate's
+   rotation (``active_holes``);
+2. for each, the nearest seed in front of it and its gap ``s`` (seed surface
+   to the hole's centre) decide the hole's air flow ``Q(s)`` and the
+   pressure force on that seed (orifice and seed gap as two restrictions in
+   series, :func:`hole_flow`);
+3. every seed near an open hole is dragged by the hole's sink flow, scaled by
+   ``Q(s)`` (a hole holding a seed passes little air), with the analytic sink
+   field or one interpolated from a grid;
+4. the plate's surface is a contact wall (the seed–wall law; its own
+   tangential spring per seed); over a hole's mouth the seed rests on the
+   mouth's rim (the circle of diameter d_seal), which seats it.
+
+The result goes into ``ext_force``/``ext_torque``, which the force kernel
+adds to each seed's contact forces.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit, prange
+
+from . import params as P
+from .codes import ERR_CODE, ERR_OVERLAP, ERR_PARTNER, ERR_SEED, WALL_PLATE, wall_partner
+from .forces import linear_viscoelastic, store_pair
+
+# plate types
+PLATE_NONE = 0
+PLATE_VERTICAL = 1  # vertical disc (drum rim) turning about a horizontal axis along y
+PLATE_HORIZONTAL = 2  # horizontal plate above the tray turning about a vertical axis
+
+# layout of the suction parameter vector S
+S_TYPE = 0
+S_RADIUS = 1  # pitch radius of the holes (and the disc's rim radius) [m]
+S_WIDTH = 2  # vertical disc: rim width along y [m]
+S_HOLES = 3  # number of holes on the pitch circle
+S_OMEGA = 4  # angular speed [rad/s]
+S_THETA0 = 5  # angle of hole 0 at t = 0 [rad] (0 = over the pick-up point)
+S_XC = 6  # pick-up point (where the hole path is lowest / crosses the patch centre) [m]
+S_YC = 7
+S_ZLOW = 8  # height of the hole mouths at the pick-up point [m]
+S_THETA_ON = 9  # vacuum starts [rad] (angles from the pick-up point, in the turning direction)
+S_THETA_OFF = 10  # vacuum cut off [rad]
+S_DP = 11  # vacuum (pressure difference) [Pa]
+S_RHO = 12  # air density [kg/m^3]
+S_MU = 13  # air dynamic viscosity [Pa s]
+S_ORIFICE = 14  # discharge coefficient times throat area, C_d A_h [m^2]
+S_CG = 15  # contraction coefficient of the seed gap curtain
+S_DSEAL = 16  # diameter of the circle on which a seed seals the hole [m]
+S_ASEAL = 17  # its area [m^2]
+S_LEAK = 18  # smallest effective gap of a seated seed [m]
+S_REACH = 19  # no drag beyond this distance from a hole [m]
+S_SINK_A2 = 20  # a^2 of the regularised sink u = Q / (2 pi (rho^2 + a^2)) [m^2]
+S_FIELD = 21  # 0 analytic sink field, 1 gridded field
+S_GRID_Q = 22  # flow rate [m^3/s] the gridded field was computed for
+S_EXIT = 23  # hand-over angle [rad]: the vacuum ends there, before the path leaves the patch
+S_ZSKIP = 24  # seeds below this height reach neither a hole's air flow nor the plate [m]
+S_SIZE = 25
+
+#: most holes in the patch at once
+MAX_ACTIVE = 32
+#: columns of the active-hole buffer
+H_X, H_Y, H_Z, H_NX, H_NY, H_NZ, H_ID, H_SEED, H_GAP, H_Q, H_FP, H_THETA, H_VAC = range(13)
+H_COLUMNS = 13
+
+
+@njit(cache=True)
+def _wrap_angle(a):
+    two_pi = 2.0 * math.pi
+    return (a + math.pi) - two_pi * math.floor((a + math.pi) / two_pi) - math.pi
+
+
+@njit(cache=True)
+def hole_pose(S, theta):
+    """Hole mouth position, outward normal (into the air/bed side) and velocity at angle theta."""
+    R = S[S_RADIUS]
+    om = S[S_OMEGA]
+    st = math.sin(theta)
+    ct = math.cos(theta)
+    if S[S_TYPE] == PLATE_VERTICAL:
+        # axis along y at (xc, zlow + R); the hole at theta from the bottom
+        return (S[S_XC] + R * st, S[S_YC], S[S_ZLOW] + R * (1.0 - ct), st, 0.0, -ct, R * om * ct, 0.0, R * om * st)
+    # horizontal plate, vertical axis at (xc, yc + R), holes on its underside
+    return (S[S_XC] + R * st, S[S_YC] + R * (1.0 - ct), S[S_ZLOW], 0.0, 0.0, -1.0, R * om * ct, R * om * st, 0.0)
+
+
+@njit(cache=True)
+def active_holes(S, t, lx, ly, holes):
+    """Fill ``holes`` with the holes over the patch, on the plate's near half (``H_VAC`` = 1 where the vacuum is on);
+    returns their count (at most ``holes.shape[0]``)."""
+    n = int(S[S_HOLES])
+    k = 0
+    for h in range(n):
+        theta = _wrap_angle(S[S_THETA0] + S[S_OMEGA] * t - 2.0 * math.pi * h / n)
+        x, y, z, nx, ny, nz, vx, vy, vz = hole_pose(S, theta)
+        if abs(x - S[S_XC]) > 0.5 * lx or abs(y - S[S_YC]) > 0.5 * ly:
+            continue  # beyond the pick-up zone
+        if math.cos(theta) <= 0.0:
+            continue  # the far half of the plate (a vertical disc's top, 2 R above the bed)
+        if k == holes.shape[0]:
+            break
+        holes[k, H_X] = x
+        holes[k, H_Y] = y
+        holes[k, H_Z] = z
+        holes[k, H_NX] = nx
+        holes[k, H_NY] = ny
+        holes[k, H_NZ] = nz
+        holes[k, H_ID] = h
+        holes[k, H_THETA] = theta
+        # vacuum within its angles, and only until the hand-over angle: there its seeds leave the
+        # DEM (vibroseed.metering.metering_run), before the hole reaches the patch's edge, where its mouth goes
+        holes[k, H_VAC] = 1.0 if S[S_THETA_ON] <= theta < min(S[S_THETA_OFF], S[S_EXIT]) else 0.0
+
+        k += 1
+    return k
+
+
+@njit(cache=True)
+def hole_flow(S, gap):
+    """Air flow Q [m^3/s] through a hole whose nearest seed leaves a gap ``gap`` [m], and the
+    pressure force [N] on that seed.
+
+    Orifice (``C_d A_h``) and the curtain between the seal circle and the seed
+    (``C_g pi d_seal s``) in series: ``A_eff = (A_o^-2 + A_g^-2)^(-1/2)``,
+    ``Q = A_eff sqrt(2 dP / rho)``, and the pressure drop across the gap,
+    ``dP_g = dP (A_eff / A_g)^2``, acts on the seal area: ``F = dP_g A_seal``.
+    ``s -> 0``: ``F -> dP A_seal`` (sealed; ``s`` is held at least at the
+    leak gap). ``s -> inf``: ``Q -> C_d A_h sqrt(2 dP/rho)``, ``F -> 0``.
+    """
+    s = max(gap, S[S_LEAK])
+    ao = S[S_ORIFICE]
+    ag = S[S_CG] * math.pi * S[S_DSEAL] * s
+    aeff = 1.0 / math.sqrt(1.0 / (ao * ao) + 1.0 / (ag * ag))
+    q = aeff * math.sqrt(2.0 * S[S_DP] / S[S_RHO])
+    ratio = aeff / ag
+    return q, S[S_DP] * ratio * ratio * S[S_ASEAL]
+
+
+@njit(cache=True)
+def drag_coefficient(re):
+    """Sphere drag: Schiller & Naumann (1933), C_D = 24/Re (1 + 0.15 Re^0.687) for Re < 1000,
+    0.44 above (Newton regime)."""
+    if re <= 0.0:
+        return 0.0
+    if re < 1000.0:
+        return 24.0 / re * (1.0 + 0.15 * re**0.687)
+    return 0.44
+
+
+@njit(cache=True)
+def sink_velocity(S, q, ax, rad):
+    """Analytic air velocity (axial, radial) [m/s] at axial distance ``ax`` in front of the hole
+    and radial distance ``rad`` from its axis: a point sink on a wall drawing ``q`` through a
+    hemisphere, ``|u| = q / (2 pi (rho^2 + a^2))`` towards the hole, regularised by
+    ``a^2 = A_h / (2 pi)`` so that ``u(0) = q / A_h``. Negative = towards the hole/axis."""
+    r2 = ax * ax + rad * rad
+    if r2 == 0.0:
+        return -q / (2.0 * math.pi * S[S_SINK_A2]), 0.0
+    mag = q / (2.0 * math.pi * (r2 + S[S_SINK_A2]))
+    r = math.sqrt(r2)
+    return -mag * ax / r, -mag * rad / r
+
+
+@njit(cache=True)
+def grid_velocity(S, q, ax, rad, g_ax, g_rad, g_ua, g_ur):
+    """Air velocity from a gridded field (regular axial x radial grid, computed for flow
+    ``S[S_GRID_Q]``), bilinearly interpolated and scaled by ``q / S[S_GRID_Q]``; zero outside."""
+    na = g_ax.shape[0]
+    nr = g_rad.shape[0]
+    if ax < g_ax[0] or ax > g_ax[na - 1] or rad < g_rad[0] or rad > g_rad[nr - 1]:
+        return 0.0, 0.0
+    fa = (ax - g_ax[0]) / (g_ax[1] - g_ax[0])
+    fr = (rad - g_rad[0]) / (g_rad[1] - g_rad[0])
+    ia = min(int(fa), na - 2)
+    ir = min(int(fr), nr - 2)
+    wa = fa - ia
+    wr = fr - ir
+    scale = q / S[S_GRID_Q]
+    ua = (
+        (1 - wa) * (1 - wr) * g_ua[ia, ir]
+        + wa * (1 - wr) * g_ua[ia + 1, ir]
+        + (1 - wa) * wr * g_ua[ia, ir + 1]
+        + wa * wr * g_ua[ia + 1, ir + 1]
+    )
+    ur = (
+        (1 - wa) * (1 - wr) * g_ur[ia, ir]
+        + wa * (1 - wr) * g_ur[ia + 1, ir]
+        + (1 - wa) * wr * g_ur[ia, ir + 1]
+        + wa * wr * g_ur[ia + 1, ir + 1]
+    )
+    return ua * scale, ur * scale
+
+
+@njit(cache=True, inline="always")
+def _image(d, l, periodic):
+    if periodic:
+        if d > 0.5 * l:
+            return d - l
+        if d < -0.5 * l:
+            return d + l
+    return d
+
+
+@njit(cache=True)
+def _plate_surface(S, x, y, z, lx, periodic):
+    """Distance from a point to the plate's solid, the outward normal, and the plate's
+    surface velocity at the nearest point. Vertical disc: a cylinder of radius R and width W
+    about an axis along y (edges included), its arc over the patch repeated periodically;
+    horizontal plate: the half-space above z_low."""
+    om = S[S_OMEGA]
+    if S[S_TYPE] == PLATE_VERTICAL:
+        R = S[S_RADIUS]
+        dz = z - (S[S_ZLOW] + R)
+        dy = y - S[S_YC]
+        dx = _image(x - S[S_XC], lx, periodic)  # the rim's arc over the patch, repeated
+        rho = math.sqrt(dx * dx + dz * dz)
+        ux, uz = (dx / rho, dz / rho) if rho > 0.0 else (0.0, -1.0)
+        er = rho - R
+        ea = abs(dy) - 0.5 * S[S_WIDTH]
+        sy = 1.0 if dy >= 0.0 else -1.0
+        if er > 0.0 and ea > 0.0:
+            d = math.sqrt(er * er + ea * ea)
+            nx, ny, nz = ux * er / d, sy * ea / d, uz * er / d
+        elif er > ea:
+            d = er
+            nx, ny, nz = ux, 0.0, uz
+        else:
+            d = ea
+            nx, ny, nz = 0.0, sy, 0.0
+        # surface point relative to the axis, and omega x r with omega = -Om e_y
+        cx = ux * min(rho, R)
+        cz = uz * min(rho, R)
+        return d, nx, ny, nz, -om * cz, 0.0, om * cx
+    d = S[S_ZLOW] - z
+    cx = _image(x - S[S_XC], lx, periodic)
+    cy = y - (S[S_YC] + S[S_RADIUS])
+    return d, 0.0, 0.0, -1.0, -om * cy, om * cx, 0.0
+
+
+@njit(cache=True, parallel=True)
+def suction_forces(
+    pos,
+    vel_pred,
+    omega_pred,
+    radius,
+    p,
+    S,
+    t,
+    holes,
+    g_ax,
+    g_rad,
+    g_ua,
+    g_ur,
+    ext_force,
+    ext_torque,
+    plate_xi,
+    dt_hist,
+    err,
+):
+    """Suction and plate-contact force and torque on every seed at time t (see module doc).
+
+    ``holes`` (MAX_ACTIVE x H_COLUMNS) receives the active holes with their nearest seed,
+    gap, flow and pressure force; returns how many there are.
+    """
+    n = pos.shape[0]
+    lx = p[P.LX]
+    ly = p[P.LY]
+    periodic = p[P.PERIODIC] > 0.0
+    nh = active_holes(S, t, lx, ly, holes)
+    z_low = S[S_ZSKIP]  # all but the top of the bed is skipped
+    # nearest seed in front of each hole, its gap, the hole's flow and pressure force
+    for k in range(nh):
+        best = -1
+        best_gap = 1e300
+        for i in range(n):
+            if pos[i, 2] < z_low:
+                continue
+            dx = _image(pos[i, 0] - holes[k, H_X], lx, periodic)
+            dy = _image(pos[i, 1] - holes[k, H_Y], ly, periodic)
+            dz = pos[i, 2] - holes[k, H_Z]
+            if dx * holes[k, H_NX] + dy * holes[k, H_NY] + dz * holes[k, H_NZ] <= 0.0:
+                continue  # behind the plate's surface plane at the hole
+            gap = math.sqrt(dx * dx + dy * dy + dz * dz) - radius[i]
+            if gap < best_gap:
+                best_gap = gap
+                best = i
+        q, fp = hole_flow(S, best_gap)
+        vac = holes[k, H_VAC]
+        holes[k, H_SEED] = best
+        holes[k, H_GAP] = best_gap
+        holes[k, H_Q] = q * vac
+        holes[k, H_FP] = fp * vac if best >= 0 else 0.0
+    rho_air = S[S_RHO]
+    mu_air = S[S_MU]
+    reach = S[S_REACH]
+    gridded = S[S_FIELD] > 0.0
+    kn = p[P.SW_KN]
+    cn = p[P.SW_CN]
+    kt = p[P.SW_KT]
+    ct = p[P.SW_CT]
+    mu = p[P.SW_MU]
+    clamp = p[P.CLAMP] > 0.0
+    maxov = p[P.MAX_OVERLAP]
+    half_mouth = 0.5 * S[S_DSEAL]
+    for i in prange(n):
+        if pos[i, 2] < z_low:
+            if plate_xi[i, 0] != 0.0 or plate_xi[i, 1] != 0.0 or plate_xi[i, 2] != 0.0:
+                plate_xi[i, 0] = 0.0
+                plate_xi[i, 1] = 0.0
+                plate_xi[i, 2] = 0.0
+            ext_force[i, 0] = 0.0
+            ext_force[i, 1] = 0.0
+            ext_force[i, 2] = 0.0
+            ext_torque[i, 0] = 0.0
+            ext_torque[i, 1] = 0.0
+            ext_torque[i, 2] = 0.0
+            continue
+        r = radius[i]
+        fx = 0.0
+        fy = 0.0
+        fz = 0.0
+        tx = 0.0
+        ty = 0.0
+        tz = 0.0
+        seat = -1  # the hole whose mouth the seed sits over (it rests on the mouth's rim)
+
+        seat_rx = 0.0
+        seat_ry = 0.0
+        seat_rz = 0.0
+        seat_ax = 0.0
+        seat_rad = 0.0
+        for k in range(nh):
+            dx = _image(pos[i, 0] - holes[k, H_X], lx, periodic)
+            dy = _image(pos[i, 1] - holes[k, H_Y], ly, periodic)
+            dz = pos[i, 2] - holes[k, H_Z]
+            d2 = dx * dx + dy * dy + dz * dz
+            if d2 > reach * reach or d2 == 0.0:
+                continue
+            hx = holes[k, H_NX]
+            hy = holes[k, H_NY]
+            hz = holes[k, H_NZ]
+            ax = dx * hx + dy * hy + dz * hz
+            if ax <= 0.0:
+                continue
+            d = math.sqrt(d2)
+            if int(holes[k, H_SEED]) == i:  # the pressure force, towards the hole's centre
+                f = holes[k, H_FP] / d
+                fx -= f * dx
+                fy -= f * dy
+                fz -= f * dz
+            # sink-flow drag: air velocity at the seed centre, in (axial, radial) parts
+            rx = dx - ax * hx
+            ry = dy - ax * hy
+            rz = dz - ax * hz
+            rad = math.sqrt(rx * rx + ry * ry + rz * rz)
+            if rad < half_mouth and ax < r:
+                seat = k
+                seat_rx = rx
+                seat_ry = ry
+                seat_rz = rz
+                seat_ax = ax
+                seat_rad = rad
+            if gridded:
+                ua, ur = grid_velocity(S, holes[k, H_Q], ax, rad, g_ax, g_rad, g_ua, g_ur)
+            else:
+                ua, ur = sink_velocity(S, holes[k, H_Q], ax, rad)
+            uxa = ua * hx
+            uya = ua * hy
+            uza = ua * hz
+            if rad > 0.0:
+                uxa += ur * rx / rad
+                uya += ur * ry / rad
+                uza += ur * rz / rad
+            wx = uxa - vel_pred[i, 0]
+            wy = uya - vel_pred[i, 1]
+            wz = uza - vel_pred[i, 2]
+            w = math.sqrt(wx * wx + wy * wy + wz * wz)
+            if w > 0.0:
+                re = rho_air * w * 2.0 * r / mu_air
+                c = 0.5 * rho_air * drag_coefficient(re) * math.pi * r * r * w
+                fx += c * wx
+                fy += c * wy
+                fz += c * wz
+        # the plate's surface as a contact wall; over a hole's mouth, the mouth's rim instead
+        if seat >= 0:
+            hx = holes[seat, H_NX]
+            hy = holes[seat, H_NY]
+            hz = holes[seat, H_NZ]
+            if seat_rad > 0.0:
+                lx_ = seat_rx / seat_rad
+                ly_ = seat_ry / seat_rad
+                lz_ = seat_rz / seat_rad
+            else:  # on the axis: any rim point is nearest; take one perpendicular to the axis
+                lx_, ly_, lz_ = (1.0, 0.0, 0.0) if abs(hx) < 0.9 else (0.0, 0.0, 1.0)
+            # seed centre minus the nearest rim point: axial part + (rad - a) along the radial unit
+            ex = seat_ax * hx + (seat_rad - half_mouth) * lx_
+            ey = seat_ax * hy + (seat_rad - half_mouth) * ly_
+            ez = seat_ax * hz + (seat_rad - half_mouth) * lz_
+            dist = math.sqrt(ex * ex + ey * ey + ez * ez)
+            nx = ex / dist
+            ny = ey / dist
+            nz = ez / dist
+            _, _, _, _, _, _, swx, swy, swz = hole_pose(S, holes[seat, H_THETA])
+        else:
+            dist, nx, ny, nz, swx, swy, swz = _plate_surface(S, pos[i, 0], pos[i, 1], pos[i, 2], lx, periodic)
+        delta = r - dist
+        if delta > 0.0:
+            if delta > maxov * r:
+                err[ERR_CODE] = ERR_OVERLAP
+                err[ERR_SEED] = i
+                err[ERR_PARTNER] = wall_partner(WALL_PLATE)
+            wx = r * omega_pred[i, 0]
+            wy = r * omega_pred[i, 1]
+            wz = r * omega_pred[i, 2]
+            vx = vel_pred[i, 0] - swx - (wy * nz - wz * ny)
+            vy = vel_pred[i, 1] - swy - (wz * nx - wx * nz)
+            vz = vel_pred[i, 2] - swz - (wx * ny - wy * nx)
+            cfx, cfy, cfz, x0, x1, x2 = linear_viscoelastic(
+                nx,
+                ny,
+                nz,
+                delta,
+                vx,
+                vy,
+                vz,
+                plate_xi[i, 0],
+                plate_xi[i, 1],
+                plate_xi[i, 2],
+                kn,
+                cn,
+                kt,
+                ct,
+                mu,
+                clamp,
+                dt_hist,
+            )
+            plate_xi[i, 0] = x0
+            plate_xi[i, 1] = x1
+            plate_xi[i, 2] = x2
+            fx += cfx
+            fy += cfy
+            fz += cfz
+            tx -= r * (ny * cfz - nz * cfy)
+            ty -= r * (nz * cfx - nx * cfz)
+            tz -= r * (nx * cfy - ny * cfx)
+        else:
+            plate_xi[i, 0] = 0.0
+            plate_xi[i, 1] = 0.0
+            plate_xi[i, 2] = 0.0
+        store_pair(i, ext_force, ext_torque, fx, fy, fz, tx, ty, tz)
+    return nh
+
+
+@dataclass(frozen=True)
+class PlateDescription:
+    """The suction plate as files and figures draw it: its public description, read from the
+    parameter vector ``S`` (:func:`vibroseed.metering.airflow.pack`) by :meth:`from_params`.
+
+    ``kind`` is ``"vertical"`` (a disc turning about a horizontal axis along y, its rim over
+    the tray) or ``"horizontal"`` (a plate above the tray turning about a vertical axis).
+    Lengths [m], angles [rad] from the pick-up point in the turning direction, ``omega``
+    [rad/s]. ``params`` is the vector itself, for :func:`hole_pose` and for files that store it.
+    """
+
+    kind: str
+    radius: float  # pitch radius of the holes (a vertical disc's rim radius) [m]
+    width: float  # a vertical disc's rim width along y [m]
+    holes: int  # holes on the pitch circle
+    omega: float  # angular speed [rad/s]
+    theta0: float  # angle of hole 0 at t = 0 [rad]
+    xc: float  # pick-up point [m]
+    yc: float
+    z_low: float  # height of the hole mouths at the pick-up point [m]
+    theta_on: float  # vacuum on from this angle [rad]
+    theta_off: float  # vacuum cut off at this angle [rad]
+    params: np.ndarray
+
+    @classmethod
+    def from_params(cls, S) -> PlateDescription | None:
+        """The plate of the parameter vector ``S``, or None if ``S`` describes no plate."""
+        S = np.asarray(S, dtype=np.float64)
+        if S[S_TYPE] == PLATE_NONE:
+            return None
+        return cls(
+            "vertical" if S[S_TYPE] == PLATE_VERTICAL else "horizontal",
+            float(S[S_RADIUS]),
+            float(S[S_WIDTH]),
+            int(S[S_HOLES]),
+            float(S[S_OMEGA]),
+            float(S[S_THETA0]),
+            float(S[S_XC]),
+            float(S[S_YC]),
+            float(S[S_ZLOW]),
+            float(S[S_THETA_ON]),
+            float(S[S_THETA_OFF]),
+            S.copy(),
+        )
+
+    def hole_angles(self, t: float) -> np.ndarray:
+        """Each hole's angle [rad] at time t [s], wrapped into [-pi, pi)."""
+        th = self.theta0 + self.omega * t - 2.0 * math.pi * np.arange(self.holes) / self.holes
+        return (th + math.pi) % (2.0 * math.pi) - math.pi
+
+    def hole_positions(self, t: float) -> np.ndarray:
+        """``(holes, 3)`` hole mouth positions [m] at time t [s]."""
+        return np.array([hole_pose(self.params, a)[:3] for a in self.hole_angles(t)])
+
+    def vacuum_on(self, t: float) -> np.ndarray:
+        """1 for each hole under vacuum at time t [s] (within its angles), else 0."""
+        th = self.hole_angles(t)
+        return ((th >= self.theta_on) & (th <= self.theta_off)).astype(np.int64)

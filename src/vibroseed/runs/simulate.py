@@ -1,0 +1,386 @@
+"""The bed under vibration: the paper's protocol, start to summary.
+
+Orchestration order (written once, here):
+
+1. validate the step against both pair types' stability limits;
+2. insert the seeds and settle them with the tray at rest (:mod:`vibroseed.runs.bed_setup`);
+3. measure ``h_s`` = ``h_v`` of the settled bed; restart the clock at t = 0;
+4. vibrate the tray (``z = A sin(2 pi f t)``, or the dynamic tray of
+   ``tray.mass`` driven so that its empty steady state is that motion)
+   and sample G, h_v, H and the tray height phase-locked (whole samples per period, positions interpolated
+   within the step by the Verlet drift) from t = 0;
+5. after the transient (fixed, or ``"auto"``: until the periodic state is
+   detected) sample a window of a whole, even number of periods;
+   the periodic state is judged on G's waveform, period against period
+   (H depends on the single lowest seed through min z, so its waveform
+   keeps a seed-scale noise; its mismatch is reported, not used);
+6. find the periodic-state onset period by period, and the mean and
+   harmonics of G and H over the window by FFT;
+7. over the window, the bed's own collision with the tray (takeoff and
+   landing phases, takeoff velocity, flight fraction), its granular
+   temperature and its regime (:mod:`vibroseed.physics.bed_regime`).
+
+Interruption (Ctrl-C) ends the run at the next sample with what was
+computed so far, marked ``status = "interrupted"``. With a checkpoint file
+and an interval (seconds of vibration), the full state is saved after the
+sample that crosses each interval (:mod:`vibroseed.io.checkpoint`);
+``resume_from`` continues such a run from its checkpoint, skipping steps
+1–3, and gives exactly the series of the uninterrupted run.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from vibroseed import __version__
+from vibroseed.physics.bed_metrics import (
+    bed_height,
+    centre_of_gravity,
+    harmonics,
+    period_mismatch,
+    periodic_onset,
+    samples_per_period,
+)
+from vibroseed.physics.bed_regime import (
+    bed_collisions,
+    classify_regime,
+    granular_temperature,
+)
+from vibroseed.runs.bed_setup import build_bed, settle, vibrating_tray
+from vibroseed.scenario import GRAVITY, Scenario, n_seeds
+
+Progress = Callable[[float, str], None]
+
+
+@dataclass
+class SimulationResult:
+    """Time series and summary of one ``simulate`` run (SI units)."""
+
+    t: np.ndarray
+    G: np.ndarray
+    H: np.ndarray
+    h_v: np.ndarray
+    tray_z: np.ndarray
+    h_s: float
+    samples_per_period: int
+    window: tuple[int, int]  # sample indices [start, stop) of the analysed window
+    summary: dict = field(default_factory=dict)
+    floor_force: np.ndarray | None = None  # tray force on the bed [N]
+    v_mean: np.ndarray | None = None  # mean vertical seed velocity [m/s]
+
+    @property
+    def status(self) -> str:
+        return self.summary.get("status", "unknown")
+
+
+def _window_plan(s: Scenario) -> tuple[int | None, int]:
+    """(first window period or None for 'auto', number of window periods: whole and even)."""
+    f = s.vibration.frequency
+    periods = 2 * max(1, math.ceil(s.run.sample * f / 2.0 - 1e-9))
+    if s.run.transient == "auto":
+        return None, periods
+    return math.ceil(float(s.run.transient) * f - 1e-9), periods
+
+
+#: the recorded series, as checkpointed
+_SERIES = ("G", "hv", "tz", "ff", "vm", "temp")
+
+
+def run_simulation(
+    s: Scenario,
+    progress: Progress | None = None,
+    checkpoint: str | Path | None = None,
+    checkpoint_every: float | None = None,
+    resume_from: str | Path | None = None,
+    frames=None,
+) -> SimulationResult:
+    """Run the protocol above; returns the series and the summary.
+
+    ``checkpoint``/``checkpoint_every``: file and interval [s of vibration]
+    of checkpoints; ``resume_from``: a checkpoint of this scenario to continue;
+    ``frames``: offered the engine at every sample (e.g. a
+    :class:`vibroseed.io.paraview.VtkSeries`).
+    """
+    from vibroseed.engine import Engine
+    from vibroseed.io.checkpoint import (
+        CheckpointTrigger,
+        load_checkpoint,
+        save_checkpoint,
+    )
+    from vibroseed.scenario import dump_scenario
+
+    wall0 = time.perf_counter()
+    f = s.vibration.frequency
+    dt = s.run.timestep
+    spp = samples_per_period(s.run.sample_rate, f)
+    dts = 1.0 / (f * spp)
+    first, n_window = _window_plan(s)
+    max_periods = (first + n_window) if first is not None else math.ceil(s.run.transient_max * f) + n_window
+    n_alloc = max_periods * spp
+    n_max = n_alloc
+    t = np.arange(n_alloc) * dts
+    rec = {name: np.empty(n_alloc) for name in _SERIES}
+    G, hv, tz = rec["G"], rec["hv"], rec["tz"]
+    ff = rec["ff"]  # tray force on the bed [N]
+    vm = rec["vm"]  # mean vertical seed velocity [m/s]
+    temp = rec["temp"]  # granular temperature [m^2/s^2]
+    r = s.seed.radius
+    tray = vibrating_tray(s)
+    k = 0
+    onset = None
+    wall_before = 0.0
+    if resume_from is None:
+        eng = build_bed(s)
+        settle_time = settle(eng, s, (lambda fr, msg: progress(0.0, msg)) if progress else None)
+        settle_steps = eng.step_count
+        h_s = bed_height(eng.pos[:, 2], r)
+        eng.set_tray(tray)
+    else:
+        _, est, drv = load_checkpoint(resume_from, "simulate")
+        eng = Engine.from_state(est)
+        settle_time, settle_steps, h_s = drv["settle_time"], drv["settle_steps"], drv["h_s"]
+        k, onset, first, n_max, wall_before = drv["k"], drv["onset"], drv["first"], drv["n_max"], drv["wall_s"]
+        for name in _SERIES:
+            rec[name][:k] = drv[name]
+    trigger = CheckpointTrigger(checkpoint_every if checkpoint is not None else None, start=eng.time)
+    toml_text = dump_scenario(s) if checkpoint is not None else ""
+    status = "complete"
+    try:
+        while k < n_max:
+            target = int(math.floor(t[k] / dt + 1e-9))
+            if target > eng.step_count:
+                eng.run(target - eng.step_count)
+            tau = t[k] - eng.step_count * dt
+            az = eng.force[:, 2] * eng.inv_mass - GRAVITY
+            z = eng.pos[:, 2] + eng.vel[:, 2] * tau + 0.5 * az * tau * tau
+            G[k] = centre_of_gravity(z)
+            hv[k] = bed_height(z, r)
+            tz[k] = eng.tray_z + eng.tray_velocity * tau + 0.5 * eng.tray_acceleration * tau * tau
+            ff[k] = float(np.sum(eng.floor_fz))
+            vm[k] = float(np.mean(eng.vel[:, 2] + az * tau))
+            temp[k] = granular_temperature(eng.vel)
+            k += 1
+            if frames is not None:
+                frames.offer(eng)
+            if k % spp == 0:
+                periods_done = k // spp
+                if first is None and onset is None:
+                    onset = periodic_onset(
+                        [period_mismatch(G[:k], spp, 1e-3 * r)], s.run.periodic_tolerance, s.run.periodic_confirm
+                    )
+                    if onset is not None:
+                        first = periods_done
+                        n_max = (first + n_window) * spp
+                    elif periods_done >= max_periods - n_window:
+                        first = periods_done  # not detected within transient_max: sample anyway
+                        n_max = (first + n_window) * spp
+                if progress is not None:
+                    total = n_max // spp
+                    progress(
+                        periods_done / total,
+                        f"period {periods_done}/{total} (Kv {tray.vibration_intensity(GRAVITY):.2f})",
+                    )
+            if trigger(t[k - 1]):
+                save_checkpoint(
+                    checkpoint,
+                    "simulate",
+                    toml_text,
+                    eng.state(),
+                    {
+                        "k": k,
+                        "onset": onset,
+                        "first": first,
+                        "n_max": n_max,
+                        "settle_time": settle_time,
+                        "settle_steps": settle_steps,
+                        "h_s": h_s,
+                        "wall_s": wall_before + time.perf_counter() - wall0,
+                        **{name: rec[name][:k].copy() for name in _SERIES},
+                    },
+                )
+    except KeyboardInterrupt:
+        status = "interrupted"
+    vib_steps = eng.step_count  # the clock restarted at the start of vibration
+    n = k
+    t, G, hv, tray_z = t[:n], G[:n], hv[:n], tz[:n]
+    floor_force, v_mean = ff[:n], vm[:n]
+    H = hv / h_s
+    wall = wall_before + time.perf_counter() - wall0
+
+    summary, window = analyse(
+        s,
+        t,
+        G,
+        hv,
+        tray_z,
+        floor_force,
+        v_mean,
+        temp[:n],
+        h_s,
+        first,
+        n_window,
+        settle_time,
+        settle_steps,
+        vib_steps,
+        wall,
+        float(np.sum(eng.mass)),
+        status,
+    )
+    return SimulationResult(t, G, H, hv, tray_z, h_s, spp, window, summary, floor_force, v_mean)
+
+
+def analyse(
+    s: Scenario,
+    t,
+    G,
+    hv,
+    tray_z,
+    floor_force,
+    v_mean,
+    temp,
+    h_s: float,
+    first: int | None,
+    n_window: int,
+    settle_time: float,
+    settle_steps: int,
+    vib_steps: int,
+    wall: float,
+    total_mass: float,
+    status: str = "complete",
+) -> tuple[dict, tuple[int, int]]:
+    """The summary and the analysed window ``(start, stop)`` [samples] of a vibration run's series.
+
+    ``t`` [s], ``G`` [m], ``hv`` (eq. 4), ``tray_z`` [m], ``floor_force`` [N], ``v_mean`` [m/s]
+    and ``temp`` [m^2/s^2] are sampled at whole fractions of the period from the start of
+    vibration; ``first`` is the period at which the window starts (None: no window), ``n_window``
+    its length in periods. H = h_v / h_s (eq. 3); the periodic state is detected cycle by cycle
+    (:func:`vibroseed.physics.bed_metrics.periodic_onset`); G0, H0 and their harmonics by the FFT of the
+    window (:func:`vibroseed.physics.bed_metrics.harmonics`); the bed's collision with the tray and its regime
+    by :mod:`vibroseed.physics.bed_regime`. One implementation for every engine (the built-in one and
+    the LAMMPS bridge's read-back).
+    """
+    f = s.vibration.frequency
+    r = s.seed.radius
+    spp = samples_per_period(s.run.sample_rate, f)
+    n = len(t)
+    H = hv / h_s
+    summary: dict = {
+        "status": status,
+        "vibroseed_version": __version__,
+        "n_seeds": n_seeds(s),
+        "frequency": f,
+        "amplitude": s.vibration.amplitude,
+        "kv": s.vibration.vibration_intensity,
+        "h_s": h_s,
+        "settle_time_s": settle_time,
+        "samples_per_period": spp,
+        "sample_rate_used": f * spp,
+        "random_seed": s.run.random_seed,
+        "timestep": s.run.timestep,
+        "clamp_normal_force": s.contact.clamp_normal_force,
+        "wall_time_s": wall,
+        "particle_steps_per_second": (settle_steps + vib_steps) * n_seeds(s) / wall if wall > 0 else None,
+        "warnings": [w for rep in s.contact_reports() for w in rep.warnings],
+    }
+    mis_G = period_mismatch(G, spp, 1e-3 * r)
+    detected = periodic_onset([mis_G], s.run.periodic_tolerance, s.run.periodic_confirm)
+    summary["transient_periods"] = detected
+    summary["periodic_state_reached"] = detected is not None
+    summary["period_mismatch_G"] = mis_G.tolist()
+    summary["period_mismatch_H"] = period_mismatch(H, spp, 1e-3).tolist()
+    window = (0, 0)
+    if first is not None and n >= (first + n_window) * spp:
+        window = (first * spp, (first + n_window) * spp)
+        G0, Gh = harmonics(G[window[0] : window[1]], spp, f)
+        H0, Hh = harmonics(H[window[0] : window[1]], spp, f)
+        summary.update(
+            {
+                "G0": G0,
+                "H0": H0,
+                "G_harmonics": [h.as_dict() for h in Gh],
+                "H_harmonics": [h.as_dict() for h in Hh],
+                "window_start_s": float(t[window[0]]),
+                "window_periods": n_window,
+                "window_duration_s": n_window / f,
+            }
+        )
+        a_w = s.vibration.amplitude * 2 * math.pi * f
+        kv = s.vibration.vibration_intensity
+        bc = bed_collisions(
+            floor_force[window[0] : window[1]], v_mean[window[0] : window[1]], total_mass * GRAVITY, spp
+        )
+        harm_G = {h.label: h.amplitude for h in Gh}
+        sub = harm_G["f/2"] / harm_G["f"] if harm_G["f"] > 0 else 0.0
+        t_ratio = float(np.mean(temp[window[0] : window[1]])) / (a_w**2 / 3.0) if a_w > 0 else 0.0
+        summary.update(bc.as_summary())
+        summary.update(
+            {
+                "granular_temperature": float(np.mean(temp[window[0] : window[1]])),
+                "temperature_ratio": t_ratio,
+                "subharmonic_ratio_G": sub,
+                "regime": classify_regime(len(bc.takeoff_phase_deg), sub, t_ratio),
+                "inelastic_takeoff_phase_deg": math.degrees(math.asin(1.0 / kv)) if kv > 1 else None,
+                "inelastic_takeoff_velocity": a_w * math.sqrt(1.0 - 1.0 / kv**2) if kv > 1 else None,
+            }
+        )
+        if s.tray.mass is not None:
+            _, Th = harmonics(tray_z[window[0] : window[1]], spp, f)
+            fund = next(h for h in Th if abs(h.frequency - f) < 1e-9 * f)
+            summary.update(
+                {
+                    "tray_mass": s.tray.mass,
+                    "mass_ratio": total_mass / s.tray.mass,
+                    "tray_amplitude": fund.amplitude,
+                    "tray_kv": fund.amplitude * (2 * math.pi * f) ** 2 / GRAVITY,
+                    "tray_mean_z": float(np.mean(tray_z[window[0] : window[1]])),
+                }
+            )
+        if detected is None:
+            summary["warnings"].append(
+                "no periodic state was detected (run.periodic_tolerance "
+                f"{s.run.periodic_tolerance}); the spectra describe a bed that still changes"
+            )
+        elif detected > first:
+            summary["warnings"].append(
+                f"the periodic state began after {detected} periods, but sampling began after "
+                f"{first}: increase run.transient or use transient = 'auto'"
+            )
+    else:
+        summary.update({"G0": None, "H0": None, "G_harmonics": None, "H_harmonics": None})
+    return summary, window
+
+
+def save_simulation(res: SimulationResult, s: Scenario, out_dir, plots: bool = True) -> None:
+    """Write a run's files into ``out_dir``: ``series.csv``, ``summary.json`` (last, atomically:
+    its presence with status complete marks the run finished), ``scenario.toml`` and figures."""
+    from pathlib import Path
+
+    from vibroseed.io.files import write_csv, write_json
+    from vibroseed.scenario import dump_scenario
+
+    out = Path(out_dir)
+    (out / "scenario.toml").write_text(dump_scenario(s))
+    write_csv(
+        out / "series.csv",
+        {
+            "t": res.t,
+            "G": res.G,
+            "H": res.H,
+            "tray_z": res.tray_z,
+            "h_v": res.h_v,
+            "floor_force": res.floor_force,
+            "v_mean": res.v_mean,
+        },
+    )
+    if plots and len(res.t) > 1:
+        from vibroseed.io.figures import plot_series, plot_spectra
+
+        plot_series(res, out / "series.png")
+        plot_spectra(res, out / "spectra.png")
+    write_json(out / "summary.json", res.summary)

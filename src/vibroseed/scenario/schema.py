@@ -1,0 +1,403 @@
+"""The scenario: a validated, fully-defaulted description of one run.
+
+Every key defaults to the paper's value (or, where the paper gives none, to a
+documented choice), so ``Scenario()`` is the paper's rapeseed bed at 10.5 Hz
+and 4 mm. Scenarios are read from TOML (:func:`load_scenario`), may be
+overridden key by key (:func:`apply_overrides`, the CLI's ``--set``) and are
+written back resolved (:func:`dump_scenario`). Every invalid input raises
+:class:`ScenarioError`, whose message names the key, the value given and
+what is allowed.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from vibroseed.engine.space import STANDARD_GRAVITY
+from vibroseed.physics import contact_theory as _contact
+
+GRAVITY = STANDARD_GRAVITY  # m/s^2, used throughout
+
+
+class ScenarioError(ValueError):
+    """An invalid scenario: the message names key, value and what is allowed."""
+
+
+class _Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", validate_assignment=True, frozen=False)
+
+
+class SizeDistribution(_Section):
+    """Seed radius distribution; mass scales with r^3 (one material)."""
+
+    kind: Literal["normal", "table"] = Field(
+        "normal", description="a truncated normal distribution of radii, or a table of radii and weights"
+    )
+    std: float = Field(0.0, ge=0.0, description="standard deviation of the radius [m] (normal)")
+    min_radius: float | None = Field(None, gt=0.0, description="truncation below [m] (normal)")
+    max_radius: float | None = Field(None, gt=0.0, description="truncation above [m] (normal)")
+    radii: list[float] = Field(default_factory=list, description="radii [m] (table)")
+    weights: list[float] = Field(default_factory=list, description="relative frequencies (table)")
+
+    @model_validator(mode="after")
+    def _check(self) -> SizeDistribution:
+        if self.kind == "table":
+            if not self.radii:
+                raise ValueError("kind = 'table' needs a non-empty 'radii' list [m]")
+            if any(r <= 0 for r in self.radii):
+                raise ValueError(f"radii {self.radii} must all be > 0 [m]")
+            if self.weights and (len(self.weights) != len(self.radii) or any(w < 0 for w in self.weights)):
+                raise ValueError("weights must be as many as radii and >= 0")
+        return self
+
+
+class Seed(_Section):
+    """Spherical seed. Paper: rapeseed r = 1.4 mm, m = 0.02 g."""
+
+    radius: float = Field(1.4e-3, gt=0.0, description="seed radius [m]")
+    mass: float | None = Field(None, gt=0.0, description="seed mass [kg] (default 0.02 g)")
+    density: float | None = Field(None, gt=0.0, description="seed density [kg/m^3], instead of mass")
+    size_distribution: SizeDistribution | None = None
+
+    @model_validator(mode="after")
+    def _mass_or_density(self) -> Seed:
+        if self.mass is not None and self.density is not None:
+            raise ValueError(f"give either mass ({self.mass}) or density ({self.density}), not both")
+        return self
+
+    @property
+    def seed_mass(self) -> float:
+        """Mass [kg] of a seed of the nominal radius."""
+        if self.density is not None:
+            return self.density * 4.0 / 3.0 * math.pi * self.radius**3
+        return 2.0e-5 if self.mass is None else self.mass
+
+
+class ContactPair(_Section):
+    """Linear viscoelastic parameters of one pair type (paper eq. 1).
+
+    Either the damping coefficients ``cn``, ``ct`` or a ``restitution`` are
+    given; with ``restitution`` both are computed from it with the mass of
+    ``[contact] damping_mass`` (the tangential damping gets the same damping
+    ratio as the normal one, as the paper's values do).
+    """
+
+    kn: float = Field(gt=0.0, description="normal stiffness [N/m]")
+    cn: float | None = Field(None, ge=0.0, description="normal damping [N s/m]")
+    kt: float = Field(ge=0.0, description="tangential stiffness [N/m]")
+    ct: float | None = Field(None, ge=0.0, description="tangential damping [N s/m]")
+    friction: float = Field(ge=0.0, description="Coulomb friction coefficient [-]")
+    restitution: float | None = Field(None, gt=0.0, le=1.0, description="instead of cn, ct [-]")
+
+    @model_validator(mode="after")
+    def _damping_or_restitution(self) -> ContactPair:
+        if self.restitution is not None and (self.cn is not None or self.ct is not None):
+            raise ValueError(
+                f"give either restitution ({self.restitution}) or damping cn/ct ({self.cn}/{self.ct}), not both"
+            )
+        if self.restitution is None and (self.cn is None or self.ct is None):
+            raise ValueError("give both cn and ct [N s/m], or restitution instead")
+        return self
+
+
+#: The paper's contact parameters (section 3 of the paper).
+PAPER_CONTACT = {
+    "seed_seed": {"kn": 15000.0, "cn": 0.236, "kt": 10000.0, "ct": 0.1927, "friction": 0.2},
+    "seed_wall": {"kn": 30000.0, "cn": 0.3338, "kt": 20000.0, "ct": 0.2725, "friction": 0.3},
+}
+
+
+def _paper_seed_seed() -> ContactPair:
+    return ContactPair(**PAPER_CONTACT["seed_seed"])
+
+
+def _paper_seed_wall() -> ContactPair:
+    return ContactPair(**PAPER_CONTACT["seed_wall"])
+
+
+class Contact(_Section):
+    """Contact sets and the conventions that turn them into forces."""
+
+    seed_seed: ContactPair = Field(default_factory=_paper_seed_seed)
+    seed_wall: ContactPair = Field(default_factory=_paper_seed_wall)
+    clamp_normal_force: bool = Field(
+        False,
+        description="clamp f_n at >= 0 (no pull at the end of a contact); the paper's eq. 1 does not",
+    )
+    damping_mass: Literal["effective", "seed"] = Field(
+        "effective",
+        description="mass used to turn a restitution into damping: the pair's effective mass "
+        "(m/2 seed-seed, m seed-wall) or the whole seed mass m (the paper's convention)",
+    )
+
+    @model_validator(mode="before")
+    @classmethod
+    def _fill_pair_defaults(cls, data: Any) -> Any:
+        """Keys missing from a pair section take the paper's value; a given
+        ``restitution`` replaces the paper's damping instead of colliding with it."""
+        if not isinstance(data, dict):
+            return data
+        data = dict(data)
+        for pair, defaults in PAPER_CONTACT.items():
+            given = data.get(pair)
+            if isinstance(given, dict):
+                merged = dict(defaults)
+                if "restitution" in given:
+                    merged.pop("cn")
+                    merged.pop("ct")
+                merged.update(given)
+                data[pair] = merged
+        return data
+
+
+class Tray(_Section):
+    """The vibrating tray (a rectangle; the default is a periodic patch of it)."""
+
+    length: float = Field(0.056, gt=0.0, description="x extent [m]")
+    width: float = Field(0.056, gt=0.0, description="y extent [m]")
+    sides: Literal["walls", "periodic"] = Field(
+        "periodic", description="four side walls moving with the tray, or periodic sides (a patch of a large bed)"
+    )
+    wall_height: float = Field(0.02, gt=0.0, description="side wall height [m]; a bed must fit under it")
+    mass: float | None = Field(
+        None,
+        gt=0.0,
+        description="tray mass M [kg] for a dynamic tray on a suspension; none = prescribed motion "
+        "z = A sin(2 pi f t) (an infinitely heavy tray, mass ratio 0)",
+    )
+    suspension_frequency: float = Field(
+        50.0, gt=0.0, description="natural frequency of the empty tray on its suspension [Hz] (dynamic tray)"
+    )
+    suspension_damping_ratio: float = Field(
+        0.5, ge=0.0, description="damping ratio of the suspension, c / (2 sqrt(k M)) (dynamic tray)"
+    )
+
+
+class Bed(_Section):
+    """The seed layer: a number of seeds, or a number of close-packed layers."""
+
+    seeds: int | None = Field(None, gt=0, description="number of seeds")
+    layers: float | None = Field(
+        None, gt=0.0, description="layers; one layer = a hexagonal monolayer, area/(2 sqrt(3) r^2) seeds"
+    )
+
+    @model_validator(mode="after")
+    def _one(self) -> Bed:
+        if self.seeds is not None and self.layers is not None:
+            raise ValueError(f"give either seeds ({self.seeds}) or layers ({self.layers}), not both")
+        return self
+
+
+#: Default seed count: chosen so that the settled bed has the paper's measured
+#: initial thickness h_s ~ 3.8 on the default 56 mm x 56 mm patch (README).
+DEFAULT_SEEDS = 1600
+
+
+class Vibration(_Section):
+    """Vertical tray motion z = A sin(2 pi f t)."""
+
+    frequency: float = Field(10.5, gt=0.0, description="f [Hz]")
+    amplitude: float = Field(4.0e-3, ge=0.0, description="A [m]")
+
+    @property
+    def vibration_intensity(self) -> float:
+        """Kv = A (2 pi f)^2 / g."""
+        return self.amplitude * (2.0 * math.pi * self.frequency) ** 2 / GRAVITY
+
+
+class Suction(_Section):
+    """The suction plate of the metering device (``vibroseed meter``; DESIGN §1.7).
+
+    Angles are measured from the pick-up point (where a hole is lowest over
+    the bed, or crosses the patch centre for a horizontal plate) in the
+    turning direction, in degrees. Defaults are documented choices for the
+    paper's bench (1 mm cone-shaped holes, 3 kPa, 15 r/min); the geometry the
+    paper does not give (plate radius, hole count, clearance) is chosen as
+    described in the README. The keys marked *uncertain* are the model's
+    fitting parameters: calibrate them against measurements, never tune them
+    to a target index.
+    """
+
+    plate: Literal["vertical", "horizontal"] = Field(
+        "vertical", description="vertical disc whose rim passes over the tray, or horizontal plate above it"
+    )
+    radius: float = Field(0.1, gt=0.0, description="pitch radius of the holes (vertical: the rim radius) [m]")
+    width: float = Field(0.01, gt=0.0, description="rim width of the vertical disc [m]")
+    holes: int = Field(30, ge=1, le=1000, description="holes on the pitch circle")
+    hole_diameter: float = Field(1.0e-3, gt=0.0, description="throat diameter of a hole [m]")
+    cone_angle: float = Field(60.0, ge=0.0, lt=180.0, description="full angle of the cone-shaped mouth [deg]")
+    cone_depth: float = Field(0.2e-3, ge=0.0, description="depth of the cone-shaped mouth [m]")
+    vacuum: float = Field(3000.0, ge=0.0, description="pressure difference across the plate [Pa] (paper: 3 kPa)")
+    plate_speed: float = Field(15.0, gt=0.0, description="plate speed [r/min] (paper: 15)")
+    clearance: float = Field(
+        0.014, gt=0.0, description="height of a hole mouth at the pick-up point above the floor's mean position [m]"
+    )
+    vacuum_start_angle: float = Field(-30.0, ge=-180.0, le=180.0, description="vacuum starts [deg]")
+    count_angle: float = Field(60.0, ge=-180.0, le=180.0, description="seeds per hole counted [deg]")
+    cutoff_angle: float = Field(120.0, ge=-180.0, le=180.0, description="vacuum cut off, seeds released [deg]")
+    holes_scored: int = Field(
+        250, ge=1, description="hole passes to score (250: 95 % CI about +-2.4 points at a 96 % index)"
+    )
+    discharge_coefficient: float = Field(
+        0.8, gt=0.0, le=1.0, description="C_d of the hole's throat (uncertain; 0.6 sharp, ~0.8 conical)"
+    )
+    gap_coefficient: float = Field(
+        0.6, gt=0.0, le=1.0, description="contraction coefficient of the gap under a seed (uncertain)"
+    )
+    leak_gap: float = Field(
+        2.0e-5, gt=0.0, description="effective gap of a seated seed: its roughness and out-of-roundness [m] (uncertain)"
+    )
+    drag_reach: float = Field(5.0e-3, gt=0.0, description="no air drag beyond this distance from a hole [m]")
+    air_density: float = Field(1.2, gt=0.0, description="kg/m^3")
+    air_viscosity: float = Field(1.81e-5, gt=0.0, description="Pa s")
+    field_file: str | None = Field(
+        None,
+        description="CSV of the air velocity around an open hole on a regular "
+        "grid (axial, radial, u_axial, u_radial); none = sink flow",
+    )
+    field_flow: float | None = Field(None, gt=0.0, description="flow rate the field file was computed for [m^3/s]")
+
+    @model_validator(mode="after")
+    def _angles(self) -> Suction:
+        if not self.vacuum_start_angle < self.count_angle < self.cutoff_angle:
+            raise ValueError(
+                f"angles vacuum_start_angle ({self.vacuum_start_angle}) < count_angle ({self.count_angle}) < "
+                f"cutoff_angle ({self.cutoff_angle}) are required"
+            )
+        if (self.field_file is None) != (self.field_flow is None):
+            raise ValueError("field_file and field_flow go together (the flow the field was computed for)")
+        return self
+
+
+class Run(_Section):
+    """Stepping, settling, transient and sampling."""
+
+    timestep: float = Field(1.0e-5, gt=0.0, description="fixed step [s] (paper: 0.01 ms)")
+    settle: float = Field(1.0, gt=0.0, description="longest settling time with the tray at rest [s]")
+    settle_energy_ratio: float = Field(
+        1.0e-4, gt=0.0, description="settled when kinetic energy per seed < this x m g r"
+    )
+    transient: float | Literal["auto"] = Field(
+        0.8, description="vibration before sampling [s], or 'auto' (detect the periodic state)"
+    )
+    transient_max: float = Field(5.0, gt=0.0, description="with transient='auto': longest wait [s]")
+    sample: float = Field(2.0, gt=0.0, description="sampled duration [s] (rounded up to whole double periods)")
+    sample_rate: float = Field(1000.0, gt=0.0, description="[Hz], rounded to whole samples per period")
+    random_seed: int = Field(1, ge=0, description="seed of the random generator (insertion, hopper refill)")
+    periodic_tolerance: float = Field(
+        0.05,
+        gt=0.0,
+        description="a period of G matches an earlier one when the rms difference < this x G's rms fluctuation",
+    )
+    periodic_confirm: int = Field(3, ge=1, description="consecutive matching periods that mark the periodic state")
+    skin: float = Field(0.3, gt=0.0, description="neighbour-list skin as a fraction of the largest radius")
+    max_overlap: float = Field(0.1, gt=0.0, lt=1.0, description="stop when an overlap exceeds this x radius")
+
+    @model_validator(mode="after")
+    def _transient(self) -> Run:
+        if isinstance(self.transient, float) and self.transient < 0:
+            raise ValueError(f"transient = {self.transient} must be >= 0 [s] or 'auto'")
+        return self
+
+
+class Scenario(_Section):
+    """One complete run description (DESIGN §2.1)."""
+
+    seed: Seed = Field(default_factory=Seed)
+    contact: Contact = Field(default_factory=Contact)
+    tray: Tray = Field(default_factory=Tray)
+    bed: Bed = Field(default_factory=Bed)
+    vibration: Vibration = Field(default_factory=Vibration)
+    suction: Suction = Field(default_factory=Suction)
+    run: Run = Field(default_factory=Run)
+
+    @model_validator(mode="after")
+    def _consistency(self) -> Scenario:
+        r = self.seed.radius
+        r_max = max_radius(self)
+        for key, size in (("tray.length", self.tray.length), ("tray.width", self.tray.width)):
+            if self.tray.sides == "periodic":
+                need = 3.0 * (2.0 * r_max * (1.0 + self.run.skin / 2.0))
+                if size < need:
+                    raise ValueError(
+                        f"{key} = {size} m is too small for periodic sides: at least {need:.4g} m "
+                        "(three neighbour cells) is allowed"
+                    )
+            elif size < 2.0 * r_max:
+                raise ValueError(f"{key} = {size} m: must be at least a seed diameter, {2 * r_max} m")
+        n = n_seeds(self)
+        # a random close packing (volume fraction 0.64) must fit below the wall top
+        capacity = int(0.64 * self.tray.length * self.tray.width * self.tray.wall_height / (4.0 / 3.0 * math.pi * r**3))
+        if n > capacity:
+            raise ValueError(
+                f"bed.seeds = {n}: does not fit; a {self.tray.length} x {self.tray.width} m tray with "
+                f"walls {self.tray.wall_height} m high (tray.wall_height) holds at most {capacity} "
+                "seeds (random close packing 0.64)"
+            )
+        sd = self.seed.size_distribution
+        if sd is not None and sd.kind == "normal":
+            lo = sd.min_radius if sd.min_radius is not None else r - 3 * sd.std
+            if lo <= 0:
+                raise ValueError(
+                    f"seed.size_distribution.std = {sd.std}: allows radii <= 0 [m]; "
+                    "set seed.size_distribution.min_radius > 0"
+                )
+        return self
+
+    # -- derived quantities -------------------------------------------------
+    @property
+    def seed_mass(self) -> float:
+        return self.seed.seed_mass
+
+    def pair_parameters(self, pair: Literal["seed_seed", "seed_wall"]) -> tuple[float, float, float, float, float]:
+        """(kn, cn, kt, ct, friction) of a pair type, damping resolved from restitution if needed."""
+        p: ContactPair = getattr(self.contact, pair)
+        if p.restitution is None:
+            return p.kn, float(p.cn), p.kt, float(p.ct), p.friction
+        m = self.seed_mass
+        if self.contact.damping_mass == "effective" and pair == "seed_seed":
+            m = m / 2.0
+        clamped = self.contact.clamp_normal_force
+        cn = _contact.damping_from_restitution(p.restitution, p.kn, m, clamped)
+        zeta = _contact.damping_ratio(p.kn, cn, m)
+        ct = 2.0 * zeta * math.sqrt(p.kt * m)
+        return p.kn, cn, p.kt, ct, p.friction
+
+    def contact_reports(self) -> list[_contact.PairReport]:
+        """Effective restitution, contact time and step advice for both pair types."""
+        m = self.seed_mass
+        out = []
+        for pair, partner in (("seed_seed", m), ("seed_wall", None)):
+            kn, cn, kt, ct, mu = self.pair_parameters(pair)  # type: ignore[arg-type]
+            out.append(
+                _contact.pair_report(
+                    pair, kn, cn, kt, ct, mu, m, partner, self.run.timestep, self.contact.clamp_normal_force
+                )
+            )
+        return out
+
+
+def max_radius(s: Scenario) -> float:
+    sd = s.seed.size_distribution
+    if sd is None:
+        return s.seed.radius
+    if sd.kind == "table":
+        return max(sd.radii)
+    return sd.max_radius if sd.max_radius is not None else s.seed.radius + 3.0 * sd.std
+
+
+def n_seeds(s: Scenario) -> int:
+    """Seed count from ``bed.seeds`` or ``bed.layers`` (default :data:`DEFAULT_SEEDS`)."""
+    if s.bed.seeds is not None:
+        return s.bed.seeds
+    if s.bed.layers is not None:
+        per_layer = s.tray.length * s.tray.width / (2.0 * math.sqrt(3.0) * s.seed.radius**2)
+        return max(1, round(s.bed.layers * per_layer))
+    return DEFAULT_SEEDS
+
+
+# ---------------------------------------------------------------------------
+# loading, overriding, error messages
