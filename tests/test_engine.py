@@ -11,7 +11,7 @@ from numba import njit
 
 from vibroseed.engine import Engine, SimulationError
 from vibroseed.engine import params as P
-from vibroseed.engine.forces import fma
+from vibroseed.engine.contact_laws import fma
 from vibroseed.engine.neighbors import (
     brute_force_pairs,
     build_upper_rows,

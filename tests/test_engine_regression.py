@@ -32,8 +32,9 @@ def _run(case: str, kn_factor: float = 1.0) -> Engine:
     p = engine_params(s)
     if kn_factor != 1.0:
         from vibroseed.engine import params as P
+        from vibroseed.engine.contact_laws import PAIR_KN
 
-        p[P.SS_KN] *= kn_factor
+        p[P.SEED_SEED_LAW + PAIR_KN] *= kn_factor
     init = {k: DATA[f"{case}/init_{k}"] for k in ("pos", "vel", "omega", "radius", "mass")}
     eng = Engine(init["pos"], init["vel"], init["radius"], init["mass"], p, init["omega"])
     eng.set_tray(SineTray(s.vibration.amplitude, s.vibration.frequency))

@@ -32,7 +32,7 @@ _isolate_kernel_cache()
 
 from . import params  # noqa: E402
 from .plate import PlateDescription  # noqa: E402
-from .system import Engine, SimulationError  # noqa: E402
+from .system import Engine, SimulationError, StateLayoutError  # noqa: E402
 from .tray import DynamicTray, SineTray, StaticTray, tray_kinematics  # noqa: E402
 
 __all__ = [
@@ -40,6 +40,7 @@ __all__ = [
     "Engine",
     "PlateDescription",
     "SimulationError",
+    "StateLayoutError",
     "SineTray",
     "StaticTray",
     "params",

@@ -1,6 +1,7 @@
-"""Contact force kernels: the linear viscoelastic law (paper eq. 1).
+"""Force kernels: the seeds' contacts with each other and with the tray, gathered per seed.
 
-:func:`linear_viscoelastic` is the law for one contact. The seeds' forces
+Each contact's force comes from the one dispatcher of :mod:`vibroseed.engine.contact_laws`
+(:func:`~vibroseed.engine.contact_laws.contact_force`, under the pair type's law). The seeds' forces
 take two parallel passes over the packed neighbour list
 (:mod:`vibroseed.engine.neighbors`): :func:`pair_forces` evaluates each
 contact once, from its lower-numbered seed, and stores the result in the
@@ -45,8 +46,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange, types
-from numba.extending import intrinsic
+from numba import njit, prange
 
 from . import params as P
 from .codes import (
@@ -64,6 +64,7 @@ from .codes import (
     WALL_Y0,
     wall_partner,
 )
+from .contact_laws import contact_force, pair_law
 from .neighbors import C_CX, C_CY, C_CZ, C_FX, C_FY, C_FZ, C_XI
 from .space import minimum_image
 
@@ -76,89 +77,6 @@ WALLS = 1
 #: Columns of a box of displacements [m] (the rebuild test's, :func:`_flag_rebuild`).
 BOX_XLO, BOX_XHI, BOX_YLO, BOX_YHI, BOX_ZLO, BOX_ZHI = range(6)
 BOX_SIZE = 6
-
-
-@intrinsic
-def fma(typingctx, a, b, c):
-    """``a * b + c`` [float64] rounded once (IEEE 754 fused multiply-add: the ``llvm.fma``
-    intrinsic, one instruction on processors with FMA, else the C library's exact ``fma``).
-    Written out where the law wants one, so its bits do not depend on what a compiler chose
-    to contract."""
-    sig = types.float64(types.float64, types.float64, types.float64)
-
-    def codegen(context, builder, signature, args):
-        return builder.fma(*args)  # the call has cast the arguments to the signature's float64
-
-    return sig, codegen
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def _dot(ax, ay, az, bx, by, bz):
-    """``a . b`` with two fused multiply-adds."""
-    return fma(az, bz, fma(ay, by, ax * bx))
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def linear_viscoelastic(nx, ny, nz, delta, vx, vy, vz, xi0, xi1, xi2, kn, cn, kt, ct, mu, clamp, dt_hist):
-    """Force on seed i of one contact, and the updated tangential spring.
-
-    ``f_n = kn delta - cn v_n`` along ``n`` (clamped at >= 0 if ``clamp``);
-    ``f_t = -(kt xi + ct v_t)`` limited to ``mu |f_n|`` (Coulomb). The
-    spring ``xi`` [m] is first turned into the current tangent plane (its
-    length kept), then grown by ``v_t dt``; when the contact slides it is
-    cut back so that ``kt |xi| = mu |f_n|`` (Cundall & Strack, Géotechnique
-    29, 1979). Units: N/m, N s/m, m, m/s, N.
-
-    Returns ``(fx, fy, fz, xi0, xi1, xi2)``.
-
-    Inlined into the kernels that call it (a call would make the caller spill and reload
-    every value it holds in a register), with
-    its products and sums written as explicit fused multiply-adds (:func:`fma`): they shorten
-    the law's chain of dependent operations and round once instead of twice. Every kernel
-    gets the same operations, so the sweep and the two-pass reference agree bit for bit, and
-    no fast-math flag is needed (the NaN guard still sees NaN).
-    """
-    vn = _dot(vx, vy, vz, nx, ny, nz)
-    fn = fma(kn, delta, -(cn * vn))
-    if clamp and fn < 0.0:
-        fn = 0.0
-    tx = fma(-vn, nx, vx)
-    ty = fma(-vn, ny, vy)
-    tz = fma(-vn, nz, vz)
-    # rotate the stored spring into the tangent plane, keeping its length
-    xin = _dot(xi0, xi1, xi2, nx, ny, nz)
-    if xin != 0.0:
-        old2 = _dot(xi0, xi1, xi2, xi0, xi1, xi2)
-        xi0 = fma(-xin, nx, xi0)
-        xi1 = fma(-xin, ny, xi1)
-        xi2 = fma(-xin, nz, xi2)
-        new2 = _dot(xi0, xi1, xi2, xi0, xi1, xi2)
-        if new2 > 0.0:
-            s = math.sqrt(old2 / new2)
-            xi0 *= s
-            xi1 *= s
-            xi2 *= s
-    xi0 = fma(tx, dt_hist, xi0)
-    xi1 = fma(ty, dt_hist, xi1)
-    xi2 = fma(tz, dt_hist, xi2)
-    ftx = -fma(kt, xi0, ct * tx)
-    fty = -fma(kt, xi1, ct * ty)
-    ftz = -fma(kt, xi2, ct * tz)
-    ft2 = _dot(ftx, fty, ftz, ftx, fty, ftz)
-    fmax = mu * abs(fn)
-    if ft2 > fmax * fmax:
-        ft = math.sqrt(ft2)
-        s = fmax / ft
-        ftx *= s
-        fty *= s
-        ftz *= s
-        xim = math.sqrt(_dot(xi0, xi1, xi2, xi0, xi1, xi2))
-        if kt > 0.0 and xim > 0.0:
-            s = fmax / (kt * xim)
-            xi0 *= s
-            xi1 *= s
-            xi2 *= s
-    return fma(fn, nx, ftx), fma(fn, ny, fty), fma(fn, nz, ftz), xi0, xi1, xi2
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -174,7 +92,8 @@ def _wall(i, w, ux, uy, uz, delta, vel, omega, r, wall_vz, wall_xi, p, clamp, dt
     vx = vel[i, 0] - (wy * uz - wz * uy)
     vy = vel[i, 1] - (wz * ux - wx * uz)
     vz = vel[i, 2] - wall_vz - (wx * uy - wy * ux)
-    fx, fy, fz, x0, x1, x2 = linear_viscoelastic(
+    fx, fy, fz, x0, x1, x2 = contact_force(
+        pair_law(p, P.SEED_WALL_LAW),
         ux,
         uy,
         uz,
@@ -185,11 +104,6 @@ def _wall(i, w, ux, uy, uz, delta, vel, omega, r, wall_vz, wall_xi, p, clamp, dt
         wall_xi[w, i, 0],
         wall_xi[w, i, 1],
         wall_xi[w, i, 2],
-        p[P.SW_KN],
-        p[P.SW_CN],
-        p[P.SW_KT],
-        p[P.SW_CT],
-        p[P.SW_MU],
         clamp,
         dt_hist,
     )
@@ -219,11 +133,7 @@ def _pair_row(i, pos, vel_pred, omega_pred, radius, up_start, up_j, slot_on, fla
     lx = p[P.LX]
     ly = p[P.LY]
     maxov = p[P.MAX_OVERLAP]
-    kn = p[P.SS_KN]
-    cn = p[P.SS_CN]
-    kt = p[P.SS_KT]
-    ct = p[P.SS_CT]
-    mu = p[P.SS_MU]
+    law = pair_law(p, P.SEED_SEED_LAW)  # read once per row
     u = np.uint64(i)  # unsigned: see the module docstring
     ri = radius[u]
     for s0 in range(up_start[i], up_start[i + 1]):
@@ -264,7 +174,8 @@ def _pair_row(i, pos, vel_pred, omega_pred, radius, up_start, up_j, slot_on, fla
         vx = vel_pred[u, 0] - vel_pred[j, 0] - (wy * uz - wz * uy)
         vy = vel_pred[u, 1] - vel_pred[j, 1] - (wz * ux - wx * uz)
         vz = vel_pred[u, 2] - vel_pred[j, 2] - (wx * uy - wy * ux)
-        cfx, cfy, cfz, x0, x1, x2 = linear_viscoelastic(
+        cfx, cfy, cfz, x0, x1, x2 = contact_force(
+            law,
             ux,
             uy,
             uz,
@@ -275,11 +186,6 @@ def _pair_row(i, pos, vel_pred, omega_pred, radius, up_start, up_j, slot_on, fla
             contact[s, C_XI],
             contact[s, C_XI + 1],
             contact[s, C_XI + 2],
-            kn,
-            cn,
-            kt,
-            ct,
-            mu,
             clamp,
             dt_hist,
         )

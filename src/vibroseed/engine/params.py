@@ -10,6 +10,27 @@ from __future__ import annotations
 
 import numpy as np
 
+from .contact_laws import (
+    DAMPING_VELOCITY,
+    N_PAIR_TYPES,
+    NORMAL_HOOKE,
+    PAIR_CN,
+    PAIR_CT,
+    PAIR_DAMPING,
+    PAIR_KN,
+    PAIR_KT,
+    PAIR_MU,
+    PAIR_NORMAL,
+    PAIR_ROLLING,
+    PAIR_SEED_PLATE,
+    PAIR_SEED_SEED,
+    PAIR_SEED_WALL,
+    PAIR_SIZE,
+    PAIR_TANGENTIAL,
+    ROLLING_NONE,
+    TANGENTIAL_LINEAR_HISTORY,
+)
+
 DT = 0  # time step [s]
 GRAVITY = 1  # g [m/s^2], acting along -z
 LX = 2  # tray length (x) [m]
@@ -18,29 +39,84 @@ PERIODIC = 4  # 1.0: periodic x, y; 0.0: four side walls
 CLAMP = 5  # 1.0: normal force clamped at >= 0
 MAX_OVERLAP = 6  # largest overlap allowed, fraction of the smaller radius
 SKIN = 7  # neighbour-list skin [m]
-SS_KN = 8  # seed-seed kn, cn, kt, ct, mu
-SS_CN = 9
-SS_KT = 10
-SS_CT = 11
-SS_MU = 12
-SW_KN = 13  # seed-wall kn, cn, kt, ct, mu
-SW_CN = 14
-SW_KT = 15
-SW_CT = 16
-SW_MU = 17
-TRAY_MODE = 18  # 0 tray at rest, 1 prescribed z = A sin(omega t), 2 dynamic (mass on a suspension)
-TRAY_AMP = 19  # A [m]: the prescribed amplitude, or the empty dynamic tray's steady amplitude
-TRAY_OMEGA = 20  # omega = 2 pi f [rad/s]
-TRAY_MASS = 21  # dynamic tray: mass M [kg]
-TRAY_K = 22  # dynamic tray: suspension stiffness [N/m]
-TRAY_C = 23  # dynamic tray: suspension damping [N s/m]
-TRAY_FORCE = 24  # dynamic tray: drive force amplitude F0 [N], F(t) = F0 sin(omega t + phase)
-TRAY_PHASE = 25  # dynamic tray: drive phase [rad]
-SIZE = 26
+TRAY_MODE = 8  # 0 tray at rest, 1 prescribed z = A sin(omega t), 2 dynamic (mass on a suspension)
+TRAY_AMP = 9  # A [m]: the prescribed amplitude, or the empty dynamic tray's steady amplitude
+TRAY_OMEGA = 10  # omega = 2 pi f [rad/s]
+TRAY_MASS = 11  # dynamic tray: mass M [kg]
+TRAY_K = 12  # dynamic tray: suspension stiffness [N/m]
+TRAY_C = 13  # dynamic tray: suspension damping [N s/m]
+TRAY_FORCE = 14  # dynamic tray: drive force amplitude F0 [N], F(t) = F0 sin(omega t + phase)
+TRAY_PHASE = 15  # dynamic tray: drive phase [rad]
+LAWS = 16  # the contact laws: one block of PAIR_SIZE per pair type (contact_laws.PAIR_*)
+SEED_SEED_LAW = LAWS + PAIR_SEED_SEED * PAIR_SIZE  # start of the seed-seed law
+SEED_WALL_LAW = LAWS + PAIR_SEED_WALL * PAIR_SIZE  # start of the seed-wall law (floor, side walls)
+SEED_PLATE_LAW = LAWS + PAIR_SEED_PLATE * PAIR_SIZE  # start of the seed-plate law
+SIZE = LAWS + N_PAIR_TYPES * PAIR_SIZE
+
+#: Version of this layout, recorded in saved states. Layout 1 (vibroseed 0.1: the linear
+#: law's five parameters of two pair types at slots 8-17, the tray from 18) is converted on
+#: load by :func:`from_layout_1`.
+LAYOUT = 2
+#: The layouts a saved state may have.
+READABLE_LAYOUTS = (1, 2)
 
 TRAY_STATIC = 0
 TRAY_SINE = 1
 TRAY_DYNAMIC = 2
+
+
+def linear_law(kn: float, cn: float, kt: float, ct: float, mu: float) -> tuple[float, ...]:
+    """The law block of the paper's linear model (hooke, velocity damping, linear history)."""
+    law = [0.0] * PAIR_SIZE
+    law[PAIR_NORMAL] = NORMAL_HOOKE
+    law[PAIR_DAMPING] = DAMPING_VELOCITY
+    law[PAIR_TANGENTIAL] = TANGENTIAL_LINEAR_HISTORY
+    law[PAIR_ROLLING] = ROLLING_NONE
+    law[PAIR_KN], law[PAIR_CN], law[PAIR_KT], law[PAIR_CT], law[PAIR_MU] = kn, cn, kt, ct, mu
+    return tuple(float(x) for x in law)
+
+
+#: The sub-model codes the kernels know, per column (contact_laws' selectors).
+KNOWN_SUBMODELS = {
+    PAIR_NORMAL: (NORMAL_HOOKE,),
+    PAIR_DAMPING: (DAMPING_VELOCITY,),
+    PAIR_TANGENTIAL: (TANGENTIAL_LINEAR_HISTORY,),
+    PAIR_ROLLING: (ROLLING_NONE,),
+}
+
+
+def _law(label: str, law) -> tuple[float, ...]:
+    """A validated law block: a linear model's ``(kn, cn, kt, ct, mu)`` or a whole block."""
+    law = tuple(float(x) for x in law)
+    if len(law) == 5:
+        law = linear_law(*law)
+    if len(law) != PAIR_SIZE:
+        raise ValueError(f"{label} law {law}: expected (kn, cn, kt, ct, mu) or {PAIR_SIZE} values")
+    for col, known in KNOWN_SUBMODELS.items():
+        if law[col] not in known:
+            raise ValueError(f"{label} law: sub-model code {law[col]:g} in column {col} is not one of {known}")
+    kn, cn, kt, ct, mu = (law[c] for c in (PAIR_KN, PAIR_CN, PAIR_KT, PAIR_CT, PAIR_MU))
+    if not kn > 0.0 or min(cn, kt, ct, mu) < 0.0:
+        raise ValueError(
+            f"{label} contact (kn, cn, kt, ct, mu) = {(kn, cn, kt, ct, mu)}: kn must be > 0 and the rest >= 0"
+        )
+    return law
+
+
+def from_layout_1(old: np.ndarray) -> np.ndarray:
+    """A parameter vector of layout 1 (vibroseed 0.1) in this layout: the same run, bit for bit
+    (the linear law of each pair type; the plate used the seed-wall law)."""
+    old = np.asarray(old, dtype=np.float64)
+    if old.shape != (26,):
+        raise ValueError(f"a layout-1 parameter vector has 26 values, not {old.shape}")
+    p = np.zeros(SIZE)
+    p[:8] = old[:8]
+    p[TRAY_MODE : TRAY_PHASE + 1] = old[18:26]
+    ss, sw = linear_law(*old[8:13]), linear_law(*old[13:18])
+    p[SEED_SEED_LAW : SEED_SEED_LAW + PAIR_SIZE] = ss
+    p[SEED_WALL_LAW : SEED_WALL_LAW + PAIR_SIZE] = sw
+    p[SEED_PLATE_LAW : SEED_PLATE_LAW + PAIR_SIZE] = sw
+    return p
 
 
 def pack(
@@ -53,8 +129,9 @@ def pack(
     clamp: bool,
     max_overlap: float,
     skin: float,
-    seed_seed: tuple[float, float, float, float, float],
-    seed_wall: tuple[float, float, float, float, float],
+    seed_seed,
+    seed_wall,
+    seed_plate=None,
     tray_mode: int = TRAY_STATIC,
     amplitude: float = 0.0,
     omega: float = 0.0,
@@ -64,15 +141,19 @@ def pack(
     drive_force: float = 0.0,
     drive_phase: float = 0.0,
 ) -> np.ndarray:
-    """Validated parameter vector for the kernels (SI units)."""
+    """Validated parameter vector for the kernels (SI units).
+
+    ``seed_seed``, ``seed_wall`` and ``seed_plate`` are the pair types' contact laws: a whole
+    law block (``PAIR_SIZE`` values, :mod:`vibroseed.engine.contact_laws`; the scenario's
+    contact models pack them, :mod:`vibroseed.scenario.contact_models`) or, for the paper's
+    linear model, ``(kn, cn, kt, ct, mu)``. ``seed_plate`` defaults to the seed-wall law.
+    """
     checks = {"dt": dt, "lx": lx, "ly": ly, "max_overlap": max_overlap, "skin": skin}
     for name, value in checks.items():
         if not value > 0.0:
             raise ValueError(f"engine parameter {name} = {value}: must be > 0")
-    for label, pair in (("seed_seed", seed_seed), ("seed_wall", seed_wall)):
-        kn, cn, kt, ct, mu = pair
-        if not kn > 0.0 or min(cn, kt, ct, mu) < 0.0:
-            raise ValueError(f"{label} contact (kn, cn, kt, ct, mu) = {pair}: kn must be > 0 and the rest >= 0")
+    laws = {"seed_seed": _law("seed_seed", seed_seed), "seed_wall": _law("seed_wall", seed_wall)}
+    laws["seed_plate"] = laws["seed_wall"] if seed_plate is None else _law("seed_plate", seed_plate)
     if tray_mode not in (TRAY_STATIC, TRAY_SINE, TRAY_DYNAMIC):
         raise ValueError(
             f"tray_mode = {tray_mode}: allowed {TRAY_STATIC} (static), {TRAY_SINE} (sine), {TRAY_DYNAMIC} (dynamic)"
@@ -86,8 +167,8 @@ def pack(
     p[DT], p[GRAVITY], p[LX], p[LY] = dt, gravity, lx, ly
     p[PERIODIC], p[CLAMP] = float(periodic), float(clamp)
     p[MAX_OVERLAP], p[SKIN] = max_overlap, skin
-    p[SS_KN : SS_MU + 1] = seed_seed
-    p[SW_KN : SW_MU + 1] = seed_wall
+    for start, name in ((SEED_SEED_LAW, "seed_seed"), (SEED_WALL_LAW, "seed_wall"), (SEED_PLATE_LAW, "seed_plate")):
+        p[start : start + PAIR_SIZE] = laws[name]
     p[TRAY_MODE], p[TRAY_AMP], p[TRAY_OMEGA] = tray_mode, amplitude, omega
     p[TRAY_MASS], p[TRAY_K], p[TRAY_C] = tray_mass, stiffness, damping
     p[TRAY_FORCE], p[TRAY_PHASE] = drive_force, drive_phase

@@ -31,7 +31,8 @@ from numba import njit, prange
 
 from . import params as P
 from .codes import ERR_CODE, ERR_OVERLAP, ERR_PARTNER, ERR_SEED, WALL_PLATE, wall_partner
-from .forces import linear_viscoelastic, store_pair
+from .contact_laws import contact_force, pair_law
+from .forces import store_pair
 
 # plate types
 PLATE_NONE = 0
@@ -303,11 +304,7 @@ def suction_forces(
     mu_air = S[S_MU]
     reach = S[S_REACH]
     gridded = S[S_FIELD] > 0.0
-    kn = p[P.SW_KN]
-    cn = p[P.SW_CN]
-    kt = p[P.SW_KT]
-    ct = p[P.SW_CT]
-    mu = p[P.SW_MU]
+    law = pair_law(p, P.SEED_PLATE_LAW)
     clamp = p[P.CLAMP] > 0.0
     maxov = p[P.MAX_OVERLAP]
     half_mouth = 0.5 * S[S_DSEAL]
@@ -424,7 +421,8 @@ def suction_forces(
             vx = vel_pred[i, 0] - swx - (wy * nz - wz * ny)
             vy = vel_pred[i, 1] - swy - (wz * nx - wx * nz)
             vz = vel_pred[i, 2] - swz - (wx * ny - wy * nx)
-            cfx, cfy, cfz, x0, x1, x2 = linear_viscoelastic(
+            cfx, cfy, cfz, x0, x1, x2 = contact_force(
+                law,
                 nx,
                 ny,
                 nz,
@@ -435,11 +433,6 @@ def suction_forces(
                 plate_xi[i, 0],
                 plate_xi[i, 1],
                 plate_xi[i, 2],
-                kn,
-                cn,
-                kt,
-                ct,
-                mu,
                 clamp,
                 dt_hist,
             )

@@ -148,6 +148,7 @@ class Engine:
         for q, a in enumerate(self._grid):
             st[f"grid{q}"] = a.copy()
         st["list_layout"] = LIST_LAYOUT
+        st["params_layout"] = P.LAYOUT
         st["row_capacity"] = int(self.capacity)
         st["step_count"] = int(self.step_count)
         st["list_builds"] = int(self._list_builds)
@@ -159,6 +160,7 @@ class Engine:
         eng = cls.__new__(cls)
         if "list_layout" not in st:
             st = _packed_list_state(st)
+        st = _current_params_state(st)
         for k in cls.STATE_ARRAYS:
             setattr(eng, k, np.ascontiguousarray(st[k]).copy())
         eng.inv_mass = 1.0 / eng.mass
@@ -527,6 +529,28 @@ class Engine:
                 "run.timestep or increase run.skin."
             )
         raise SimulationError(f"engine stopped with unknown code {code}")
+
+
+class StateLayoutError(ValueError):
+    """A saved state this engine cannot read; the message says which layout and what to do."""
+
+
+def _current_params_state(st: dict) -> dict:
+    """A state whose parameter vector has an older layout (``params_layout`` absent: layout 1)
+    in the current one; a layout this engine does not know is refused."""
+    layout = int(st.get("params_layout", 1))
+    if layout == P.LAYOUT:
+        return st
+    if layout not in P.READABLE_LAYOUTS:
+        raise StateLayoutError(
+            f"the saved engine state has parameter layout {layout}; this engine reads layouts "
+            f"{', '.join(map(str, P.READABLE_LAYOUTS))} (a newer vibroseed wrote it): continue it with that "
+            "version, or start the run again without --resume"
+        )
+    st = dict(st)
+    st["params"] = P.from_layout_1(st["params"])
+    st["params_layout"] = P.LAYOUT
+    return st
 
 
 def _packed_list_state(st: dict) -> dict:

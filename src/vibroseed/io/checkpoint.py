@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from vibroseed import __version__
+from vibroseed.engine.params import READABLE_LAYOUTS as PARAMS_READABLE_LAYOUTS
 
 CHECKPOINT_NAME = "checkpoint.h5"
 
@@ -81,8 +82,16 @@ def load_checkpoint(path: str | Path, kind: str) -> tuple[str, dict, dict]:
             eng.update({k: int(v) for k, v in fh["engine"].attrs.items()})
             driver = {k: np.array(v) for k, v in fh["driver"].items()}
             driver.update(json.loads(fh["driver"].attrs["json"]))
+            written_by = str(fh.attrs.get("vibroseed_version", "unknown"))
     except OSError as err:
         raise CheckpointError(f"{path} cannot be read as a checkpoint ({err})") from err
+    layout = int(eng.get("params_layout", 1))  # states of vibroseed 0.1 carry no layout: 1
+    if layout not in PARAMS_READABLE_LAYOUTS:
+        raise CheckpointError(
+            f"{path} holds an engine state with parameter layout {layout}; vibroseed {__version__} reads "
+            f"layouts {', '.join(map(str, PARAMS_READABLE_LAYOUTS))}: resume it with the version that wrote it "
+            f"({written_by}), or run again without --resume"
+        )
     return scenario, eng, driver
 
 

@@ -84,8 +84,8 @@ def engine_params(s: Scenario) -> np.ndarray:
         clamp=s.contact.clamp_normal_force,
         max_overlap=s.run.max_overlap,
         skin=s.run.skin * max_radius(s),
-        seed_seed=s.pair_parameters("seed_seed"),
-        seed_wall=s.pair_parameters("seed_wall"),
+        seed_seed=s.pair_law("seed_seed"),
+        seed_wall=s.pair_law("seed_wall"),
     )
 
 

@@ -14,10 +14,12 @@ from __future__ import annotations
 import math
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import Field, model_validator
 
 from vibroseed.engine.space import STANDARD_GRAVITY
 from vibroseed.physics import contact_theory as _contact
+from vibroseed.scenario.base import Section
+from vibroseed.scenario.contact_models import MODELS, LinearContact
 
 GRAVITY = STANDARD_GRAVITY  # m/s^2, used throughout
 
@@ -26,11 +28,7 @@ class ScenarioError(ValueError):
     """An invalid scenario: the message names key, value and what is allowed."""
 
 
-class _Section(BaseModel):
-    model_config = ConfigDict(extra="forbid", validate_assignment=True, frozen=False)
-
-
-class SizeDistribution(_Section):
+class SizeDistribution(Section):
     """Seed radius distribution; mass scales with r^3 (one material)."""
 
     kind: Literal["normal", "table"] = Field(
@@ -54,7 +52,7 @@ class SizeDistribution(_Section):
         return self
 
 
-class Seed(_Section):
+class Seed(Section):
     """Spherical seed. Paper: rapeseed r = 1.4 mm, m = 0.02 g."""
 
     radius: float = Field(1.4e-3, gt=0.0, description="seed radius [m]")
@@ -76,31 +74,8 @@ class Seed(_Section):
         return 2.0e-5 if self.mass is None else self.mass
 
 
-class ContactPair(_Section):
-    """Linear viscoelastic parameters of one pair type (paper eq. 1).
-
-    Either the damping coefficients ``cn``, ``ct`` or a ``restitution`` are
-    given; with ``restitution`` both are computed from it with the mass of
-    ``[contact] damping_mass`` (the tangential damping gets the same damping
-    ratio as the normal one, as the paper's values do).
-    """
-
-    kn: float = Field(gt=0.0, description="normal stiffness [N/m]")
-    cn: float | None = Field(None, ge=0.0, description="normal damping [N s/m]")
-    kt: float = Field(ge=0.0, description="tangential stiffness [N/m]")
-    ct: float | None = Field(None, ge=0.0, description="tangential damping [N s/m]")
-    friction: float = Field(ge=0.0, description="Coulomb friction coefficient [-]")
-    restitution: float | None = Field(None, gt=0.0, le=1.0, description="instead of cn, ct [-]")
-
-    @model_validator(mode="after")
-    def _damping_or_restitution(self) -> ContactPair:
-        if self.restitution is not None and (self.cn is not None or self.ct is not None):
-            raise ValueError(
-                f"give either restitution ({self.restitution}) or damping cn/ct ({self.cn}/{self.ct}), not both"
-            )
-        if self.restitution is None and (self.cn is None or self.ct is None):
-            raise ValueError("give both cn and ct [N s/m], or restitution instead")
-        return self
+#: A pair type's contact section: the model's own keys (:mod:`vibroseed.scenario.contact_models`).
+ContactPair = LinearContact
 
 
 #: The paper's contact parameters (section 3 of the paper).
@@ -118,7 +93,7 @@ def _paper_seed_wall() -> ContactPair:
     return ContactPair(**PAPER_CONTACT["seed_wall"])
 
 
-class Contact(_Section):
+class Contact(Section):
     """Contact sets and the conventions that turn them into forces."""
 
     seed_seed: ContactPair = Field(default_factory=_paper_seed_seed)
@@ -153,7 +128,7 @@ class Contact(_Section):
         return data
 
 
-class Tray(_Section):
+class Tray(Section):
     """The vibrating tray (a rectangle; the default is a periodic patch of it)."""
 
     length: float = Field(0.056, gt=0.0, description="x extent [m]")
@@ -176,7 +151,7 @@ class Tray(_Section):
     )
 
 
-class Bed(_Section):
+class Bed(Section):
     """The seed layer: a number of seeds, or a number of close-packed layers."""
 
     seeds: int | None = Field(None, gt=0, description="number of seeds")
@@ -196,7 +171,7 @@ class Bed(_Section):
 DEFAULT_SEEDS = 1600
 
 
-class Vibration(_Section):
+class Vibration(Section):
     """Vertical tray motion z = A sin(2 pi f t)."""
 
     frequency: float = Field(10.5, gt=0.0, description="f [Hz]")
@@ -208,7 +183,7 @@ class Vibration(_Section):
         return self.amplitude * (2.0 * math.pi * self.frequency) ** 2 / GRAVITY
 
 
-class Suction(_Section):
+class Suction(Section):
     """The suction plate of the metering device (``vibroseed meter``; DESIGN §1.7).
 
     Angles are measured from the pick-up point (where a hole is lowest over
@@ -272,7 +247,7 @@ class Suction(_Section):
         return self
 
 
-class Run(_Section):
+class Run(Section):
     """Stepping, settling, transient and sampling."""
 
     timestep: float = Field(1.0e-5, gt=0.0, description="fixed step [s] (paper: 0.01 ms)")
@@ -303,7 +278,7 @@ class Run(_Section):
         return self
 
 
-class Scenario(_Section):
+class Scenario(Section):
     """One complete run description (DESIGN §2.1)."""
 
     seed: Seed = Field(default_factory=Seed)
@@ -352,32 +327,38 @@ class Scenario(_Section):
     def seed_mass(self) -> float:
         return self.seed.seed_mass
 
-    def pair_parameters(self, pair: Literal["seed_seed", "seed_wall"]) -> tuple[float, float, float, float, float]:
-        """(kn, cn, kt, ct, friction) of a pair type, damping resolved from restitution if needed."""
-        p: ContactPair = getattr(self.contact, pair)
-        if p.restitution is None:
-            return p.kn, float(p.cn), p.kt, float(p.ct), p.friction
+    def damping_mass(self, pair: Literal["seed_seed", "seed_wall"]) -> float:
+        """The mass [kg] a pair's restitution is turned into damping with: the pair's effective
+        mass (m/2 seed-seed) or, with ``contact.damping_mass = "seed"``, the whole seed mass."""
         m = self.seed_mass
         if self.contact.damping_mass == "effective" and pair == "seed_seed":
             m = m / 2.0
-        clamped = self.contact.clamp_normal_force
-        cn = _contact.damping_from_restitution(p.restitution, p.kn, m, clamped)
-        zeta = _contact.damping_ratio(p.kn, cn, m)
-        ct = 2.0 * zeta * math.sqrt(p.kt * m)
-        return p.kn, cn, p.kt, ct, p.friction
+        return m
+
+    def pair_model(self, pair: Literal["seed_seed", "seed_wall"]):
+        """The registry row (:class:`vibroseed.scenario.contact_models.ContactModel`) of a pair's model."""
+        return MODELS[getattr(self.contact, pair).model]
+
+    def pair_parameters(self, pair: Literal["seed_seed", "seed_wall"]) -> tuple[float, ...]:
+        """A pair type's model parameters, damping resolved from restitution if needed; for the
+        linear model ``(kn, cn, kt, ct, friction)``."""
+        return self.pair_model(pair).resolve(
+            getattr(self.contact, pair), self.damping_mass(pair), self.contact.clamp_normal_force
+        )
+
+    def pair_law(self, pair: Literal["seed_seed", "seed_wall"]) -> tuple[float, ...]:
+        """A pair type's law block for the engine (:mod:`vibroseed.engine.contact_laws`)."""
+        return self.pair_model(pair).pack(self.pair_parameters(pair))
 
     def contact_reports(self) -> list[_contact.PairReport]:
         """Effective restitution, contact time and step advice for both pair types."""
         m = self.seed_mass
-        out = []
-        for pair, partner in (("seed_seed", m), ("seed_wall", None)):
-            kn, cn, kt, ct, mu = self.pair_parameters(pair)  # type: ignore[arg-type]
-            out.append(
-                _contact.pair_report(
-                    pair, kn, cn, kt, ct, mu, m, partner, self.run.timestep, self.contact.clamp_normal_force
-                )
+        return [
+            self.pair_model(pair).report(
+                pair, self.pair_parameters(pair), m, partner, self.run.timestep, self.contact.clamp_normal_force
             )
-        return out
+            for pair, partner in (("seed_seed", m), ("seed_wall", None))
+        ]
 
 
 def max_radius(s: Scenario) -> float:

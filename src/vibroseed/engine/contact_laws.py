@@ -1,0 +1,195 @@
+"""Contact laws: every contact force of the engine, as plain scalar functions (one module).
+
+A contact is four sub-models, as in LAMMPS' GRANULAR package (``granular_model``,
+``gran_sub_mod_*``): **normal** (the elastic normal force, given as a stiffness ``k(delta)``
+with ``f = k delta``), **damping** (the normal dashpot's coefficient ``eta``, with
+``f_d = -eta v_n``), **tangential** (the tangential spring and dashpot on the contact's history
+``xi``, capped by Coulomb friction) and **rolling** (a resisting torque; ``none`` so far). A pair
+type's choice of sub-models and their parameters is its *law*: a block of the engine's
+parameter vector (``PAIR_*`` columns below; :func:`vibroseed.engine.params.pack` writes the
+blocks, :func:`pair_law` reads one as a tuple of scalars), the same for seed–seed, seed–wall
+and seed–plate contacts, and :func:`contact_force` is the one dispatcher every call site uses.
+
+Adding a sub-model is one code below, one law function, one branch in its selector
+(:func:`normal_stiffness`, :func:`damping_coefficient`, :func:`tangential_coefficients`), and one
+row in the Python registry (:mod:`vibroseed.scenario.contact_models`).
+
+The bodies are scalar arithmetic with explicit fused multiply-adds (:func:`fma`) and
+``math.sqrt``, no numpy and no arrays, so that a second compiler (NVIDIA Warp, for the GPU
+engine) can compile the same source. Every function is inlined into its callers: a call would
+make the caller spill and reload every value it holds in a register. The FMAs shorten the
+chain of dependent operations and round once instead of twice; every kernel gets the same
+operations, so the sweep and the two-pass reference agree bit for bit, and no fast-math flag
+is needed (the NaN guard still sees NaN).
+
+Sign conventions: ``n`` points from the partner to seed i; ``v`` is the velocity of i's surface
+relative to the partner's at the contact point; forces act on seed i. SI units.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit, types
+from numba.extending import intrinsic
+
+# -- sub-model codes (a law's PAIR_NORMAL, PAIR_DAMPING, PAIR_TANGENTIAL, PAIR_ROLLING) --------
+NORMAL_HOOKE = 0  # f = kn delta (paper eq. 1; LAMMPS "hooke")
+DAMPING_VELOCITY = 0  # eta = cn, constant (paper eq. 1; LAMMPS "damping velocity")
+TANGENTIAL_LINEAR_HISTORY = 0  # kt, ct on the history, Coulomb cap (LAMMPS "linear_history")
+ROLLING_NONE = 0  # no rolling resistance (LAMMPS "rolling none")
+
+# -- columns of a law (a pair type's block of the parameter vector) ----------------------------
+PAIR_NORMAL = 0  # normal sub-model code
+PAIR_DAMPING = 1  # damping sub-model code
+PAIR_TANGENTIAL = 2  # tangential sub-model code
+PAIR_ROLLING = 3  # rolling sub-model code
+PAIR_KN = 4  # normal stiffness kn [N/m]
+PAIR_CN = 5  # normal damping cn [N s/m]
+PAIR_KT = 6  # tangential stiffness kt [N/m]
+PAIR_CT = 7  # tangential damping ct [N s/m]
+PAIR_MU = 8  # Coulomb friction coefficient [-]
+PAIR_SIZE = 9
+
+# -- pair types: which block a contact reads -----------------------------------------------
+PAIR_SEED_SEED = 0
+PAIR_SEED_WALL = 1  # the tray's floor and side walls
+PAIR_SEED_PLATE = 2  # the suction plate
+N_PAIR_TYPES = 3
+
+
+@intrinsic
+def fma(typingctx, a, b, c):
+    """``a * b + c`` [float64] rounded once (IEEE 754 fused multiply-add: the ``llvm.fma``
+    intrinsic, one instruction on processors with FMA, else the C library's exact ``fma``).
+    Written out where the law wants one, so its bits do not depend on what a compiler chose
+    to contract."""
+    sig = types.float64(types.float64, types.float64, types.float64)
+
+    def codegen(context, builder, signature, args):
+        return builder.fma(*args)  # the call has cast the arguments to the signature's float64
+
+    return sig, codegen
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def dot3(ax, ay, az, bx, by, bz):
+    """``a . b`` with two fused multiply-adds."""
+    return fma(az, bz, fma(ay, by, ax * bx))
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def pair_law(p, base):
+    """The law starting at ``p[base]`` (a pair type's block, ``PAIR_SIZE`` values) as a tuple of
+    scalars, read once by a caller that evaluates many contacts of that pair type."""
+    return (
+        p[base + PAIR_NORMAL],
+        p[base + PAIR_DAMPING],
+        p[base + PAIR_TANGENTIAL],
+        p[base + PAIR_ROLLING],
+        p[base + PAIR_KN],
+        p[base + PAIR_CN],
+        p[base + PAIR_KT],
+        p[base + PAIR_CT],
+        p[base + PAIR_MU],
+    )
+
+
+# -- normal sub-models -----------------------------------------------------------------------
+@njit(cache=True, error_model="numpy", inline="always")
+def normal_stiffness(law, delta):
+    """The elastic normal force over the overlap, ``k(delta)`` [N/m], of the law's normal
+    sub-model: ``hooke``, ``f = kn delta`` (paper eq. 1)."""
+    if law[PAIR_NORMAL] == NORMAL_HOOKE:
+        return law[PAIR_KN]
+    return math.nan  # no such sub-model (refused when the law is packed)
+
+
+# -- damping sub-models ----------------------------------------------------------------------
+@njit(cache=True, error_model="numpy", inline="always")
+def damping_coefficient(law, delta):
+    """The normal dashpot's coefficient ``eta`` [N s/m], ``f_d = -eta v_n``, of the law's damping
+    sub-model: ``velocity``, ``eta = cn`` (paper eq. 1)."""
+    if law[PAIR_DAMPING] == DAMPING_VELOCITY:
+        return law[PAIR_CN]
+    return math.nan
+
+
+# -- tangential sub-models -------------------------------------------------------------------
+@njit(cache=True, error_model="numpy", inline="always")
+def tangential_coefficients(law, delta):
+    """The tangential spring's stiffness [N/m] and dashpot [N s/m] of the law's tangential
+    sub-model: ``linear_history``, ``kt`` and ``ct``."""
+    if law[PAIR_TANGENTIAL] == TANGENTIAL_LINEAR_HISTORY:
+        return law[PAIR_KT], law[PAIR_CT]
+    return math.nan, math.nan
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def tangential_history(nx, ny, nz, vn, vx, vy, vz, xi0, xi1, xi2, fn, kt, ct, mu, dt_hist):
+    """Tangential force on seed i and the updated spring, on the contact's history.
+
+    ``f_t = -(kt xi + ct v_t)`` limited to ``mu |f_n|`` (Coulomb). The spring ``xi`` [m] is
+    first turned into the current tangent plane (its length kept), then grown by ``v_t dt``;
+    when the contact slides it is cut back so that ``kt |xi| = mu |f_n|`` (Cundall & Strack,
+    Géotechnique 29, 1979). Returns ``(ftx, fty, ftz, xi0, xi1, xi2)`` [N, m].
+    """
+    tx = fma(-vn, nx, vx)
+    ty = fma(-vn, ny, vy)
+    tz = fma(-vn, nz, vz)
+    # rotate the stored spring into the tangent plane, keeping its length
+    xin = dot3(xi0, xi1, xi2, nx, ny, nz)
+    if xin != 0.0:
+        old2 = dot3(xi0, xi1, xi2, xi0, xi1, xi2)
+        xi0 = fma(-xin, nx, xi0)
+        xi1 = fma(-xin, ny, xi1)
+        xi2 = fma(-xin, nz, xi2)
+        new2 = dot3(xi0, xi1, xi2, xi0, xi1, xi2)
+        if new2 > 0.0:
+            s = math.sqrt(old2 / new2)
+            xi0 *= s
+            xi1 *= s
+            xi2 *= s
+    xi0 = fma(tx, dt_hist, xi0)
+    xi1 = fma(ty, dt_hist, xi1)
+    xi2 = fma(tz, dt_hist, xi2)
+    ftx = -fma(kt, xi0, ct * tx)
+    fty = -fma(kt, xi1, ct * ty)
+    ftz = -fma(kt, xi2, ct * tz)
+    ft2 = dot3(ftx, fty, ftz, ftx, fty, ftz)
+    fmax = mu * abs(fn)
+    if ft2 > fmax * fmax:
+        ft = math.sqrt(ft2)
+        s = fmax / ft
+        ftx *= s
+        fty *= s
+        ftz *= s
+        xim = math.sqrt(dot3(xi0, xi1, xi2, xi0, xi1, xi2))
+        if kt > 0.0 and xim > 0.0:
+            s = fmax / (kt * xim)
+            xi0 *= s
+            xi1 *= s
+            xi2 *= s
+    return ftx, fty, ftz, xi0, xi1, xi2
+
+
+# -- the dispatcher --------------------------------------------------------------------------
+@njit(cache=True, error_model="numpy", inline="always")
+def contact_force(law, nx, ny, nz, delta, vx, vy, vz, xi0, xi1, xi2, clamp, dt_hist):
+    """Force on seed i of one contact under ``law`` (:func:`pair_law`), and its updated
+    tangential spring: ``f_n = k(delta) delta - eta v_n`` along ``n`` (clamped at >= 0 if
+    ``clamp``: no pull at the end of a contact), plus the tangential force on the history
+    (:func:`tangential_history`). The linear law (``hooke``, ``velocity``, ``linear_history``)
+    is the paper's eq. 1. Units: m, m/s, N; ``dt_hist`` [s] grows the spring (0: forces only).
+
+    Returns ``(fx, fy, fz, xi0, xi1, xi2)``.
+    """
+    vn = dot3(vx, vy, vz, nx, ny, nz)
+    fn = fma(normal_stiffness(law, delta), delta, -(damping_coefficient(law, delta) * vn))
+    if clamp and fn < 0.0:
+        fn = 0.0
+    kt, ct = tangential_coefficients(law, delta)
+    ftx, fty, ftz, xi0, xi1, xi2 = tangential_history(
+        nx, ny, nz, vn, vx, vy, vz, xi0, xi1, xi2, fn, kt, ct, law[PAIR_MU], dt_hist
+    )
+    return fma(fn, nx, ftx), fma(fn, ny, fty), fma(fn, nz, ftz), xi0, xi1, xi2

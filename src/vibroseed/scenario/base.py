@@ -1,0 +1,9 @@
+"""The base of every scenario section: unknown keys are errors, assignments are validated."""
+
+from pydantic import BaseModel, ConfigDict
+
+
+class Section(BaseModel):
+    """A scenario section (pydantic): ``extra="forbid"``, so a misspelt key is refused by name."""
+
+    model_config = ConfigDict(extra="forbid", validate_assignment=True, frozen=False)
