@@ -194,17 +194,48 @@ def _run_options(
     )
 
 
-def _with_progress(run, s: Scenario):
-    """``run(s, progress)`` under a progress bar with ETA; numerical trouble and an interruption
-    before anything was computed end the command with a message."""
-    with Progress(
+def fraction_bar() -> Progress:
+    """A progress bar of the fraction done, with the elapsed time and an ETA."""
+    return Progress(
         TextColumn("{task.description}"),
         BarColumn(),
         TextColumn("{task.percentage:>5.1f}%"),
         TimeElapsedColumn(),
         TimeRemainingColumn(),
         console=console,
-    ) as bar:
+    )
+
+
+def count_bar() -> Progress:
+    """A progress bar of cases or trials done out of a total, with the elapsed time."""
+    return Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        TextColumn("{task.completed}/{task.total}"),
+        TimeElapsedColumn(),
+        console=console,
+    )
+
+
+def case_counter(bar: Progress, task, label: str):
+    """A sweep's progress callback ``(done, running, left, eta)`` that updates ``task`` of ``bar``."""
+
+    def progress(done: int, running: int, left: int, eta: float | None) -> None:
+        eta_text = f", ETA {eta:.0f} s" if eta is not None else ""
+        bar.update(
+            task,
+            completed=done,
+            total=done + left,
+            description=f"{label}{done} done, {running} running, {left - running} waiting{eta_text}",
+        )
+
+    return progress
+
+
+def _with_progress(run, s: Scenario):
+    """``run(s, progress)`` under a progress bar with ETA; numerical trouble and an interruption
+    before anything was computed end the command with a message."""
+    with fraction_bar() as bar:
         task = bar.add_task("starting", total=1.0)
 
         def progress(frac: float, msg: str) -> None:

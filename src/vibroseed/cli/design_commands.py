@@ -7,18 +7,8 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
-from vibroseed.cli.app import (
-    ForceOpt,
-    ScenarioArg,
-    SetOpt,
-    _fail,
-    _start_run,
-    _with_progress,
-    app,
-    console,
-)
+from vibroseed.cli.app import ForceOpt, ScenarioArg, SetOpt, _fail, _start_run, _with_progress, app, console, count_bar
 
 EvaluatorOpt = Annotated[
     str,
@@ -63,16 +53,6 @@ def _evaluator(
         )
     except EvaluationError as err:
         _fail(str(err))
-
-
-def _bar():
-    return Progress(
-        TextColumn("{task.description}"),
-        BarColumn(),
-        TextColumn("{task.completed}/{task.total}"),
-        TimeElapsedColumn(),
-        console=console,
-    )
 
 
 @app.command()
@@ -162,7 +142,7 @@ def optimize(
         },
     )
     ev = _evaluator(evaluator, out, command, scenario, set_, workers, threads_per_case, scheduler)
-    with _bar() as bar:
+    with count_bar() as bar:
         task = bar.add_task("starting", total=trials)
 
         def progress(done: int, total: int, msg: str) -> None:
@@ -256,7 +236,7 @@ def calibrate(
     except (CalibrationError, OutputError) as err:
         _fail(str(err))
     ev = _evaluator(evaluator, out_dir, command, scenario, set_, workers, threads_per_case, scheduler, holes=None)
-    with _bar() as bar:
+    with count_bar() as bar:
         task = bar.add_task("calibrating", total=None)
 
         def progress(n: int, msg: str) -> None:

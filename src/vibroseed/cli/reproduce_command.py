@@ -6,9 +6,8 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
-from vibroseed.cli.app import OutOpt, ScenarioArg, SetOpt, _fail, app, console
+from vibroseed.cli.app import OutOpt, ScenarioArg, SetOpt, _fail, app, case_counter, console, count_bar
 from vibroseed.scenario import ScenarioError
 
 
@@ -47,26 +46,14 @@ def reproduce(
     )
     for n in plan.notes:
         console.print(f"  - {n}", highlight=False)
-    with Progress(
-        TextColumn("{task.description}"),
-        BarColumn(),
-        TextColumn("{task.completed}/{task.total}"),
-        TimeElapsedColumn(),
-        console=console,
-    ) as bar:
+    with count_bar() as bar:
         task = bar.add_task("starting", total=None)
 
         def progress(stage: str, frac: float, msg: str) -> None:
             bar.update(task, description=f"{stage}: {msg}")
 
         def sweep_progress(stage: str, done: int, running: int, left: int, eta: float | None) -> None:
-            eta_text = f", ETA {eta:.0f} s" if eta is not None else ""
-            bar.update(
-                task,
-                completed=done,
-                total=done + left,
-                description=f"{stage}: {done} done, {running} running, {left - running} waiting{eta_text}",
-            )
+            case_counter(bar, task, f"{stage}: ")(done, running, left, eta)
 
         try:
             res = run(out, plan, path, base, workers, progress, sweep_progress)

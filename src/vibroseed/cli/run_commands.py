@@ -7,13 +7,6 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.progress import (
-    BarColumn,
-    Progress,
-    TextColumn,
-    TimeElapsedColumn,
-    TimeRemainingColumn,
-)
 
 from vibroseed.cli.app import (
     CheckpointOpt,
@@ -34,6 +27,7 @@ from vibroseed.cli.app import (
     _with_progress,
     app,
     console,
+    fraction_bar,
 )
 from vibroseed.engine import SimulationError
 from vibroseed.io.files import write_json
@@ -196,14 +190,7 @@ def impact(
     out_dir.mkdir(parents=True, exist_ok=True)
     if "dem" in meth:
         _print_reports(s)
-    with Progress(
-        TextColumn("{task.description}"),
-        BarColumn(),
-        TextColumn("{task.percentage:>5.1f}%"),
-        TimeElapsedColumn(),
-        TimeRemainingColumn(),
-        console=console,
-    ) as bar:
+    with fraction_bar() as bar:
         task = bar.add_task("impact", total=1.0)
 
         def progress(frac: float, msg: str) -> None:

@@ -7,9 +7,8 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
-from vibroseed.cli.app import OutOpt, ScenarioArg, SetOpt, _fail, app, console
+from vibroseed.cli.app import OutOpt, ScenarioArg, SetOpt, _fail, app, case_counter, console, count_bar
 
 
 @app.command()
@@ -68,23 +67,9 @@ def sweep(
 
     if not vary:
         _fail("--vary KEY=START:STOP:STEP (or KEY=a,b,c) is required")
-    with Progress(
-        TextColumn("{task.description}"),
-        BarColumn(),
-        TextColumn("{task.completed}/{task.total}"),
-        TimeElapsedColumn(),
-        console=console,
-    ) as bar:
+    with count_bar() as bar:
         task = bar.add_task("starting the cluster", total=None)
-
-        def progress(done: int, running: int, left: int, eta: float | None) -> None:
-            eta_text = f", ETA {eta:.0f} s" if eta is not None else ""
-            bar.update(
-                task,
-                completed=done,
-                total=done + left,
-                description=f"cases: {done} done, {running} running, {left - running} waiting{eta_text}",
-            )
+        progress = case_counter(bar, task, "cases: ")
 
         try:
             rep = run_sweep(

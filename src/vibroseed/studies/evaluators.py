@@ -25,7 +25,6 @@ import json
 import math
 import os
 import time
-import traceback
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any, Protocol
@@ -34,18 +33,18 @@ import numpy as np
 
 from vibroseed.physics.statistics import wilson_interval
 from vibroseed.scenario import GRAVITY, ScenarioError, load_scenario
+from vibroseed.studies.run_registry import RUNS, run_case
 from vibroseed.studies.sweep import (
     Case,
     base_fingerprint,
     case_finished,
     default_layout,
-    run_case,
 )
 
 #: Metering indices: proportions of scored holes, pooled as counts.
 INDICES = ("pass_index", "multiple_index", "miss_index")
 #: Commands a DEM evaluation can run.
-DEM_COMMANDS = ("meter", "simulate", "repose")
+DEM_COMMANDS = tuple(RUNS)  # every command of the run registry: meter, simulate, repose
 
 BatchProgress = Callable[[int, int], None]  # points done, points in the batch
 
@@ -103,37 +102,6 @@ def pool(summaries: list[dict]) -> dict:
 
 
 # --------------------------------------------------------------------------- DEM
-
-
-def run_design_case(
-    command: str,
-    scenario_path: str | None,
-    base_overrides: list[str],
-    case_overrides: list[str],
-    folder: str,
-    threads: int,
-) -> dict:
-    """One case on a worker: ``meter``/``simulate`` through :func:`vibroseed.studies.sweep.run_case`,
-    ``repose`` through :func:`vibroseed.runs.repose.run_repose`. Never raises (see ``run_case``)."""
-    if command != "repose":
-        return run_case(command, scenario_path, base_overrides, case_overrides, folder, threads)
-    out = Path(folder)
-    out.mkdir(parents=True, exist_ok=True)
-    try:
-        import numba
-
-        numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
-        from vibroseed.runs.repose import run_repose, save_repose
-
-        s = load_scenario(scenario_path, [*base_overrides, *case_overrides])
-        res = run_repose(s)
-        save_repose(res, s, out, plots=True)
-        (out / "error.txt").unlink(missing_ok=True)
-        return res.summary
-    except Exception as err:
-        text = f"{type(err).__name__}: {err}"
-        (out / "error.txt").write_text(text + "\n\n" + traceback.format_exc())
-        return {"status": "failed", "error": text}
 
 
 def _toml(v: Any) -> str:
@@ -238,7 +206,7 @@ class DemEvaluator:
             for i in todo:
                 f = self.folder(points[i])
                 fut = self._client.submit(
-                    run_design_case,
+                    run_case,
                     self.command,
                     self.scenario_path,
                     self.base,

@@ -29,7 +29,6 @@ import json
 import math
 import os
 import time
-import traceback
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -37,9 +36,10 @@ from typing import Any
 
 from vibroseed.io.files import write_rows
 from vibroseed.scenario import ScenarioError, load_scenario, parse_override
+from vibroseed.studies.run_registry import run_case
 
 #: Commands a sweep can run (``meter`` joins when it exists).
-COMMANDS = ("simulate", "meter")
+COMMANDS = ("simulate", "meter")  # of run_registry.RUNS: the commands whose results a sweep plots
 
 #: Scalar summary metrics copied into results.csv (when present).
 SUMMARY_COLUMNS = (
@@ -164,46 +164,6 @@ def case_finished(folder: Path) -> bool:
         return json.loads(f.read_text()).get("status") == "complete"
     except (OSError, json.JSONDecodeError):
         return False
-
-
-def run_case(
-    command: str,
-    scenario_path: str | None,
-    base_overrides: list[str],
-    case_overrides: list[str],
-    folder: str,
-    threads: int,
-) -> dict:
-    """Run one case in ``folder`` (on a worker); returns its summary, or an error record.
-
-    Never raises: a failing case is recorded in ``error.txt`` and the others go on.
-    """
-    out = Path(folder)
-    out.mkdir(parents=True, exist_ok=True)
-    try:
-        import numba
-
-        numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
-        s = load_scenario(scenario_path, [*base_overrides, *case_overrides])
-        if command == "simulate":
-            from vibroseed.runs.simulate import run_simulation, save_simulation
-
-            res = run_simulation(s)
-            save_simulation(res, s, out, plots=True)
-            (out / "error.txt").unlink(missing_ok=True)
-            return res.summary
-        if command == "meter":
-            from vibroseed.metering.metering_run import run_metering, save_metering
-
-            res = run_metering(s)
-            save_metering(res, s, out, plots=True)
-            (out / "error.txt").unlink(missing_ok=True)
-            return res.summary
-        raise ValueError(f"command {command!r}: allowed {COMMANDS}")
-    except Exception as err:
-        text = f"{type(err).__name__}: {err}"
-        (out / "error.txt").write_text(text + "\n\n" + traceback.format_exc())
-        return {"status": "failed", "error": text}
 
 
 def case_row(case: Case, folder: Path) -> dict:
