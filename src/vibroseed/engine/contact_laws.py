@@ -10,9 +10,10 @@ parameter vector (``PAIR_*`` columns below; :func:`vibroseed.engine.params.pack`
 blocks, :func:`pair_law` reads one as a tuple of scalars), the same for seed–seed, seed–wall
 and seed–plate contacts, and :func:`contact_force` is the one dispatcher every call site uses.
 
-Adding a sub-model is one code below, one law function, one branch in its selector
-(:func:`normal_stiffness`, :func:`damping_coefficient`, :func:`tangential_coefficients`), and one
-row in the Python registry (:mod:`vibroseed.scenario.contact_models`).
+Adding a sub-model is one code below (and in :data:`KNOWN_SUBMODELS`), one law function, one
+branch in its selector (:func:`normal_stiffness`, :func:`damping_coefficient`,
+:func:`tangential_coefficients`), and one row in the Python registry
+(:mod:`vibroseed.scenario.contact_models`).
 
 The bodies are scalar arithmetic with explicit fused multiply-adds (:func:`fma`) and
 ``math.sqrt``, no numpy and no arrays, so that a second compiler (NVIDIA Warp, for the GPU
@@ -56,6 +57,28 @@ PAIR_SEED_SEED = 0
 PAIR_SEED_WALL = 1  # the tray's floor and side walls
 PAIR_SEED_PLATE = 2  # the suction plate
 N_PAIR_TYPES = 3
+
+
+#: The sub-model codes the selectors below know, per code column (``params.pack`` refuses
+#: any other): a new sub-model adds its code here.
+KNOWN_SUBMODELS = {
+    PAIR_NORMAL: (NORMAL_HOOKE,),
+    PAIR_DAMPING: (DAMPING_VELOCITY,),
+    PAIR_TANGENTIAL: (TANGENTIAL_LINEAR_HISTORY,),
+    PAIR_ROLLING: (ROLLING_NONE,),
+}
+
+
+def linear_law(kn: float, cn: float, kt: float, ct: float, mu: float) -> tuple[float, ...]:
+    """The law block of the paper's linear model (hooke, velocity damping, linear history):
+    ``kn`` [N/m], ``cn`` [N s/m], ``kt`` [N/m], ``ct`` [N s/m], ``mu`` [-]."""
+    law = [0.0] * PAIR_SIZE
+    law[PAIR_NORMAL] = NORMAL_HOOKE
+    law[PAIR_DAMPING] = DAMPING_VELOCITY
+    law[PAIR_TANGENTIAL] = TANGENTIAL_LINEAR_HISTORY
+    law[PAIR_ROLLING] = ROLLING_NONE
+    law[PAIR_KN], law[PAIR_CN], law[PAIR_KT], law[PAIR_CT], law[PAIR_MU] = kn, cn, kt, ct, mu
+    return tuple(float(x) for x in law)
 
 
 @intrinsic

@@ -11,24 +11,18 @@ from __future__ import annotations
 import numpy as np
 
 from .contact_laws import (
-    DAMPING_VELOCITY,
+    KNOWN_SUBMODELS,
     N_PAIR_TYPES,
-    NORMAL_HOOKE,
     PAIR_CN,
     PAIR_CT,
-    PAIR_DAMPING,
     PAIR_KN,
     PAIR_KT,
     PAIR_MU,
-    PAIR_NORMAL,
-    PAIR_ROLLING,
     PAIR_SEED_PLATE,
     PAIR_SEED_SEED,
     PAIR_SEED_WALL,
     PAIR_SIZE,
-    PAIR_TANGENTIAL,
-    ROLLING_NONE,
-    TANGENTIAL_LINEAR_HISTORY,
+    linear_law,
 )
 
 DT = 0  # time step [s]
@@ -63,26 +57,6 @@ READABLE_LAYOUTS = (1, 2)
 TRAY_STATIC = 0
 TRAY_SINE = 1
 TRAY_DYNAMIC = 2
-
-
-def linear_law(kn: float, cn: float, kt: float, ct: float, mu: float) -> tuple[float, ...]:
-    """The law block of the paper's linear model (hooke, velocity damping, linear history)."""
-    law = [0.0] * PAIR_SIZE
-    law[PAIR_NORMAL] = NORMAL_HOOKE
-    law[PAIR_DAMPING] = DAMPING_VELOCITY
-    law[PAIR_TANGENTIAL] = TANGENTIAL_LINEAR_HISTORY
-    law[PAIR_ROLLING] = ROLLING_NONE
-    law[PAIR_KN], law[PAIR_CN], law[PAIR_KT], law[PAIR_CT], law[PAIR_MU] = kn, cn, kt, ct, mu
-    return tuple(float(x) for x in law)
-
-
-#: The sub-model codes the kernels know, per column (contact_laws' selectors).
-KNOWN_SUBMODELS = {
-    PAIR_NORMAL: (NORMAL_HOOKE,),
-    PAIR_DAMPING: (DAMPING_VELOCITY,),
-    PAIR_TANGENTIAL: (TANGENTIAL_LINEAR_HISTORY,),
-    PAIR_ROLLING: (ROLLING_NONE,),
-}
 
 
 def _law(label: str, law) -> tuple[float, ...]:

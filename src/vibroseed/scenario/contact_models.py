@@ -71,14 +71,7 @@ def _linear_resolve(pair: LinearContact, damping_mass: float, clamp: bool) -> Pa
 
 def _linear_pack(params: Parameters) -> Parameters:
     """The engine's law block of the linear model: hooke, velocity damping, linear history."""
-    kn, cn, kt, ct, mu = params
-    law = [0.0] * L.PAIR_SIZE
-    law[L.PAIR_NORMAL] = L.NORMAL_HOOKE
-    law[L.PAIR_DAMPING] = L.DAMPING_VELOCITY
-    law[L.PAIR_TANGENTIAL] = L.TANGENTIAL_LINEAR_HISTORY
-    law[L.PAIR_ROLLING] = L.ROLLING_NONE
-    law[L.PAIR_KN], law[L.PAIR_CN], law[L.PAIR_KT], law[L.PAIR_CT], law[L.PAIR_MU] = kn, cn, kt, ct, mu
-    return tuple(float(x) for x in law)
+    return L.linear_law(*params)
 
 
 def _linear_report(
