@@ -38,7 +38,7 @@ Known differences of the two codes' discretisations (same parameters, same law):
 * LAMMPS' dashpots see the half-step velocity ``v(t - dt/2)`` (plain velocity Verlet);
   vibroseed's see the predicted ``v(t)``. At the paper's step (about 8 steps per contact)
   this changes the restitution the same ``cn`` gives (measured, not assumed: see
-  :func:`measure_restitution` and ``benchmarks/README.md``).
+  :func:`measure_restitution` and ``docs/lammps.md``).
 * When a contact slides, LAMMPS resets the spring to ``kt xi = -(mu |f_n| t + ct v_t)``;
   vibroseed to ``kt |xi| = mu |f_n|`` (Cundall-Strack without the dashpot term).
 * LAMMPS' seed-seed torque arm is ``r - delta/2``; vibroseed's ``r``.
