@@ -125,3 +125,14 @@ def test_results_csv_takes_every_column(tmp_path):
         rows = list(csv.DictReader(fh))
     assert rows[0]["pass_index_lo"] == "0.4" and rows[1]["pass_index_lo"] == ""
     assert rows[1]["status"] == "pending"
+
+
+def test_one_case_runner_serves_sweeps_and_design_studies(tmp_path):
+    from vibroseed.studies import evaluators, sweep
+    from vibroseed.studies.run_registry import RUNS, run_case
+
+    assert set(sweep.COMMANDS) <= set(RUNS) and set(evaluators.DEM_COMMANDS) == set(RUNS)
+    assert sweep.run_case is run_case  # the sweep's workers run the registry's case body
+    rec = run_case("animate", None, [], [], str(tmp_path / "c"), 1)
+    assert rec["status"] == "failed" and "allowed simulate, meter, repose" in rec["error"]
+    assert (tmp_path / "c" / "error.txt").read_text().startswith("ValueError: command 'animate'")
