@@ -71,13 +71,25 @@ def test_every_registered_model_packs_a_law_the_engine_accepts():
     s = Scenario()
     for name, model in MODELS.items():
         assert model.name == name
-        params = s.pair_parameters("seed_seed")
-        law = model.pack(params)
+        if name != s.contact.seed_seed.model:
+            continue  # the default scenario's parameters belong to its own model
+        law = model.pack(s.pair_parameters("seed_seed"))
         assert len(law) == L.PAIR_SIZE
         p = make_params(seed_seed=law, seed_wall=law)
         assert tuple(p[P.SEED_SEED_LAW : P.SEED_SEED_LAW + L.PAIR_SIZE]) == law
-        assert "granular" not in model.lammps(params, False, repr)  # keywords only, no style name
-        assert model.report("seed_seed", params, s.seed_mass, s.seed_mass, s.run.timestep, False).restitution > 0
+
+
+def test_the_linear_rows_theory_and_lammps_keywords_are_the_papers():
+    """DESIGN 1.2: the paper's damping gives e = 0.5 with the whole seed mass, which is right for a
+    wall (M = m) and gives e = 0.37 for seed-seed (M = m/2); LAMMPS takes ct as a ratio to cn."""
+    s, row = Scenario(), MODELS["linear"]
+    wall = row.report("seed_wall", s.pair_parameters("seed_wall"), s.seed_mass, None, s.run.timestep, False)
+    pair = row.report("seed_seed", s.pair_parameters("seed_seed"), s.seed_mass, s.seed_mass, s.run.timestep, False)
+    assert wall.restitution == pytest.approx(0.5, abs=2e-3)
+    assert pair.restitution == pytest.approx(0.366, abs=2e-3)
+    keywords = row.lammps(s.pair_parameters("seed_wall"), True, repr)
+    assert keywords.startswith("hooke 30000.0 0.3338 tangential linear_history 20000.0 ")
+    assert f" {repr(0.2725 / 0.3338)} 0.3 " in keywords and keywords.endswith(" limit_damping")
 
 
 def test_the_plate_takes_the_seed_wall_law_unless_given_its_own():

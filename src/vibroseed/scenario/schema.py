@@ -327,7 +327,7 @@ class Scenario(Section):
     def seed_mass(self) -> float:
         return self.seed.seed_mass
 
-    def damping_mass(self, pair: Literal["seed_seed", "seed_wall"]) -> float:
+    def restitution_mass(self, pair: Literal["seed_seed", "seed_wall"]) -> float:
         """The mass [kg] a pair's restitution is turned into damping with: the pair's effective
         mass (m/2 seed-seed) or, with ``contact.damping_mass = "seed"``, the whole seed mass."""
         m = self.seed_mass
@@ -343,7 +343,7 @@ class Scenario(Section):
         """A pair type's model parameters, damping resolved from restitution if needed; for the
         linear model ``(kn, cn, kt, ct, friction)``."""
         return self.pair_model(pair).resolve(
-            getattr(self.contact, pair), self.damping_mass(pair), self.contact.clamp_normal_force
+            getattr(self.contact, pair), self.restitution_mass(pair), self.contact.clamp_normal_force
         )
 
     def pair_law(self, pair: Literal["seed_seed", "seed_wall"]) -> tuple[float, ...]:
