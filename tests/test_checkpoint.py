@@ -7,10 +7,10 @@ import pytest
 
 from vibroseed.io.checkpoint import (
     CheckpointError,
-    CheckpointTrigger,
     load_checkpoint,
     save_checkpoint,
 )
+from vibroseed.io.triggers import EveryNth, Periodic, periodic_or_never
 from vibroseed.runs.simulate import run_simulation
 from vibroseed.scenario import load_scenario
 
@@ -32,13 +32,19 @@ class _StopAfter:
             raise KeyboardInterrupt
 
 
-def test_trigger_fires_once_per_interval():
-    tr = CheckpointTrigger(0.1)
+def test_triggers_fire_on_their_schedule():
+    tr = periodic_or_never(0.1)
     fired = [t for t in np.arange(0.0, 0.55, 0.01) if tr(t)]
     assert np.allclose(fired, [0.1, 0.2, 0.3, 0.4, 0.5])
-    assert not any(CheckpointTrigger(None)(t) for t in (0.0, 1.0, 1e9))
+    late = Periodic(0.1, start=0.2)
+    assert [late(t) for t in (0.25, 0.3, 0.65, 0.7, 0.75)] == [False, True, True, True, False]  # 0.65: once
+    assert not any(periodic_or_never(None)(t) for t in (0.0, 1.0, 1e9))
     with pytest.raises(ValueError, match="must be > 0"):
-        CheckpointTrigger(0.0)
+        Periodic(0.0)
+    nth = EveryNth(3)
+    assert [nth(0.0) for _ in range(7)] == [True, False, False, True, False, False, True]
+    with pytest.raises(ValueError, match="--vtk-every 0: must be a whole number >= 1"):
+        EveryNth(0, "--vtk-every")
 
 
 def test_simulate_resumed_equals_uninterrupted(tmp_path):

@@ -404,6 +404,7 @@ def test_one_sweep_equals_the_two_passes(nblock):
             e.lo_start,
             e.lo_slot,
             ref["wall_xi"],
+            e.walls,
             ref["force"],
             ref["torque"],
             ref["floor_fz"],
@@ -411,7 +412,6 @@ def test_one_sweep_equals_the_two_passes(nblock):
             ref["err"],
             e.ext_force,
             e.ext_torque,
-            False,
         )
         contacts_and_kick(
             *args(got),
@@ -422,6 +422,7 @@ def test_one_sweep_equals_the_two_passes(nblock):
             e.lo_start,
             e.lo_slot,
             got["wall_xi"],
+            e.walls,
             got["force"],
             got["torque"],
             got["floor_fz"],
@@ -429,7 +430,6 @@ def test_one_sweep_equals_the_two_passes(nblock):
             got["err"],
             e.ext_force,
             e.ext_torque,
-            False,
             np.zeros(e.n, np.int64),
             np.zeros((2 * nblock, 6)),
             nblock,

@@ -11,8 +11,8 @@ from typer.testing import CliRunner
 
 from vibroseed.cli import app
 from vibroseed.engine import Engine, StaticTray
-from vibroseed.engine import plate as K
 from vibroseed.metering import airflow as su
+from vibroseed.metering import suction_plate as K
 from vibroseed.metering.metering_run import metering_summary, run_metering
 from vibroseed.physics.statistics import wilson_interval
 from vibroseed.runs.bed_setup import engine_params
@@ -79,7 +79,7 @@ def _hanging(s, extra_seeds=()):
     n = len(pos)
     eng = Engine(np.array(pos), np.zeros((n, 3)), np.full(n, r), np.full(n, s.seed_mass), engine_params(s))
     eng.set_tray(StaticTray())
-    eng.set_suction(su.pack(s))
+    eng.set_external(K.SuctionPlate(n, su.pack(s)))
     return eng
 
 
@@ -117,7 +117,7 @@ def test_a_blocked_hole_draws_a_second_seed_much_less():
     pull_blocked = np.linalg.norm(blocked.ext_force[1])
     lone = Engine(np.array([second]), np.zeros((1, 3)), np.array([r]), np.array([s.seed_mass]), engine_params(s))
     lone.set_tray(StaticTray())
-    lone.set_suction(su.pack(s))
+    lone.set_external(K.SuctionPlate(1, su.pack(s)))
     lone.run(1)
     pull_open = np.linalg.norm(lone.ext_force[0])
     assert pull_open > 0.0
@@ -158,7 +158,7 @@ def test_gridded_field_equals_the_analytic_law(tmp_path):
             engine_params(s),
         )
         eng.set_tray(StaticTray())
-        eng.set_suction(S, g)
+        eng.set_external(K.SuctionPlate(1, S, g))
         eng.run(1)
         forces.append(eng.ext_force[0].copy())
     assert forces[1] == pytest.approx(forces[0], rel=2e-2)

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from numba import njit, prange
 
-from vibroseed.engine.arrays import PlateArrays
+from vibroseed.metering.suction_plate import SuctionPlateArrays
 
 N = 64
 
@@ -74,7 +74,7 @@ def test_the_engine_pattern_keeps_every_write():
     t = (np.zeros(N), np.zeros(N))
     _driver_unpacks(t, N)
     assert _written(*t)
-    sx = PlateArrays(*(np.zeros(N) for _ in PlateArrays._fields))
+    sx = SuctionPlateArrays(*(np.zeros(N) for _ in SuctionPlateArrays._fields))
     _driver_takes_fields(sx, N)
     assert _written(sx.ext_force, sx.ext_torque)
     assert not np.any(sx.params) and not np.any(sx.plate_xi)  # the other fields untouched

@@ -9,9 +9,9 @@ import pytest
 meshio = pytest.importorskip("meshio")
 
 from vibroseed.engine import SineTray  # noqa: E402
-from vibroseed.engine import plate as K  # noqa: E402
 from vibroseed.io.paraview import VtkSeries  # noqa: E402
 from vibroseed.metering import airflow as su  # noqa: E402
+from vibroseed.metering import suction_plate as K  # noqa: E402
 from vibroseed.runs.bed_setup import build_bed, settle  # noqa: E402
 from vibroseed.scenario import load_scenario  # noqa: E402
 
@@ -23,7 +23,7 @@ def test_frames_read_back_exactly(tmp_path):
     eng = build_bed(s)
     settle(eng, s)
     eng.set_tray(SineTray(s.vibration.amplitude, s.vibration.frequency))
-    eng.set_suction(su.pack(s, theta0=math.radians(s.suction.vacuum_start_angle)))
+    eng.set_external(K.SuctionPlate(eng.n, su.pack(s, theta0=math.radians(s.suction.vacuum_start_angle))))
     vt = VtkSeries(tmp_path, 2, s.tray.length, s.tray.width, walls=False)
     written = []
     for _ in range(5):
@@ -48,7 +48,7 @@ def test_frames_read_back_exactly(tmp_path):
         assert np.all(m.points[:, 2] == w[4])  # the floor at the tray's height then
         assert m.points[:, 0].max() == pytest.approx(s.tray.length)
     plate = meshio.read(tmp_path / "vtk" / "plate.vtu")
-    S = eng.suction_params
+    S = eng.external.params
     # every point of the vertical disc lies on or inside its rim circle
     rr = np.hypot(plate.points[:, 0] - S[K.S_XC], plate.points[:, 2] - (S[K.S_ZLOW] + S[K.S_RADIUS]))
     assert rr.max() == pytest.approx(S[K.S_RADIUS]) and plate.points[:, 2].min() == pytest.approx(S[K.S_ZLOW])
@@ -78,7 +78,7 @@ def test_resumed_series_continues_and_replaces_later_frames(tmp_path):
             n=n,
             time=t,
             tray_z=0.0,
-            plate=None,
+            external_description=None,
         )
 
     a = VtkSeries(tmp_path, 1, 0.02, 0.02, walls=True)
@@ -109,6 +109,9 @@ def test_trajectory_and_animation(tmp_path):
     n = len(tr["t"])
     assert n >= 3 and tr["pos"].shape[1:] == (150, 3) and np.all(np.diff(tr["t"]) > 0)
     assert np.all(np.abs(tr["tray_z"]) <= 0.004 + 1e-12)  # the tray's 4 mm amplitude
+    # the plate as its description gives it: the outline once, its holes at every frame
+    assert tr["plate"]["kind"] == "vertical" and tr["plate_hole_pos"].shape[:1] == (n,)
+    assert np.all(np.abs(tr["plate_hole_pos"][..., 1] - tr["plate"]["yc"]) < 1e-6)  # holes on the rim's mid-plane
     res = CliRunner().invoke(app, ["animate", str(out), "--fps", "10"])
     assert res.exit_code == 0, res.output
     with Image.open(out / "animation.gif") as im:

@@ -249,6 +249,40 @@ def _with_progress(run, s: Scenario):
             _fail("interrupted before vibration started (while settling): nothing to write", 130)
 
 
+def _run_registered(
+    name: str,
+    s: Scenario,
+    out_dir: Path,
+    plots: bool,
+    checkpoint_every: float | None = None,
+    resume: bool = False,
+    vtk_every: int | None = None,
+    trajectory_every: int | None = None,
+) -> None:
+    """Run the registered command ``name`` (:mod:`vibroseed.studies.run_registry`) under a
+    progress bar, with its checkpoint and frame options if it takes them; save its files, print
+    its line, the run's new warnings and where it wrote; an interrupted run exits with 130."""
+    import typer
+
+    from vibroseed.studies.run_registry import RUNS
+
+    cmd = RUNS[name]
+    run = cmd.run
+    if cmd.checkpoints:
+        run = _run_options(run, s, out_dir, checkpoint_every, resume, vtk_every, trajectory_every)
+    res = _with_progress(run, s)
+    cmd.save(res, s, out_dir, plots)
+    line = cmd.headline(res)
+    if line is not None:
+        console.print(line, highlight=False)
+    _print_new_warnings(s, res.summary["warnings"])
+    if res.status == "interrupted":
+        console.print(f"[yellow]interrupted:[/] wrote {cmd.interrupted(res)} to {out_dir}", highlight=False)
+    print(f"wrote {out_dir}")
+    if res.status == "interrupted":
+        raise typer.Exit(130)
+
+
 def _print_new_warnings(s: Scenario, warnings: list[str]) -> None:
     """The run's warnings not already shown with the contact report."""
     printed = {w for r in s.contact_reports() for w in r.warnings}

@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
-from vibroseed.cli.app import ForceOpt, ScenarioArg, SetOpt, _fail, _start_run, _with_progress, app, console, count_bar
+from vibroseed.cli.app import ForceOpt, ScenarioArg, SetOpt, _fail, _run_registered, _start_run, app, console, count_bar
 
 EvaluatorOpt = Annotated[
     str,
@@ -284,18 +283,5 @@ def repose(
 ) -> None:
     """Angle of repose: seeds poured into a rough cylinder on a rough floor, the cylinder lifted slowly,
     the heap's flank fitted (bed.seeds seeds, the scenario's contact law)."""
-    from vibroseed.runs.repose import run_repose, save_repose
-
     s, out_dir = _start_run(scenario, set_, out, force, threads, kind="repose")
-    res = _with_progress(run_repose, s)
-    save_repose(res, s, out_dir, plots)
-    sm = res.summary
-    console.print(
-        f"angle of repose {sm['repose_angle_deg']:.1f}° ± {sm['repose_angle_se_deg']:.1f}° "
-        f"(heap of {sm['n_seeds']} seeds, height {1e3 * sm['heap_height']:.1f} mm, "
-        f"{sm['wall_time_s']:.0f} s)",
-        highlight=False,
-    )
-    for w in sm["warnings"]:
-        console.print(f"[yellow]warning:[/] {w}", highlight=False)
-    print(f"wrote {json.dumps(str(out_dir))[1:-1]}")
+    _run_registered("repose", s, out_dir, plots)

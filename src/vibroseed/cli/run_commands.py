@@ -20,11 +20,9 @@ from vibroseed.cli.app import (
     VtkOpt,
     _fail,
     _load,
-    _print_new_warnings,
     _print_reports,
-    _run_options,
+    _run_registered,
     _start_run,
-    _with_progress,
     app,
     console,
     fraction_bar,
@@ -57,7 +55,6 @@ def simulate(
     ] = None,
 ) -> None:
     """The bed under vibration: G(t), H(t), their means and harmonics."""
-    from vibroseed.runs.simulate import run_simulation, save_simulation
 
     if engine != "builtin" or mpi is not None:  # the LAMMPS bridge (cli_lammps.py)
         from vibroseed.cli.lammps_commands import simulate_lammps
@@ -78,25 +75,7 @@ def simulate(
         )
 
     s, out_dir = _start_run(scenario, set_, out, force, threads, resume, "simulate", checkpoint_every)
-    res = _with_progress(
-        _run_options(run_simulation, s, out_dir, checkpoint_every, resume, vtk_every, trajectory_every), s
-    )
-    save_simulation(res, s, out_dir, plots)
-    sm = res.summary
-    if res.status == "interrupted":
-        console.print(f"[yellow]interrupted:[/] wrote the {len(res.t)} samples computed so far to {out_dir}")
-    else:
-        G0 = sm["G0"]
-        console.print(
-            f"Kv {sm['kv']:.3f}  h_s {sm['h_s']:.3f}  G0 {G0 * 1e3:.3f} mm  H0 {sm['H0']:.3f}  "
-            f"periodic after {sm['transient_periods']} periods  "
-            f"{sm['particle_steps_per_second']:.3g} particle-steps/s",
-            highlight=False,
-        )
-    _print_new_warnings(s, sm["warnings"])
-    print(f"wrote {out_dir}")
-    if res.status == "interrupted":
-        raise typer.Exit(130)
+    _run_registered("simulate", s, out_dir, plots, checkpoint_every, resume, vtk_every, trajectory_every)
 
 
 @app.command()
@@ -231,29 +210,8 @@ def meter(
 ) -> None:
     """Air-suction metering: the plate picks seeds from the vibrating bed; pass, multiple and
     miss index with 95 % intervals."""
-    from vibroseed.metering.metering_run import run_metering, save_metering
-
     s, out_dir = _start_run(scenario, set_, out, force, threads, resume, "meter", checkpoint_every)
-    res = _with_progress(
-        _run_options(run_metering, s, out_dir, checkpoint_every, resume, vtk_every, trajectory_every), s
-    )
-    save_metering(res, s, out_dir, plots)
-    sm = res.summary
-    if sm["holes_scored"]:
-        lo, hi = sm["pass_index_ci95"]
-        console.print(
-            f"pass index {100 * sm['pass_index']:.1f} % (95 % CI {100 * lo:.1f}–{100 * hi:.1f})  "
-            f"multiple {100 * sm['multiple_index']:.1f} %  miss {100 * sm['miss_index']:.1f} %  "
-            f"over {sm['holes_scored']} holes  (G0 {sm['G0'] * 1e3:.2f} mm, H0 {sm['H0']:.3f}; "
-            f"{sm['wall_time_s']:.0f} s)",
-            highlight=False,
-        )
-    _print_new_warnings(s, sm["warnings"])
-    if res.summary["status"] == "interrupted":
-        console.print(f"[yellow]interrupted:[/] wrote the {sm['holes_scored']} holes scored so far to {out_dir}")
-    print(f"wrote {out_dir}")
-    if res.summary["status"] == "interrupted":
-        raise typer.Exit(130)
+    _run_registered("meter", s, out_dir, plots, checkpoint_every, resume, vtk_every, trajectory_every)
 
 
 @app.command()
@@ -266,14 +224,18 @@ def animate(
     fps: Annotated[int, typer.Option(help="frames per second")] = 20,
 ) -> None:
     """Side and top view of a saved trajectory: seeds coloured by speed, tray, plate, time and phase."""
+    from vibroseed.io.trajectory import TRAJECTORY_NAME, read_trajectory
     from vibroseed.io.trajectory import animate as render
+    from vibroseed.metering.suction_plate import PlateDescription
 
     if fps < 1:
         _fail(f"--fps {fps}: must be >= 1")
     scen = run / "scenario.toml"
     s = load_scenario(scen if scen.is_file() else None)
     try:
-        path = render(run, out, fps, s.vibration.frequency, s.tray.length, s.tray.width)
+        old = (run / TRAJECTORY_NAME).is_file() and "suction" in read_trajectory(run / TRAJECTORY_NAME)
+        plate = PlateDescription.from_params(read_trajectory(run / TRAJECTORY_NAME)["suction"]) if old else None
+        path = render(run, out, fps, s.vibration.frequency, s.tray.length, s.tray.width, plate)
     except (FileNotFoundError, ValueError, RuntimeError) as err:
         _fail(str(err))
     print(f"wrote {path}")

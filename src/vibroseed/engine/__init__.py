@@ -1,7 +1,8 @@
 """The DEM core: state arrays, neighbour search, force kernels, integration, tray motion.
 
-Compiled (numba) kernels live only in this package; everything else in
-vibroseed orchestrates them from Python.
+Compiled (numba) kernels live in this package and in the external force providers it
+compiles into its time loop (:mod:`vibroseed.engine.external`; the suction plate is one);
+everything else in vibroseed orchestrates them from Python.
 """
 
 import hashlib
@@ -16,33 +17,37 @@ def _isolate_kernel_cache() -> None:
 
     numba invalidates a cached function only when its *own* file changes, not
     when a kernel it calls (in another module) does; a stale cache can then
-    crash. Keying the folder by a hash of all engine sources avoids that. A
-    user-set NUMBA_CACHE_DIR is respected.
+    crash. Keying the folder by a hash of the sources of every module with compiled kernels
+    (the engine's, and those of the external force providers it compiles into its time loop,
+    :mod:`vibroseed.engine.external`) avoids that. A user-set NUMBA_CACHE_DIR is respected.
     """
     if os.environ.get("NUMBA_CACHE_DIR"):
         return
     digest = hashlib.sha1()
-    for f in sorted(Path(__file__).parent.glob("*.py")):
-        digest.update(f.read_bytes())
+    package = Path(__file__).parent.parent
+    for f in sorted(package.rglob("*.py")):
+        text = f.read_bytes()
+        if b"numba" in text:
+            digest.update(f.relative_to(package).as_posix().encode())
+            digest.update(text)
     base = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "vibroseed"
     numba.config.CACHE_DIR = str(base / f"numba-{digest.hexdigest()[:12]}")
 
 
 _isolate_kernel_cache()
 
-from . import params  # noqa: E402
-from .plate import PlateDescription  # noqa: E402
+from . import body_force, params  # noqa: E402  (body_force: registers its external force provider)
 from .system import Engine, SimulationError, StateLayoutError  # noqa: E402
-from .tray import DynamicTray, SineTray, StaticTray, tray_kinematics  # noqa: E402
+from .tray import TRAY_MOTIONS, DynamicTray, SineTray, StaticTray  # noqa: E402
 
 __all__ = [
     "DynamicTray",
     "Engine",
-    "PlateDescription",
     "SimulationError",
     "StateLayoutError",
     "SineTray",
     "StaticTray",
+    "TRAY_MOTIONS",
+    "body_force",
     "params",
-    "tray_kinematics",
 ]

@@ -1,5 +1,6 @@
 """The containers the compiled kernels take: named tuples of arrays, built in one place each
-(:class:`vibroseed.engine.Engine`'s ``_seeds``, ``_nl`` and ``_sx``).
+(:class:`vibroseed.engine.Engine`'s ``_seeds`` and ``_nl``; an external force provider's arrays
+are its own, :mod:`vibroseed.engine.external`).
 
 numba compiles a named tuple like a plain one (a struct of array descriptors); kernels read
 its fields by name (``nl.flags``), never by position. Only the serial drivers
@@ -54,17 +55,3 @@ class NeighbourList(NamedTuple):
     scratch: np.ndarray  # (N,) the sweep's deferred seeds; a build's row counts
     boxes: np.ndarray  # (2 threads, BOX_SIZE) the sweep's boxes of displacements [m]
     flags: np.ndarray  # (2, N) uint8: forces.LOWER and forces.WALLS
-
-
-class PlateArrays(NamedTuple):
-    """What an external force provider (the suction plate) reads and writes each step."""
-
-    params: np.ndarray  # the plate's parameter vector (plate.S_*); params[S_TYPE] = PLATE_NONE: none
-    holes: np.ndarray  # (MAX_ACTIVE, H_COLUMNS) the active holes of this step
-    grid_axial: np.ndarray  # gridded air field: axial coordinates [m]
-    grid_radial: np.ndarray  # radial coordinates [m]
-    grid_u_axial: np.ndarray  # axial air velocity [m/s]
-    grid_u_radial: np.ndarray  # radial air velocity [m/s]
-    ext_force: np.ndarray  # (N, 3) force on each seed [N]
-    ext_torque: np.ndarray  # (N, 3) torque on each seed [N m]
-    plate_xi: np.ndarray  # (N, 3) tangential spring of each seed on the plate [m]

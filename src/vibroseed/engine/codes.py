@@ -26,14 +26,16 @@ ERR_OVERLAP = 1  # an overlap beyond run.max_overlap
 ERR_NAN = 2  # a non-finite position or velocity
 ERR_RUNAWAY = 3  # a seed would move more than half the skin in one step
 
-# -- wall identities (the slots of the per-seed wall springs are 0 to N_WALLS - 1) ------------
+# -- wall identities: the rows of the wall table (:mod:`vibroseed.engine.walls`) ----------------
+# the tray's box, in this order; the slots of the per-seed wall springs are the rows
 WALL_FLOOR = 0  # the tray's floor, normal +z
 WALL_X0 = 1  # the side wall x = 0, normal +x
 WALL_XL = 2  # the side wall x = length, normal -x
 WALL_Y0 = 3  # the side wall y = 0, normal +y
 WALL_YL = 4  # the side wall y = width, normal -y
-N_WALLS = 5  # tray walls with a spring slot per seed
-WALL_PLATE = 6  # the suction plate (its springs are the plate's own)
+N_WALLS = 5  # the tray's walls (a spring slot per seed each)
+MAX_WALLS = 8  # rows of the wall table at most (a seed's wall flags are one byte)
+WALL_PLATE = MAX_WALLS  # the suction plate, not a row (its springs are the plate's own)
 
 #: What the messages call each wall.
 WALL_NAMES = {

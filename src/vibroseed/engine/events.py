@@ -25,7 +25,7 @@ EV_COLUMNS = 6
 
 
 @njit(cache=True)
-def tray_contact_events(seed, log, seeds, nl, p, step0, nsteps, nlog, tray_state, sx, err, nblock):
+def tray_contact_events(seed, log, seeds, nl, p, walls, step0, nsteps, nlog, tray_state, ext, err, nblock):
     """Advance up to ``nsteps`` steps, logging seed ``seed``'s contacts with the tray in ``log``
     from row ``nlog`` on (rows start as NaN; a contact under way at the start is row ``nlog``,
     begun at ``step0`` with an unknown incoming velocity unless that row was begun before).
@@ -45,7 +45,7 @@ def tray_contact_events(seed, log, seeds, nl, p, step0, nsteps, nlog, tray_state
     v_prev = vel[seed, 2]
     tv_prev = tray_state[TRAY_V]
     for s in range(nsteps):
-        done, status, _ = advance(seeds, nl, p, step0 + s, 1, tray_state, sx, err, False, nblock)
+        done, status, _ = advance(seeds, nl, p, walls, step0 + s, 1, tray_state, ext, err, False, nblock)
         if status != STATUS_OK:
             return s + done, nlog, status
         touching = floor_fz[seed] != 0.0

@@ -56,17 +56,14 @@ from .codes import (
     ERR_PARTNER,
     ERR_RUNAWAY,
     ERR_SEED,
-    N_WALLS,
     REBUILD_DUE,
-    WALL_FLOOR,
-    WALL_X0,
-    WALL_XL,
-    WALL_Y0,
     wall_partner,
 )
 from .contact_laws import contact_force, pair_law
 from .neighbors import C_CX, C_CY, C_CZ, C_FX, C_FY, C_FZ, C_XI
 from .space import minimum_image
+from .tray import tray_is_dynamic
+from .walls import WALL_LAW, WALL_MOTION, WITH_TRAY, wall_contact
 
 #: Rows of ``flags`` (one byte per seed each): the lower row has a contact this step (set by
 #: the rows, cleared by the seed's gather); the bits of the walls the seed touched (bit w:
@@ -80,8 +77,9 @@ BOX_SIZE = 6
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _wall(i, w, ux, uy, uz, delta, vel, omega, r, wall_vz, wall_xi, p, clamp, dt_hist):
-    """One seed–wall contact (wall velocity (0, 0, wall_vz)); returns force and torque on i.
+def _wall(i, w, ux, uy, uz, delta, vel, omega, r, wall_vz, wall_xi, p, law, clamp, dt_hist):
+    """One seed–wall contact (wall velocity (0, 0, wall_vz), the contact law starting at ``p[law]``);
+    returns force and torque on i.
 
     ``wall_xi[w, i]`` is seed i's tangential spring on wall w (wall-major, so
     the floor's springs of all seeds are one contiguous stream).
@@ -93,7 +91,7 @@ def _wall(i, w, ux, uy, uz, delta, vel, omega, r, wall_vz, wall_xi, p, clamp, dt
     vy = vel[i, 1] - (wz * ux - wx * uz)
     vz = vel[i, 2] - wall_vz - (wx * uy - wy * ux)
     fx, fy, fz, x0, x1, x2 = contact_force(
-        pair_law(p, P.SEED_WALL_LAW),
+        pair_law(p, law),
         ux,
         uy,
         uz,
@@ -270,6 +268,7 @@ def _gather_kick(
     lo_start,
     lo_slot,
     wall_xi,
+    walls,
     force,
     torque,
     floor_fz,
@@ -283,7 +282,6 @@ def _gather_kick(
     err,
     ext_force,
     ext_torque,
-    has_ext,
 ):
     """Seed i in pass 2 (:func:`walls_and_kick`): its total force and torque, walls, kick, drift.
 
@@ -291,9 +289,6 @@ def _gather_kick(
     displacement [m] from where the list was built, after this drift (or, without ``drift``,
     after the next one), for :func:`_flag_rebuild`."""
     clamp = p[P.CLAMP] > 0.0
-    walls = p[P.PERIODIC] == 0.0
-    lx = p[P.LX]
-    ly = p[P.LY]
     g = p[P.GRAVITY]
     dt = p[P.DT]
     h = 0.5 * dt
@@ -316,29 +311,20 @@ def _gather_kick(
     tx *= r
     ty *= r
     tz *= r
-    # the floor (wall 0, normal +z) and, with walled sides, the four side walls (normals inwards),
-    # all moving vertically with the tray
+    # the walls of the table (:mod:`vibroseed.engine.walls`): the tray's floor and side walls, or any other
     ffz = 0.0
     on = np.int64(flags[WALLS, u])  # bit w: seed i's spring on wall w may be set
     now = on
-    for w in range(N_WALLS if walls else 1):
-        if w == WALL_FLOOR:
-            ux, uy, uz, delta = 0.0, 0.0, 1.0, r - (pos[u, 2] - floor_z)
-        elif w == WALL_X0:
-            ux, uy, uz, delta = 1.0, 0.0, 0.0, r - pos[u, 0]
-        elif w == WALL_XL:
-            ux, uy, uz, delta = -1.0, 0.0, 0.0, r - (lx - pos[u, 0])
-        elif w == WALL_Y0:
-            ux, uy, uz, delta = 0.0, 1.0, 0.0, r - pos[u, 1]
-        else:  # WALL_YL
-            ux, uy, uz, delta = 0.0, -1.0, 0.0, r - (ly - pos[u, 1])
+    for w in range(walls.shape[0]):
+        ux, uy, uz, delta, wall_vz = wall_contact(walls, w, pos[u, 0], pos[u, 1], pos[u, 2], r, floor_z, floor_vz)
         if delta > 0.0:
             if delta > maxov * r:
                 err[ERR_CODE] = ERR_OVERLAP
                 err[ERR_SEED] = i
                 err[ERR_PARTNER] = wall_partner(w)
+            law = np.int64(walls[w, WALL_LAW])
             wfx, wfy, wfz, wtx, wty, wtz = _wall(
-                u, w, ux, uy, uz, delta, vel_pred, omega_pred, r, floor_vz, wall_xi, p, clamp, dt_hist
+                u, w, ux, uy, uz, delta, vel_pred, omega_pred, r, wall_vz, wall_xi, p, law, clamp, dt_hist
             )
             fx += wfx
             fy += wfy
@@ -346,7 +332,8 @@ def _gather_kick(
             tx += wtx
             ty += wty
             tz += wtz
-            ffz += wfz
+            if walls[w, WALL_MOTION] == WITH_TRAY:  # the tray carries it: its force loads the tray
+                ffz += wfz
             now |= 1 << w
         elif on & (1 << w):  # the contact opened: its spring is forgotten
             wall_xi[w, u, 0] = 0.0
@@ -355,9 +342,9 @@ def _gather_kick(
             now &= ~(1 << w)
     if now != on:
         flags[WALLS, u] = np.uint8(now)
-    if not drift or p[P.TRAY_MODE] == P.TRAY_DYNAMIC:  # read only after a call, or by a dynamic tray each step
+    if not drift or tray_is_dynamic(p):  # read only after a call, or by a dynamic tray each step
         floor_fz[u] = ffz
-    if has_ext:
+    if ext_force.shape[0] != 0:  # an external provider's forces (none: empty arrays)
         fx += ext_force[u, 0]
         fy += ext_force[u, 1]
         fz += ext_force[u, 2]
@@ -452,6 +439,7 @@ def walls_and_kick(
     lo_start,
     lo_slot,
     wall_xi,
+    walls,
     force,
     torque,
     floor_fz,
@@ -465,7 +453,6 @@ def walls_and_kick(
     err,
     ext_force,
     ext_torque,
-    has_ext,
 ):
     """Pass 2: each seed's total force and torque, the tray walls, gravity, the kick.
 
@@ -480,8 +467,8 @@ def walls_and_kick(
 
     ``force``/``torque`` receive (on a step without ``drift``, the last of
     a call, whose state the caller sees) the total contact force and torque on each
-    seed (plus ``ext_force``/``ext_torque`` when ``has_ext``: suction and the
-    suction plate, :mod:`vibroseed.engine.plate`); ``floor_fz`` (on that step too, and
+    seed (plus ``ext_force``/``ext_torque`` unless they are empty: an external force provider's,
+    :mod:`vibroseed.engine.external`); ``floor_fz`` (on that step too, and
     every step for a dynamic tray) the vertical force of the tray (floor and side walls) on
     it, whose sum with opposite sign drives a dynamic tray. ``flags`` (uint8, two rows of
     one byte per seed: ``LOWER`` and ``WALLS``) are kept as the module docstring says. Velocities get
@@ -516,6 +503,7 @@ def walls_and_kick(
             lo_start,
             lo_slot,
             wall_xi,
+            walls,
             force,
             torque,
             floor_fz,
@@ -529,7 +517,6 @@ def walls_and_kick(
             err,
             ext_force,
             ext_torque,
-            has_ext,
         )
         _store_box(box, i, ex, ex, ey, ey, ez, ez)
     _flag_rebuild_boxes(box, pos.shape[0], p, err)
@@ -553,6 +540,7 @@ def contacts_and_kick(
     lo_start,
     lo_slot,
     wall_xi,
+    walls,
     force,
     torque,
     floor_fz,
@@ -566,7 +554,6 @@ def contacts_and_kick(
     err,
     ext_force,
     ext_torque,
-    has_ext,
     deferred,
     boxes,
     nblock,
@@ -630,6 +617,7 @@ def contacts_and_kick(
                     lo_start,
                     lo_slot,
                     wall_xi,
+                    walls,
                     force,
                     torque,
                     floor_fz,
@@ -643,7 +631,6 @@ def contacts_and_kick(
                     err,
                     ext_force,
                     ext_torque,
-                    has_ext,
                 )
                 bxlo, bxhi, bylo, byhi, bzlo, bzhi = _grow_box(bxlo, bxhi, bylo, byhi, bzlo, bzhi, ex, ey, ez)
         if lo + nd < hi:
@@ -678,6 +665,7 @@ def contacts_and_kick(
                 lo_start,
                 lo_slot,
                 wall_xi,
+                walls,
                 force,
                 torque,
                 floor_fz,
@@ -691,7 +679,6 @@ def contacts_and_kick(
                 err,
                 ext_force,
                 ext_torque,
-                has_ext,
             )
             dxlo, dxhi, dylo, dyhi, dzlo, dzhi = _grow_box(dxlo, dxhi, dylo, dyhi, dzlo, dzhi, ex, ey, ez)
         _store_box(boxes, nblock + b, dxlo, dxhi, dylo, dyhi, dzlo, dzhi)

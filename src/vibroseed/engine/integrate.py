@@ -6,7 +6,7 @@ One step (DESIGN §1.3, the paper's explicit central difference)::
       (and the predicted v + a dt/2 for the dashpots)  later ones: end of walls_and_kick)
     t += dt; tray height and velocity at t             _prescribed
       (dynamic tray: its own kick-drift, and predicted velocity, like a seed)
-    suction plate and air flow, if any                 suction_forces
+    an external provider's forces, if any              external_forces
     one sweep over the seeds, for each seed i:         contacts_and_kick
       its contacts with seeds j > i (each contact once);
       then its gathered contacts, walls, gravity; v += a dt/2,
@@ -28,19 +28,18 @@ is kept as the reference the tests compare with). A call ends on a whole step (p
 and velocities at the same time), so the engine's state between calls is
 the plain velocity-Verlet state.
 
-The arrays travel in three named tuples (:mod:`vibroseed.engine.arrays`): ``seeds``
+The arrays travel in named tuples (:mod:`vibroseed.engine.arrays`): ``seeds``
 (:class:`~vibroseed.engine.arrays.SeedArrays`), the neighbour list ``nl``
 (:class:`~vibroseed.engine.arrays.NeighbourList`: packed rows, :mod:`vibroseed.engine.neighbors`,
 with the scratch of rebuilds and of the sweep: ``scratch``, one integer per seed, holds the
 sweep's deferred seeds and a rebuild's row counts; ``boxes``, two rows per thread, the sweep's
 boxes of displacements; ``flags``, two bytes per seed, flag a seed whose lower row has a contact
 this step (all clear between sweeps) and the walls whose springs it may hold,
-:mod:`vibroseed.engine.forces`) and the plate's ``sx``
-(:class:`~vibroseed.engine.arrays.PlateArrays`); with ``sx.params[S_TYPE] = PLATE_NONE`` (no plate)
-it is not touched, otherwise the suction and plate forces are evaluated after the drift, with
-the same predicted velocities as the contacts. The tray's state ``tray_state`` (slots
-``TRAY_Z``, ``TRAY_V``, ``TRAY_A`` of :mod:`vibroseed.engine.tray`) is kept for every mode, so
-the floor's height is read the same way whether it is prescribed or dynamic.
+:mod:`vibroseed.engine.forces`) and the external force provider's ``ext``
+(:mod:`vibroseed.engine.external`: the suction plate's arrays, or ``NoExternal``); its forces
+are evaluated after the drift, with the same predicted velocities as the contacts. The tray's
+state ``tray_state`` (slots ``TRAY_Z``, ``TRAY_V``, ``TRAY_A`` of :mod:`vibroseed.engine.tray`)
+is kept for every mode, so the floor's height is read the same way whether it is prescribed or dynamic.
 
 Rebuilds happen at step boundaries, so a capacity overflow can hand control
 back to Python in a consistent state: :func:`advance` returns how many steps
@@ -53,6 +52,7 @@ from numba import njit
 
 from . import params as P
 from .codes import ERR_CODE, REBUILD_DUE, REBUILDS
+from .external import external_forces
 from .forces import contacts_and_kick, kick_drift
 from .neighbors import (
     adopt_upper_rows,
@@ -61,8 +61,7 @@ from .neighbors import (
     row_starts,
     wrap_positions,
 )
-from .plate import PLATE_NONE, S_TYPE, suction_forces
-from .tray import TRAY_A, TRAY_V, TRAY_Z, tray_acceleration, tray_kinematics
+from .tray import TRAY_A, TRAY_V, TRAY_Z, prescribed_motion, tray_acceleration, tray_is_dynamic
 
 STATUS_OK = 0
 STATUS_OVERFLOW = -1
@@ -120,47 +119,17 @@ def _sum(a):
 
 @njit(cache=True, error_model="numpy")
 def _prescribed(p, t, tray_state):
-    mode = int(p[P.TRAY_MODE])
-    zw, vw = tray_kinematics(mode, p[P.TRAY_AMP], p[P.TRAY_OMEGA], t)
-    tray_state[TRAY_Z] = zw
-    tray_state[TRAY_V] = vw
-    tray_state[TRAY_A] = -(p[P.TRAY_OMEGA] ** 2) * zw if mode == P.TRAY_SINE else 0.0
+    """The tray's state at t [s] under its prescribed motion."""
+    tray_state[TRAY_Z], tray_state[TRAY_V], tray_state[TRAY_A] = prescribed_motion(p, t)
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def _suction(pos, vel_pred, omega_pred, radius, p, sx, t, dt_hist, err):
-    """Suction and plate forces into sx's ext arrays; returns whether there are any."""
-    if sx.params[S_TYPE] == PLATE_NONE:
-        return False
-    suction_forces(
-        pos,
-        vel_pred,
-        omega_pred,
-        radius,
-        p,
-        sx.params,
-        t,
-        sx.holes,
-        sx.grid_axial,
-        sx.grid_radial,
-        sx.grid_u_axial,
-        sx.grid_u_radial,
-        sx.ext_force,
-        sx.ext_torque,
-        sx.plate_xi,
-        dt_hist,
-        err,
-    )
-    return True
+def _forces(seeds, nl, p, walls, t, floor_z, floor_vz, kick, dt_hist, drift, ext, err, nblock):
+    """External forces, pair pass and gather pass at the current positions (see the module docstring).
 
-
-@njit(cache=True, error_model="numpy", _nrt=False)
-def _forces(seeds, nl, p, t, floor_z, floor_vz, kick, dt_hist, drift, sx, err, nblock):
-    """Suction, pair pass and gather pass at the current positions (see the module docstring).
-
-    Compiled without numba's reference counting (``_nrt=False``, as is :func:`_suction`, and so
-    everything they call): numba counts references to the arrays taken out of the tuples and
-    passed on, every step (NRT_incref and NRT_decref, seen in profiles: ``docs/decisions.md``).
+    Compiled without numba's reference counting (``_nrt=False``): numba counts references to the
+    arrays taken out of the tuples and passed on, every step (NRT_incref and NRT_decref, seen in
+    profiles: ``docs/decisions.md``).
     Nothing below allocates an array (a kernel that did would not compile).
     """
     pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, force, torque, floor_fz, wall_xi = seeds
@@ -173,7 +142,7 @@ def _forces(seeds, nl, p, t, floor_z, floor_vz, kick, dt_hist, drift, sx, err, n
         nl.lo_slot,
         nl.pos_build,
     )
-    ext = _suction(pos, vel_pred, omega_pred, radius, p, sx, t, dt_hist, err)
+    external_forces(ext, pos, vel_pred, omega_pred, radius, p, t, dt_hist, err)
     contacts_and_kick(
         pos,
         vel,
@@ -191,6 +160,7 @@ def _forces(seeds, nl, p, t, floor_z, floor_vz, kick, dt_hist, drift, sx, err, n
         lo_start,
         lo_slot,
         wall_xi,
+        walls,
         force,
         torque,
         floor_fz,
@@ -202,9 +172,8 @@ def _forces(seeds, nl, p, t, floor_z, floor_vz, kick, dt_hist, drift, sx, err, n
         drift,
         pos_build,
         err,
-        sx.ext_force,
-        sx.ext_torque,
-        ext,
+        ext.ext_force,
+        ext.ext_torque,
         nl.scratch,
         nl.boxes,
         nblock,
@@ -212,7 +181,7 @@ def _forces(seeds, nl, p, t, floor_z, floor_vz, kick, dt_hist, drift, sx, err, n
 
 
 @njit(cache=True, error_model="numpy")
-def evaluate_forces(seeds, nl, p, t, tray_state, sx, err, nblock):
+def evaluate_forces(seeds, nl, p, walls, t, tray_state, ext, err, nblock):
     """Forces at the current state without moving or growing contact springs (start-up).
 
     A dynamic tray keeps its ``z, v`` and gets its acceleration; a prescribed
@@ -220,10 +189,10 @@ def evaluate_forces(seeds, nl, p, t, tray_state, sx, err, nblock):
     """
     seeds.vel_pred[:] = seeds.vel  # predicted velocities = current ones
     seeds.omega_pred[:] = seeds.omega
-    if int(p[P.TRAY_MODE]) != P.TRAY_DYNAMIC:
+    if not tray_is_dynamic(p):
         _prescribed(p, t, tray_state)
-    _forces(seeds, nl, p, t, tray_state[TRAY_Z], tray_state[TRAY_V], 0.0, 0.0, False, sx, err, nblock)
-    if int(p[P.TRAY_MODE]) == P.TRAY_DYNAMIC:
+    _forces(seeds, nl, p, walls, t, tray_state[TRAY_Z], tray_state[TRAY_V], 0.0, 0.0, False, ext, err, nblock)
+    if tray_is_dynamic(p):
         tray_state[TRAY_A] = tray_acceleration(p, t, tray_state[TRAY_Z], tray_state[TRAY_V], _sum(seeds.floor_fz))
 
 
@@ -240,7 +209,7 @@ def _rebuild_flagged(pos, radius, p, nl, err):
 
 
 @njit(cache=True, error_model="numpy")
-def advance(seeds, nl, p, step0, nsteps, tray_state, sx, err, drifted, nblock):
+def advance(seeds, nl, p, walls, step0, nsteps, tray_state, ext, err, drifted, nblock):
     """Advance ``nsteps`` steps from step number ``step0`` (time ``step0 * dt``).
 
     ``drifted``: the first step's kick and drift were already made (the
@@ -264,7 +233,7 @@ def advance(seeds, nl, p, step0, nsteps, tray_state, sx, err, drifted, nblock):
     pos, vel, omega, vel_pred, omega_pred, radius, inv_mass, inv_inertia, force, torque, floor_fz, wall_xi = seeds
     dt = p[P.DT]
     g = p[P.GRAVITY]
-    dynamic = int(p[P.TRAY_MODE]) == P.TRAY_DYNAMIC
+    dynamic = tray_is_dynamic(p)
     h = 0.5 * dt
     if nsteps <= 0:
         return 0, STATUS_OK, drifted
@@ -284,7 +253,7 @@ def advance(seeds, nl, p, step0, nsteps, tray_state, sx, err, drifted, nblock):
             _prescribed(p, t, tray_state)
             vw = tray_state[TRAY_V]
         more = s < nsteps - 1
-        _forces(seeds, nl, p, t, tray_state[TRAY_Z], vw, h, dt, more, sx, err, nblock)
+        _forces(seeds, nl, p, walls, t, tray_state[TRAY_Z], vw, h, dt, more, ext, err, nblock)
         if dynamic:
             tray_state[TRAY_A] = tray_acceleration(p, t, tray_state[TRAY_Z], vw, _sum(floor_fz))
             tray_state[TRAY_V] += tray_state[TRAY_A] * h

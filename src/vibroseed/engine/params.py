@@ -45,6 +45,8 @@ LAWS = 16  # the contact laws: one block of PAIR_SIZE per pair type (contact_law
 SEED_SEED_LAW = LAWS + PAIR_SEED_SEED * PAIR_SIZE  # start of the seed-seed law
 SEED_WALL_LAW = LAWS + PAIR_SEED_WALL * PAIR_SIZE  # start of the seed-wall law (floor, side walls)
 SEED_PLATE_LAW = LAWS + PAIR_SEED_PLATE * PAIR_SIZE  # start of the seed-plate law
+#: where each pair type's law starts (a wall's law is one of them, :mod:`vibroseed.engine.walls`)
+LAW_STARTS = (SEED_SEED_LAW, SEED_WALL_LAW, SEED_PLATE_LAW)
 SIZE = LAWS + N_PAIR_TYPES * PAIR_SIZE
 
 #: Version of this layout, recorded in saved states. Layout 1 (vibroseed 0.1: the linear

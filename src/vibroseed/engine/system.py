@@ -9,13 +9,11 @@ the neighbour-list capacity when a row overflows (never dropping a contact).
 
 from __future__ import annotations
 
-import math
-
 import numba
 import numpy as np
 
 from . import params as P
-from .arrays import NeighbourList, PlateArrays, SeedArrays
+from .arrays import NeighbourList, SeedArrays
 from .codes import (
     ERR_CODE,
     ERR_NAN,
@@ -28,14 +26,16 @@ from .codes import (
     REBUILD_DUE,
     REBUILDS,
     WALL_NAMES,
+    WALL_PLATE,
     wall_of_partner,
 )
+from .external import ExternalProvider, NoExternal, provider_from_state
 from .forces import BOX_SIZE, WALLS
 from .integrate import STATUS_OK, STATUS_OVERFLOW, advance, evaluate_forces, rebuild
 from .neighbors import C_COLUMNS, C_XI, fill_lower_rows
-from .plate import PlateDescription
 from .space import minimum_image_array, sphere_inertia
-from .tray import TRAY_A, TRAY_STATE_SIZE, TRAY_V, TRAY_Z, DynamicTray, SineTray, StaticTray, tray_acceleration
+from .tray import TRAY_A, TRAY_MOTIONS, TRAY_STATE_SIZE, TRAY_V, TRAY_Z
+from .walls import PlaneWall, tray_walls, wall_table
 
 #: Initial row capacity of a build's scratch rows (a seed's partners j > i, found by the
 #: cell search before packing); on overflow it grows to the longest row plus CAPACITY_MARGIN.
@@ -93,18 +93,30 @@ class Engine:
         self._omega_pred = np.zeros((n, 3))
         self.torque = np.zeros((n, 3))
         self.floor_fz = np.zeros(n)
+        #: the walls (:mod:`vibroseed.engine.walls`): the tray's box unless :meth:`set_walls` says otherwise
+        self.walls = wall_table(tray_walls(self.params[P.LX], self.params[P.LY], self.params[P.PERIODIC] > 0.0))
+        self.wall_names = [WALL_NAMES[w] for w in range(len(self.walls))]  # how messages call them
         self.wall_xi = np.zeros((N_WALLS, n, 3))  # wall-major: the floor's springs are one stream
         self.pos_build = self.pos.copy()
         self.err = np.zeros(ERR_SIZE, dtype=np.int64)
         #: tray height [m], velocity [m/s], acceleration [m/s^2] at the current step
         self.tray_state = np.zeros(TRAY_STATE_SIZE)
-        self._init_suction()
+        self._no_external = NoExternal(np.zeros((0, 3)), np.zeros((0, 3)))
+        self.external: ExternalProvider | None = None
         self.step_count = 0
         self._list_builds = 0
         self._allocate_list(capacity, max(1, int(slots_per_seed * n)), keep=False)
         self._rebuild()
         evaluate_forces(
-            self._seeds, self._nl, self.params, self.time, self.tray_state, self._sx, self.err, numba.get_num_threads()
+            self._seeds,
+            self._nl,
+            self.params,
+            self.walls,
+            self.time,
+            self.tray_state,
+            self._ext,
+            self.err,
+            numba.get_num_threads(),
         )
         self._check()
 
@@ -126,11 +138,7 @@ class Engine:
         "pos_build",
         "err",
         "tray_state",
-        "suction_params",
-        "holes",
-        "ext_force",
-        "ext_torque",
-        "plate_xi",
+        "walls",
         "up_start",
         "up_j",
         "slot_on",
@@ -142,11 +150,14 @@ class Engine:
     def state(self) -> dict:
         """Everything the next step depends on, as arrays and ints: positions, velocities,
         the predicted velocities, forces, every contact spring and flag, the neighbour list
-        as it stands (a pending rebuild included), tray and suction state, the step count.
+        as it stands (a pending rebuild included), tray state, any external force provider's
+        arrays (:mod:`vibroseed.engine.external`), the step count.
         :meth:`from_state` of it continues bit for bit as this engine would."""
         st = {k: getattr(self, k).copy() for k in self.STATE_ARRAYS}
-        for q, a in enumerate(self._grid):
-            st[f"grid{q}"] = a.copy()
+        st["external"] = self.external.name if self.external is not None else ""
+        st["wall_names"] = "\n".join(self.wall_names)
+        if self.external is not None:
+            st.update(self.external.state())
         st["list_layout"] = LIST_LAYOUT
         st["params_layout"] = P.LAYOUT
         st["row_capacity"] = int(self.capacity)
@@ -161,12 +172,17 @@ class Engine:
         if "list_layout" not in st:
             st = _packed_list_state(st)
         st = _current_params_state(st)
+        if "walls" not in st:  # saved before the wall table (vibroseed 0.2): the tray's box
+            p = st["params"]
+            st = {**st, "walls": wall_table(tray_walls(p[P.LX], p[P.LY], p[P.PERIODIC] > 0.0))}
         for k in cls.STATE_ARRAYS:
             setattr(eng, k, np.ascontiguousarray(st[k]).copy())
         eng.inv_mass = 1.0 / eng.mass
         eng.inv_inertia = 1.0 / sphere_inertia(eng.mass, eng.radius)
-        eng._grid = tuple(np.ascontiguousarray(st[f"grid{q}"]).copy() for q in range(4))
-        eng._pack_suction()
+        eng._no_external = NoExternal(np.zeros((0, 3)), np.zeros((0, 3)))
+        eng.external = provider_from_state(st)
+        names = str(st.get("wall_names", ""))
+        eng.wall_names = names.split("\n") if names else [WALL_NAMES[w] for w in range(len(eng.walls))]
         eng.step_count = int(st["step_count"])
         eng._list_builds = int(st["list_builds"])
         eng._allocate_scratch(int(st["row_capacity"]))
@@ -251,15 +267,7 @@ class Engine:
 
     @property
     def tray(self):
-        mode = int(self.params[P.TRAY_MODE])
-        f = self.params[P.TRAY_OMEGA] / (2 * math.pi)
-        if mode == P.TRAY_SINE:
-            return SineTray(self.params[P.TRAY_AMP], f)
-        if mode == P.TRAY_DYNAMIC:
-            return DynamicTray(
-                self.params[P.TRAY_AMP], f, self.params[P.TRAY_MASS], self.params[P.TRAY_K], self.params[P.TRAY_C]
-            )
-        return StaticTray()
+        return TRAY_MOTIONS[int(self.params[P.TRAY_MODE])].from_params(self.params)
 
     @property
     def tray_z(self) -> float:
@@ -282,26 +290,9 @@ class Engine:
         A :class:`DynamicTray` starts in the empty tray's steady state at
         t = 0 (``z = 0``, ``v = A omega``) and takes the seeds' current load.
         """
-        self.params[P.TRAY_MODE] = tray.mode
-        self.params[P.TRAY_AMP] = tray.amplitude
-        self.params[P.TRAY_OMEGA] = tray.omega
+        tray.pack(self.params)
         self.step_count = 0
-        if tray.mode == P.TRAY_DYNAMIC:
-            self.params[P.TRAY_MASS] = tray.mass
-            self.params[P.TRAY_K] = tray.stiffness
-            self.params[P.TRAY_C] = tray.damping
-            self.params[P.TRAY_FORCE] = tray.drive_force
-            self.params[P.TRAY_PHASE] = tray.drive_phase
-            self.tray_state[TRAY_Z] = 0.0
-            self.tray_state[TRAY_V] = tray.amplitude * tray.omega
-            self.tray_state[TRAY_A] = tray_acceleration(
-                self.params, 0.0, 0.0, self.tray_state[TRAY_V], float(np.sum(self.floor_fz))
-            )
-        else:
-            z, v = tray.position(0.0), tray.velocity(0.0)
-            self.tray_state[TRAY_Z] = float(z)
-            self.tray_state[TRAY_V] = float(v)
-            self.tray_state[TRAY_A] = -(tray.omega**2) * float(z)
+        self.tray_state[[TRAY_Z, TRAY_V, TRAY_A]] = tray.initial_state(self.params, float(np.sum(self.floor_fz)))
 
     def memory_bytes(self) -> int:
         """Bytes held by the engine's arrays: the state, the neighbour list and the scratch."""
@@ -340,10 +331,11 @@ class Engine:
                 self._seeds,
                 self._nl,
                 self.params,
+                self.walls,
                 self.step_count,
                 left,
                 self.tray_state,
-                self._sx,
+                self._ext,
                 self.err,
                 drifted,
                 numba.get_num_threads(),
@@ -374,11 +366,12 @@ class Engine:
                 self._seeds,
                 self._nl,
                 self.params,
+                self.walls,
                 self.step_count,
                 left,
                 nlog,
                 self.tray_state,
-                self._sx,
+                self._ext,
                 self.err,
                 numba.get_num_threads(),
             )
@@ -397,41 +390,50 @@ class Engine:
         elif status != STATUS_OK:
             self._check()
 
-    # -- suction plate ------------------------------------------------------
-    def _init_suction(self) -> None:
-        from .plate import H_COLUMNS, MAX_ACTIVE, S_SIZE
+    # -- walls (:mod:`vibroseed.engine.walls`) --------------------------------
+    def set_walls(self, walls: list[PlaneWall]) -> None:
+        """Replace the walls (the tray's box: :func:`~vibroseed.engine.walls.tray_walls`); every
+        seed's wall contacts start afresh, from the next step on."""
+        self.walls = wall_table(walls)
+        self.wall_names = [w.name for w in walls]
+        self.wall_xi = np.zeros((max(N_WALLS, len(walls)), self.n, 3))
+        self._flags[WALLS] = 0
 
-        n = self.n
-        self.suction_params = np.zeros(S_SIZE)
-        self.holes = np.zeros((MAX_ACTIVE, H_COLUMNS))
-        self.ext_force = np.zeros((n, 3))
-        self.ext_torque = np.zeros((n, 3))
-        self.plate_xi = np.zeros((n, 3))
-        self._grid = (np.zeros(2), np.zeros(2), np.zeros((2, 2)), np.zeros((2, 2)))
-        self._pack_suction()
-
-    def _pack_suction(self) -> None:
-        self._sx = PlateArrays(
-            self.suction_params, self.holes, *self._grid, self.ext_force, self.ext_torque, self.plate_xi
-        )
+    # -- external forces (:mod:`vibroseed.engine.external`) ----------------
+    @property
+    def _ext(self):
+        """The installed provider's arrays, or :class:`NoExternal`."""
+        return self.external.arrays if self.external is not None else self._no_external
 
     @property
-    def plate(self) -> PlateDescription | None:
-        """The suction plate installed (:meth:`set_suction`), as files and figures draw it; None without one."""
-        return PlateDescription.from_params(self.suction_params)
+    def ext_force(self) -> np.ndarray:
+        """``(N, 3)`` external force on each seed [N] at the last step (zero without a provider)."""
+        return self.external.arrays.ext_force if self.external is not None else np.zeros((self.n, 3))
 
-    def set_suction(self, params: np.ndarray, grid=None) -> None:
-        """Install a suction plate (parameter vector of :func:`vibroseed.metering.airflow.pack`) and
-        optionally a gridded air field ``(axial, radial, u_axial, u_radial)``; the suction
-        forces are evaluated from the next step on."""
-        self.suction_params[:] = params
-        if grid is not None:
-            self._grid = tuple(np.ascontiguousarray(a, dtype=np.float64) for a in grid)
-        self._pack_suction()
+    @property
+    def ext_torque(self) -> np.ndarray:
+        """``(N, 3)`` external torque on each seed [N m] at the last step (zero without a provider)."""
+        return self.external.arrays.ext_torque if self.external is not None else np.zeros((self.n, 3))
+
+    def set_external(self, provider: ExternalProvider | None) -> None:
+        """Install an external force provider (or remove it with None); its forces are
+        evaluated from the next step on."""
+        if provider is not None and provider.arrays.ext_force.shape != (self.n, 3):
+            raise ValueError(
+                f"{provider.name}: made for {len(provider.arrays.ext_force)} seeds, the engine has {self.n}"
+            )
+        self.external = provider
+
+    @property
+    def external_description(self):
+        """What files and figures draw of the installed provider (the suction plate's
+        description), or None."""
+        return self.external.description if self.external is not None else None
 
     def relocate(self, seeds, positions) -> None:
-        """Move seeds (e.g. back into the hopper) at rest, forgetting their wall and plate
-        contacts, and rebuild the neighbour list (their seed contacts start afresh)."""
+        """Move seeds (e.g. back into the hopper) at rest, forgetting their wall contacts and
+        anything an external provider holds of them, and rebuild the neighbour list (their seed
+        contacts start afresh)."""
         seeds = np.asarray(seeds, dtype=np.int64)
         if len(seeds) == 0:
             return
@@ -443,9 +445,8 @@ class Engine:
         self.force[seeds] = 0.0
         self.torque[seeds] = 0.0
         self.wall_xi[:, seeds] = 0.0  # (their wall bits may stay set: a set bit only allows a spring)
-        self.plate_xi[seeds] = 0.0
-        self.ext_force[seeds] = 0.0
-        self.ext_torque[seeds] = 0.0
+        if self.external is not None:
+            self.external.forget(seeds)
         # their seed contacts end on both sides (the slots that point at them, too)
         m = self.pairs
         self.slot_on[:m][np.isin(self._pair_owners(), seeds) | np.isin(self.up_j[:m], seeds)] = 0
@@ -509,7 +510,8 @@ class Engine:
         t = self.time
         if code == ERR_OVERLAP:
             wall = wall_of_partner(j)
-            who = f"seeds {i} and {j}" if j >= 0 else f"seed {i} and {WALL_NAMES.get(wall, f'wall {wall}')}"
+            names = dict(enumerate(self.wall_names)) | {WALL_PLATE: WALL_NAMES[WALL_PLATE]}
+            who = f"seeds {i} and {j}" if j >= 0 else f"seed {i} and {names.get(wall, f'wall {wall}')}"
             raise SimulationError(
                 f"t = {t:.6g} s: the overlap of {who} exceeds run.max_overlap = "
                 f"{self.params[P.MAX_OVERLAP]} x radius. The contacts are too soft for the impact "

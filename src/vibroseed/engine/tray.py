@@ -1,8 +1,15 @@
-"""Tray motions: small objects that give the floor's height and exact velocity.
+"""Tray motions: small objects that give the floor's height, exact velocity and acceleration.
 
-The compiled stepper evaluates the same closed forms through
-:func:`tray_kinematics`, so Python-side analysis (sampling, plots) and the
-kernels can never disagree about where the tray is.
+Each motion (HOOMD's ``Variant`` in spirit) is a frozen dataclass with a ``mode`` code,
+``position(t)``, ``velocity(t)`` and ``acceleration(t)`` [m, m/s, m/s^2] for Python-side
+analysis (sampling, plots), :meth:`pack` to write its parameters into the engine's vector,
+:meth:`from_params` to read them back and :meth:`initial_state` for the tray's state when it
+is installed; :data:`TRAY_MOTIONS` maps each code to its class. In the kernels a prescribed
+motion is one function, :func:`prescribed_motion`, evaluating the same closed forms, so
+analysis and kernels never disagree about where the tray is; the dynamic tray is a degree of
+freedom the time loop integrates (:func:`tray_is_dynamic`, :func:`tray_acceleration`).
+A new prescribed motion is a class here, a code in :mod:`vibroseed.engine.params` and its
+closed form in :func:`prescribed_motion`.
 """
 
 from __future__ import annotations
@@ -22,15 +29,23 @@ TRAY_Z, TRAY_V, TRAY_A = range(3)
 TRAY_STATE_SIZE = 3
 
 
-@njit(cache=True)
-def tray_kinematics(mode: int, amplitude: float, omega: float, t: float) -> tuple[float, float]:
-    """Floor height z [m] and velocity dz/dt [m/s] at time t [s].
+@njit(cache=True, error_model="numpy")
+def prescribed_motion(p, t: float) -> tuple[float, float, float]:
+    """The floor's height z [m], velocity [m/s] and acceleration [m/s^2] at time t [s] under the
+    prescribed motion of ``p[TRAY_MODE]``: at rest (``TRAY_STATIC``) or
+    ``z = A sin(omega t)``, ``v = A omega cos(omega t)``, ``a = -omega^2 z`` (``TRAY_SINE``)."""
+    if p[P.TRAY_MODE] == P.TRAY_SINE:
+        amplitude = p[P.TRAY_AMP]
+        omega = p[P.TRAY_OMEGA]
+        z = amplitude * math.sin(omega * t)
+        return z, amplitude * omega * math.cos(omega * t), -(omega**2) * z
+    return 0.0, 0.0, 0.0
 
-    mode 0: at rest, z = 0. mode 1: ``z = A sin(omega t)``, ``v = A omega cos(omega t)``.
-    """
-    if mode == 1:
-        return amplitude * math.sin(omega * t), amplitude * omega * math.cos(omega * t)
-    return 0.0, 0.0
+
+@njit(cache=True, error_model="numpy")
+def tray_is_dynamic(p) -> bool:
+    """Whether the tray is a degree of freedom (:class:`DynamicTray`) rather than prescribed."""
+    return p[P.TRAY_MODE] == P.TRAY_DYNAMIC
 
 
 @dataclass(frozen=True)
@@ -46,6 +61,22 @@ class StaticTray:
 
     def velocity(self, t):
         return np.zeros_like(np.asarray(t, dtype=float))
+
+    def acceleration(self, t):
+        return np.zeros_like(np.asarray(t, dtype=float))
+
+    def pack(self, p: np.ndarray) -> None:
+        """Write the motion into the parameter vector ``p``."""
+        _pack_sine(p, self.mode, 0.0, 0.0)
+
+    @classmethod
+    def from_params(cls, p) -> StaticTray:
+        return cls()
+
+    def initial_state(self, p, load: float) -> tuple[float, float, float]:
+        """The tray's ``(z, v, a)`` when installed at t = 0 (``load``: the seeds' vertical force
+        on the tray [N], read by a dynamic tray)."""
+        return _initial(self)
 
 
 @dataclass(frozen=True)
@@ -69,9 +100,36 @@ class SineTray:
     def velocity(self, t):
         return self.amplitude * self.omega * np.cos(self.omega * np.asarray(t, dtype=float))
 
+    def acceleration(self, t):
+        return -(self.omega**2) * self.position(t)
+
     def vibration_intensity(self, gravity: float = STANDARD_GRAVITY) -> float:
         """Kv = A omega^2 / g."""
         return self.amplitude * self.omega**2 / gravity
+
+    def pack(self, p: np.ndarray) -> None:
+        """Write the motion into the parameter vector ``p``."""
+        _pack_sine(p, self.mode, self.amplitude, self.omega)
+
+    @classmethod
+    def from_params(cls, p) -> SineTray:
+        return cls(float(p[P.TRAY_AMP]), float(p[P.TRAY_OMEGA]) / (2.0 * math.pi))
+
+    def initial_state(self, p, load: float) -> tuple[float, float, float]:
+        """The tray's ``(z, v, a)`` when installed at t = 0 (see :meth:`StaticTray.initial_state`)."""
+        return _initial(self)
+
+
+def _pack_sine(p: np.ndarray, mode: int, amplitude: float, omega: float) -> None:
+    p[P.TRAY_MODE] = mode
+    p[P.TRAY_AMP] = amplitude
+    p[P.TRAY_OMEGA] = omega
+
+
+def _initial(tray) -> tuple[float, float, float]:
+    """A prescribed motion's ``(z, v, a)`` at t = 0."""
+    z = float(tray.position(0.0))
+    return z, float(tray.velocity(0.0)), -(tray.omega**2) * z
 
 
 @njit(cache=True)
@@ -164,6 +222,33 @@ class DynamicTray:
     def velocity(self, t):
         return self.empty_motion.velocity(t)
 
+    def acceleration(self, t):
+        return self.empty_motion.acceleration(t)
+
+    def pack(self, p: np.ndarray) -> None:
+        """Write the tray into the parameter vector ``p`` (drive, suspension and mass)."""
+        _pack_sine(p, self.mode, self.amplitude, self.omega)
+        p[P.TRAY_MASS] = self.mass
+        p[P.TRAY_K] = self.stiffness
+        p[P.TRAY_C] = self.damping
+        p[P.TRAY_FORCE] = self.drive_force
+        p[P.TRAY_PHASE] = self.drive_phase
+
+    @classmethod
+    def from_params(cls, p) -> DynamicTray:
+        f = float(p[P.TRAY_OMEGA]) / (2.0 * math.pi)
+        return cls(float(p[P.TRAY_AMP]), f, float(p[P.TRAY_MASS]), float(p[P.TRAY_K]), float(p[P.TRAY_C]))
+
+    def initial_state(self, p, load: float) -> tuple[float, float, float]:
+        """The empty tray's steady state at t = 0, ``z = 0``, ``v = A omega``, and its acceleration
+        under the seeds' current ``load`` [N] (the packed parameters ``p``)."""
+        v = self.amplitude * self.omega
+        return 0.0, v, tray_acceleration(p, 0.0, 0.0, v, load)
+
     def vibration_intensity(self, gravity: float = STANDARD_GRAVITY) -> float:
         """Nominal Kv = A omega^2 / g of the empty tray."""
         return self.empty_motion.vibration_intensity(gravity)
+
+
+#: tray motion code (``params.TRAY_*``) -> its class
+TRAY_MOTIONS = {cls.mode: cls for cls in (StaticTray, SineTray, DynamicTray)}

@@ -79,7 +79,7 @@ def load_checkpoint(path: str | Path, kind: str) -> tuple[str, dict, dict]:
                 raise CheckpointError(f"{path} is a checkpoint of '{fh.attrs.get('kind')}', not of '{kind}'")
             scenario = str(fh.attrs["scenario"])
             eng = {k: np.array(v) for k, v in fh["engine"].items()}
-            eng.update({k: int(v) for k, v in fh["engine"].attrs.items()})
+            eng.update({k: v if isinstance(v, str) else int(v) for k, v in fh["engine"].attrs.items()})
             driver = {k: np.array(v) for k, v in fh["driver"].items()}
             driver.update(json.loads(fh["driver"].attrs["json"]))
             written_by = str(fh.attrs.get("vibroseed_version", "unknown"))
@@ -93,20 +93,3 @@ def load_checkpoint(path: str | Path, kind: str) -> tuple[str, dict, dict]:
             f"({written_by}), or run again without --resume"
         )
     return scenario, eng, driver
-
-
-class CheckpointTrigger:
-    """Fires every ``every`` seconds of simulated time (HOOMD-style trigger); never if None."""
-
-    def __init__(self, every: float | None, start: float = 0.0):
-        if every is not None and not every > 0:
-            raise ValueError(f"checkpoint interval {every!r}: must be > 0 seconds of simulated time")
-        self.every = every
-        self.next = start + every if every is not None else float("inf")
-
-    def __call__(self, t: float) -> bool:
-        if t + 1e-12 < self.next:
-            return False
-        while self.next <= t + 1e-12:
-            self.next += self.every
-        return True

@@ -25,10 +25,34 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Protocol
 
 import numpy as np
 
-from vibroseed.engine import PlateDescription
+from vibroseed.io.triggers import EveryNth, Trigger
+
+
+class DrawnPlate(Protocol):
+    """What files and figures need of a suction plate: the public description its provider
+    gives (``Engine.external_description``; :class:`vibroseed.metering.suction_plate.PlateDescription`).
+
+    Lengths [m], angles [rad], time ``t`` [s].
+    """
+
+    kind: str  # "vertical" (a disc turning about a horizontal axis along y) or "horizontal"
+    radius: float  # pitch radius of the holes (a vertical disc's rim radius)
+    width: float  # a vertical disc's rim width along y
+    holes: int  # holes on the pitch circle
+    xc: float  # pick-up point
+    yc: float
+    z_low: float  # height of the hole mouths at the pick-up point
+
+    def hole_angles(self, t: float) -> np.ndarray: ...  # (holes,) from the pick-up point
+
+    def hole_positions(self, t: float) -> np.ndarray: ...  # (holes, 3) hole mouths
+
+    def vacuum_on(self, t: float) -> np.ndarray: ...  # (holes,) 1 under vacuum, else 0
+
 
 #: segments of the polygons that draw the plate
 PLATE_SEGMENTS = 72
@@ -89,7 +113,7 @@ def tray_quads(lx: float, ly: float, z: float, walls: bool, wall_height: float) 
     return np.array(q, dtype=float)
 
 
-def plate_quads(plate: PlateDescription, segments: int = PLATE_SEGMENTS) -> np.ndarray:
+def plate_quads(plate: DrawnPlate, segments: int = PLATE_SEGMENTS) -> np.ndarray:
     """The suction plate as quads: a vertical disc's two faces (as fans of thin quads) and
     its rim, or a horizontal plate's underside, from its description."""
     R, xc, yc, zl = plate.radius, plate.xc, plate.yc, plate.z_low
@@ -120,21 +144,19 @@ def plate_quads(plate: PlateDescription, segments: int = PLATE_SEGMENTS) -> np.n
 
 
 class FrameWriter:
-    """Writes a frame on every ``every``-th :meth:`offer` (the 1st, then every ``every``):
-    the trigger shared by :class:`VtkSeries` and :class:`vibroseed.io.trajectory.TrajectoryWriter`."""
+    """Writes a frame of the engine when its trigger (:mod:`vibroseed.io.triggers`) says so:
+    ``every`` is a trigger, or a whole number n for :class:`~vibroseed.io.triggers.EveryNth`
+    (the 1st offer, then every n-th). The base of :class:`VtkSeries` and
+    :class:`vibroseed.io.trajectory.TrajectoryWriter`."""
 
     option = "--every"
 
-    def __init__(self, every: int):
-        if every < 1:
-            raise ValueError(f"{self.option} {every}: must be a whole number >= 1")
-        self.every = every
-        self.count = 0
+    def __init__(self, every: int | Trigger):
+        self.trigger = every if isinstance(every, Trigger) else EveryNth(every, self.option)
 
     def offer(self, eng) -> bool:
-        """Called at every sample/check: writes a frame on every ``every``-th; returns whether it did."""
-        self.count += 1
-        if (self.count - 1) % self.every:
+        """Called at every frame of a run (sample, check): writes one if due; returns whether it did."""
+        if not self.trigger(eng.time):
             return False
         self.write(eng)
         return True
@@ -153,7 +175,7 @@ class VtkSeries(FrameWriter):
         self.dir = Path(out_dir) / "vtk"
         self.dir.mkdir(parents=True, exist_ok=True)
         self.lx, self.ly, self.walls = lx, ly, walls
-        self.plate: PlateDescription | None = None  # the engine's suction plate, read at the first frame
+        self.plate: DrawnPlate | None = None  # the engine's suction plate, read at the first frame written
         self.frames: dict[str, list[tuple[str, float]]] = {"seeds": [], "tray": [], "holes": []}
         for key in self.frames:  # a resumed run continues the series it finds
             self.frames[key] = _read_pvd(self.dir / f"{key}.pvd")
@@ -165,9 +187,10 @@ class VtkSeries(FrameWriter):
         for key in self.frames:  # frames from after a checkpoint we resumed from are superseded
             self.frames[key] = [e for e in self.frames[key] if e[1] < t]
         k = len(self.frames["seeds"])
-        if k == 0 and eng.plate is not None:
-            self.plate = eng.plate
-            _quads_to_vtk(str(self.dir / "plate"), plate_quads(self.plate))
+        if self.plate is None and eng.external_description is not None:
+            self.plate = eng.external_description
+            if k == 0 or not (self.dir / "plate.vtu").is_file():
+                _quads_to_vtk(str(self.dir / "plate"), plate_quads(self.plate))
         pos, vel, om = eng.pos, eng.vel, eng.omega
         col = lambda a, c: np.ascontiguousarray(a[:, c])  # noqa: E731
         name = f"seeds_{k:06d}"

@@ -4,9 +4,14 @@
 extendable datasets, the file closed after every frame so an interrupted
 run keeps what it wrote): ``t`` [s], ``tray_z`` [m], ``pos`` and ``vel``
 (frames x seeds x 3, float32: positions to ~0.1 um over a 0.1 m bed, plenty
-for pictures), once ``radius`` [m] and the suction parameter vector
-``suction``. Frames come at the same points as the ParaView frames: every
-``every``-th sample of ``simulate`` or check of ``meter``.
+for pictures), once ``radius`` [m]; with a suction plate, its outline as the file's
+attributes ``plate_kind``, ``plate_radius``, ``plate_width``, ``plate_xc``, ``plate_yc``,
+``plate_z_low`` [m] and, per frame, its holes' mouths ``plate_hole_pos`` [m] (frames x
+holes x 3) and ``plate_hole_near`` (1 on the plate's near half), all from the plate's public
+description (:class:`vibroseed.io.paraview.DrawnPlate`). Frames come at the same points as
+the ParaView frames: every ``every``-th sample of ``simulate`` or check of ``meter``.
+Files written by vibroseed 0.2 hold the plate's parameter vector ``suction`` instead; the
+command that animates them draws their plate from it.
 
 :func:`animate` renders a side view (x-z) and a top view (x-y) with seeds
 coloured by speed, the tray floor, the suction plate and its holes, and the
@@ -17,13 +22,17 @@ or MP4 (needs ffmpeg).
 from __future__ import annotations
 
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 
-from vibroseed.engine import PlateDescription
-from vibroseed.io.paraview import FrameWriter
+from vibroseed.io.paraview import DrawnPlate, FrameWriter
 
 TRAJECTORY_NAME = "trajectory.h5"
+#: the plate's outline, as attributes of the file (``plate_<name>``)
+PLATE_ATTRS = ("kind", "radius", "width", "xc", "yc", "z_low")
+#: the datasets with one entry per frame
+FRAME_DATA = ("t", "tray_z", "pos", "vel", "plate_hole_pos", "plate_hole_near")
 
 
 class TrajectoryWriter(FrameWriter):
@@ -39,6 +48,7 @@ class TrajectoryWriter(FrameWriter):
         import h5py
 
         n = eng.n
+        plate: DrawnPlate | None = eng.external_description
         with h5py.File(self.path, "a") as fh:
             if "t" not in fh:
                 fh.create_dataset("t", shape=(0,), maxshape=(None,), dtype="f8")
@@ -46,19 +56,28 @@ class TrajectoryWriter(FrameWriter):
                 for k in ("pos", "vel"):
                     fh.create_dataset(k, shape=(0, n, 3), maxshape=(None, n, 3), dtype="f4", chunks=(1, n, 3))
                 fh.create_dataset("radius", data=np.asarray(eng.radius))
-                fh.create_dataset("suction", data=np.asarray(eng.suction_params))
+                if plate is not None:
+                    for a in PLATE_ATTRS:
+                        fh.attrs[f"plate_{a}"] = getattr(plate, a)
+                    h = plate.holes
+                    fh.create_dataset("plate_hole_pos", shape=(0, h, 3), maxshape=(None, h, 3), dtype="f4")
+                    fh.create_dataset("plate_hole_near", shape=(0, h), maxshape=(None, h), dtype="u1")
+            frame_data = [k for k in FRAME_DATA if k in fh]
             t = fh["t"]
             if len(t) and t[-1] >= eng.time:  # resumed: frames after the checkpoint are replaced
                 keep = int(np.searchsorted(t[()], eng.time))
-                for k in ("t", "tray_z", "pos", "vel"):
+                for k in frame_data:
                     fh[k].resize(keep, axis=0)
             k = len(fh["t"])
-            for name in ("t", "tray_z", "pos", "vel"):
+            for name in frame_data:
                 fh[name].resize(k + 1, axis=0)
             fh["t"][k] = eng.time
             fh["tray_z"][k] = eng.tray_z
             fh["pos"][k] = eng.pos
             fh["vel"][k] = eng.vel
+            if plate is not None and "plate_hole_pos" in fh:
+                fh["plate_hole_pos"][k] = plate.hole_positions(eng.time)
+                fh["plate_hole_near"][k] = np.cos(plate.hole_angles(eng.time)) > 0.0
 
 
 def read_trajectory(path: str | Path) -> dict:
@@ -68,7 +87,11 @@ def read_trajectory(path: str | Path) -> dict:
     if not path.is_file():
         raise FileNotFoundError(f"{path}: no trajectory (runs write one with --trajectory-every N)")
     with h5py.File(path, "r") as fh:
-        return {k: fh[k][()] for k in fh}
+        out = {k: fh[k][()] for k in fh}
+        if "plate_kind" in fh.attrs:
+            out["plate"] = {a: fh.attrs[f"plate_{a}"] for a in PLATE_ATTRS}
+            out["plate"]["kind"] = str(out["plate"]["kind"])
+        return out
 
 
 def animate(
@@ -78,9 +101,11 @@ def animate(
     frequency: float | None = None,
     lx: float | None = None,
     ly: float | None = None,
+    plate: DrawnPlate | None = None,
 ) -> Path:
     """Render ``run_dir/trajectory.h5`` as ``out`` (default ``run_dir/animation.gif``; ``.mp4``
-    needs ffmpeg). ``frequency`` [Hz] gives the phase shown; ``lx``, ``ly`` [m] the patch."""
+    needs ffmpeg). ``frequency`` [Hz] gives the phase shown; ``lx``, ``ly`` [m] the patch;
+    ``plate`` the suction plate of a file that stores only its parameter vector (vibroseed 0.2)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -94,7 +119,13 @@ def animate(
     pos, vel, t, tz, r = tr["pos"], tr["vel"], tr["t"], tr["tray_z"], tr["radius"]
     if len(t) == 0:
         raise ValueError(f"{run_dir / TRAJECTORY_NAME} holds no frames")
-    plate = PlateDescription.from_params(tr["suction"])
+    hole_pos = hole_near = None
+    if "plate" in tr:
+        plate = SimpleNamespace(**tr["plate"])
+        hole_pos, hole_near = tr["plate_hole_pos"], tr["plate_hole_near"].astype(bool)
+    elif plate is not None:
+        hole_pos = np.array([plate.hole_positions(tk) for tk in t])
+        hole_near = np.array([np.cos(plate.hole_angles(tk)) > 0.0 for tk in t])
     lx = lx if lx is not None else float(np.max(pos[..., 0]) + np.max(r))
     ly = ly if ly is not None else float(np.max(pos[..., 1]) + np.max(r))
     speed = np.linalg.norm(vel, axis=2)
@@ -151,8 +182,8 @@ def animate(
         phase = f", phase {360.0 * ((frequency * t[k]) % 1.0):5.1f} deg" if frequency else ""
         title.set_text(f"t = {t[k]:.4f} s{phase}")
         if holes_side is not None:
-            xyz = plate.hole_positions(t[k]) * 1e3
-            near = np.cos(plate.hole_angles(t[k])) > 0
+            xyz = hole_pos[k] * 1e3
+            near = hole_near[k]
             holes_side.set_data(xyz[near, 0], xyz[near, 2])
             holes_top.set_data(xyz[near, 0], xyz[near, 1])
         return []

@@ -51,7 +51,7 @@ from pathlib import Path
 
 import numpy as np
 
-from vibroseed.engine import plate as K
+from vibroseed.metering import suction_plate as K
 from vibroseed.scenario import GRAVITY, Scenario, ScenarioError, max_radius
 
 

@@ -40,20 +40,19 @@ with the bed only while over the patch.
 from __future__ import annotations
 
 import math
-import time
-from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from vibroseed import __version__
 from vibroseed.engine import SimulationError
-from vibroseed.engine import plate as K
 from vibroseed.engine.space import minimum_image_array
 from vibroseed.metering import airflow as su
+from vibroseed.metering import suction_plate as K
 from vibroseed.physics.bed_metrics import bed_height
 from vibroseed.physics.statistics import wilson_interval
 from vibroseed.runs.bed_setup import build_bed, settle, vibrating_tray
+from vibroseed.runs.driver import Progress, Run, RunResult, drive
 from vibroseed.scenario import GRAVITY, Scenario, n_seeds
 
 #: plate rotation between checks [rad]
@@ -63,11 +62,9 @@ HOLD_RADII = 3.0
 #: a held seed moves with its hole: relative speed below this fraction of the hole's
 HOLD_SPEED = 0.5
 
-Progress = Callable[[float, str], None]
-
 
 @dataclass
-class MeteringResult:
+class MeteringResult(RunResult):
     holes: list[dict]  # one row per scored or unscored hole pass
     summary: dict = field(default_factory=dict)
     t: np.ndarray | None = None
@@ -184,6 +181,192 @@ def hopper_positions(
     return np.array(placed).reshape(-1, 3)
 
 
+class MeteringRun(Run):
+    """The metering run described above as a :class:`~vibroseed.runs.driver.Run`: a frame is
+    one check (the plate turned by ``CHECK_ANGLE``, or up to the next hand-over)."""
+
+    kind = "meter"
+
+    def __init__(self, s: Scenario):
+        super().__init__(s)
+        sc = self.sc = s.suction
+        self.grid = None
+        grid_flow = None
+        if sc.field_file is not None:
+            self.grid = su.load_field(sc.field_file)
+            grid_flow = sc.field_flow
+        S = self.S = su.pack(s, theta0=math.radians(sc.vacuum_start_angle), grid_flow=grid_flow)
+        self.lx, self.ly, self.periodic = s.tray.length, s.tray.width, s.tray.sides == "periodic"
+        self.rng = np.random.default_rng(s.run.random_seed + 7919)
+        self.omega = S[K.S_OMEGA]
+        self.dt = s.run.timestep
+        self.chunk = max(1, int(round(CHECK_ANGLE / self.omega / self.dt)))
+        self.transient = 0.8 if s.run.transient == "auto" else float(s.run.transient)
+        self.th_count = math.radians(sc.count_angle)
+        self.th_on = math.radians(sc.vacuum_start_angle)
+        self.th_exit = su.handover_angle(s)
+        self.th_edge = su.edge_angle(s)
+        self.count_in_patch = self.th_count < self.th_exit
+        n_holes = sc.holes
+        self.passes = np.zeros(n_holes, dtype=np.int64)  # passes counted per hole
+        self.carried = np.zeros(n_holes, dtype=np.int64)  # seeds handed over at the patch exit, this pass
+        self.vacuum_since = np.full(n_holes, -math.inf)  # when each hole's current pass began (crossed th_on)
+        self.prev = _wrapped(hole_angles(S, 0.0))
+        self.rows: list[dict] = []
+        self.scored = 0
+        self.t_s, self.G_s, self.H_s, self.U_s = [], [], [], []
+        self.y_c, self.half_w = S[K.S_YC], 0.5 * sc.width
+        self.h_s = None
+        self.t = 0.0
+        r = s.seed.radius
+        x_count = K.hole_pose(S, self.th_count)
+        self.warnings = [w for rep in s.contact_reports() for w in rep.warnings]
+        if x_count[2] < sc.clearance + 6 * r:
+            self.warnings.append(
+                f"at suction.count_angle = {sc.count_angle} deg the holes are only "
+                f"{(x_count[2] - sc.clearance) * 1e3:.1f} mm above their lowest point: seeds of the bed "
+                "may still be counted; raise the count angle"
+            )
+        self.hold = su.holding_force(s)
+        self.weight = s.seed_mass * GRAVITY
+        if self.hold < self.weight:
+            self.warnings.append(
+                f"the holding force of a seated seed ({self.hold:.3g} N) is below its weight ({self.weight:.3g} N): "
+                "no seed can be carried; raise suction.vacuum"
+            )
+
+    def prepare(self, progress):
+        s, sc, S = self.s, self.sc, self.S
+        eng = build_bed(s)
+        settle(eng, s, (lambda fr, msg: progress(0.0, msg)) if progress else None)
+        self.h_s = bed_height(eng.pos[:, 2], s.seed.radius)
+        surface = [K._plate_surface(S, *eng.pos[i], self.lx, self.periodic)[0] for i in range(eng.n)]
+        clear = np.array(surface) - eng.radius
+        if np.min(clear) < 0.0:
+            raise SimulationError(
+                f"suction.clearance = {sc.clearance} m: the settled bed already reaches the suction plate "
+                f"(its top seeds are {-np.min(clear) * 1e3:.2f} mm into it); raise suction.clearance or lower "
+                "bed.seeds"
+            )
+        eng.set_tray(vibrating_tray(s))
+        eng.set_external(K.SuctionPlate(eng.n, S, self.grid))
+        return eng
+
+    def restore(self, eng, record: dict) -> None:
+        """(The engine has its tray, plate and air field in its state.)"""
+        self.h_s = record["h_s"]
+        self.passes, self.carried = record["passes"], record["carried"]
+        self.vacuum_since, self.prev = record["vacuum_since"], record["prev"]
+        self.rows, self.scored = record["rows"], record["scored"]
+        self.t_s, self.G_s, self.H_s, self.U_s = record["t_s"], record["G_s"], record["H_s"], record["U_s"]
+        self.rng.bit_generator.state = record["rng"]
+
+    def done(self) -> bool:
+        return self.scored >= self.sc.holes_scored
+
+    def frame(self, eng) -> float:
+        S, omega, rng = self.S, self.omega, self.rng
+        lx, ly, periodic = self.lx, self.ly, self.periodic
+        th_on, th_count, th_exit, th_edge = self.th_on, self.th_count, self.th_exit, self.th_edge
+        passes, carried, vacuum_since, prev = self.passes, self.carried, self.vacuum_since, self.prev
+        eng.run(min(self.chunk, _steps_until(th_exit, prev, omega, self.dt) + 1))
+        t = self.t = eng.time
+        now = _wrapped(hole_angles(S, t))
+        for h in np.nonzero(_crossed(prev, now, th_on))[0]:
+            vacuum_since[h] = t - _wrapped(now[h] - th_on) / omega
+        if self.count_in_patch:
+            for h in np.nonzero(_crossed(prev, now, th_count))[0]:
+                carried[h] = len(seeds_held(eng, S, now[h], lx, ly, periodic))
+        for h in np.nonzero(_crossed(prev, now, th_exit))[0]:  # leaving the pick-up zone
+            held = seeds_held(eng, S, now[h], lx, ly, periodic)
+            if not self.count_in_patch:
+                carried[h] = len(held) if self.hold >= self.weight else 0
+            # the held seeds leave with the hole, and any other seed at its mouth goes back
+            # to the bed too (past the zone the plate is not modelled)
+            gone = np.union1d(held, seeds_near(eng, S, now[h], lx, ly, periodic)).astype(np.int64)
+            if len(gone):
+                eng.relocate(gone, hopper_positions(eng, gone, rng, lx, ly, S))
+        # between the hand-over and the patch's edge a hole has no suction but still its
+        # mouth: a seed that sits in it goes back to the bed before the mouth is gone
+        for h in np.nonzero((_wrapped(now - th_exit) > 0) & (_wrapped(now - th_edge) <= 0))[0]:
+            seated = seeds_seated(eng, S, now[h], lx, ly, periodic)
+            if len(seated):
+                eng.relocate(seated, hopper_positions(eng, seated, rng, lx, ly, S))
+        for h in np.nonzero(_crossed(prev, now, th_count))[0]:
+            is_scored = vacuum_since[h] >= self.transient and self.scored < self.sc.holes_scored
+            self.rows.append(
+                {
+                    "hole": int(h),
+                    "pass": int(passes[h]),
+                    "t_count": t,
+                    "seeds_held": int(carried[h]),
+                    "scored": bool(is_scored),
+                }
+            )
+            self.scored += int(is_scored)
+            passes[h] += 1
+            carried[h] = 0
+        self.prev = now
+        if t >= self.transient:
+            r = self.s.seed.radius
+            self.t_s.append(t)
+            self.G_s.append(float(np.mean(eng.pos[:, 2])))
+            self.H_s.append(bed_height(eng.pos[:, 2], r) / self.h_s)
+            self.U_s.append(int(np.count_nonzero(np.abs(eng.pos[:, 1] - self.y_c) < self.half_w)))
+        return t
+
+    def progress(self) -> tuple[float, str]:
+        n = self.sc.holes_scored
+        return self.scored / n, f"holes scored {self.scored}/{n} (t = {self.t:.2f} s)"
+
+    def record(self) -> dict:
+        return {
+            "passes": self.passes,
+            "carried": self.carried,
+            "vacuum_since": self.vacuum_since,
+            "prev": self.prev,
+            "rows": self.rows,
+            "scored": self.scored,
+            "h_s": self.h_s,
+            "t_s": self.t_s,
+            "G_s": self.G_s,
+            "H_s": self.H_s,
+            "U_s": self.U_s,
+            "rng": self.rng.bit_generator.state,
+        }
+
+    def conclude(self, eng, status: str, wall: float) -> MeteringResult:
+        s, sc = self.s, self.sc
+        G_s, H_s = self.G_s, self.H_s
+        summary = metering_summary(self.rows, s)
+        summary.update(
+            {
+                "status": status,
+                "vibroseed_version": __version__,
+                "n_seeds": n_seeds(s),
+                "frequency": s.vibration.frequency,
+                "amplitude": s.vibration.amplitude,
+                "kv": s.vibration.vibration_intensity,
+                "vacuum": sc.vacuum,
+                "plate_speed": sc.plate_speed,
+                "plate": sc.plate,
+                "hole_diameter": sc.hole_diameter,
+                "holding_force": self.hold,
+                "holding_force_over_weight": self.hold / self.weight,
+                "holding_vacuum": su.holding_vacuum(s),
+                "open_hole_flow": su.open_flow(s),
+                "h_s": self.h_s,
+                "G0": float(np.mean(G_s)) if G_s else None,
+                "H0": float(np.mean(H_s)) if H_s else None,
+                "simulated_time_s": eng.time,
+                "wall_time_s": wall,
+                "warnings": self.warnings,
+            }
+        )
+        arrays = (np.array(self.t_s), np.array(G_s), np.array(H_s), np.array(self.U_s))
+        return MeteringResult(self.rows, summary, *arrays)
+
+
 def run_metering(
     s: Scenario,
     progress: Progress | None = None,
@@ -198,186 +381,7 @@ def run_metering(
     ``resume_from``: a checkpoint of this scenario to continue; ``frames``:
     offered the engine at every check (e.g. a :class:`vibroseed.io.paraview.VtkSeries`).
     """
-    from vibroseed.engine import Engine
-    from vibroseed.io.checkpoint import (
-        CheckpointTrigger,
-        load_checkpoint,
-        save_checkpoint,
-    )
-    from vibroseed.scenario import dump_scenario
-
-    wall0 = time.perf_counter()
-    sc = s.suction
-    r = s.seed.radius
-    drv = None
-    if resume_from is None:
-        eng = build_bed(s)
-        settle(eng, s, (lambda fr, msg: progress(0.0, msg)) if progress else None)
-        h_s = bed_height(eng.pos[:, 2], r)
-    else:
-        _, est, drv = load_checkpoint(resume_from, "meter")
-        eng = Engine.from_state(est)
-        h_s = drv["h_s"]
-    grid = None
-    grid_flow = None
-    if sc.field_file is not None:
-        grid = su.load_field(sc.field_file)
-        grid_flow = sc.field_flow
-    S = su.pack(s, theta0=math.radians(sc.vacuum_start_angle), grid_flow=grid_flow)
-    lx, ly, periodic = s.tray.length, s.tray.width, s.tray.sides == "periodic"
-    if drv is None:  # (a resumed engine has its tray, plate and air field in its state)
-        clear = np.array([K._plate_surface(S, *eng.pos[i], lx, periodic)[0] for i in range(eng.n)]) - eng.radius
-        if np.min(clear) < 0.0:
-            raise SimulationError(
-                f"suction.clearance = {sc.clearance} m: the settled bed already reaches the suction plate "
-                f"(its top seeds are {-np.min(clear) * 1e3:.2f} mm into it); raise suction.clearance or lower "
-                "bed.seeds"
-            )
-        eng.set_tray(vibrating_tray(s))
-        eng.set_suction(S, grid)
-    rng = np.random.default_rng(s.run.random_seed + 7919)
-    omega = S[K.S_OMEGA]
-    dt = s.run.timestep
-    chunk = max(1, int(round(CHECK_ANGLE / omega / dt)))
-    transient = 0.8 if s.run.transient == "auto" else float(s.run.transient)
-    th_count = math.radians(sc.count_angle)
-    n_holes = sc.holes
-    th_on = math.radians(sc.vacuum_start_angle)
-    th_exit = su.handover_angle(s)
-    th_edge = su.edge_angle(s)
-    count_in_patch = th_count < th_exit
-    passes = np.zeros(n_holes, dtype=np.int64)  # passes counted per hole
-    carried = np.zeros(n_holes, dtype=np.int64)  # seeds handed over at the patch exit, this pass
-    vacuum_since = np.full(n_holes, -math.inf)  # when each hole's current pass began (crossed th_on)
-    prev = _wrapped(hole_angles(S, 0.0))
-    rows: list[dict] = []
-    scored = 0
-    t_s, G_s, H_s, U_s = [], [], [], []
-    y_c, half_w = S[K.S_YC], 0.5 * sc.width
-    status = "complete"
-    wall_before = 0.0
-    if drv is not None:
-        passes, carried, vacuum_since, prev = drv["passes"], drv["carried"], drv["vacuum_since"], drv["prev"]
-        rows, scored, wall_before = drv["rows"], drv["scored"], drv["wall_s"]
-        t_s, G_s, H_s, U_s = drv["t_s"], drv["G_s"], drv["H_s"], drv["U_s"]
-        rng.bit_generator.state = drv["rng"]
-    trigger = CheckpointTrigger(checkpoint_every if checkpoint is not None else None, start=eng.time)
-    toml_text = dump_scenario(s) if checkpoint is not None else ""
-    x_count = K.hole_pose(S, th_count)
-    warnings = [w for rep in s.contact_reports() for w in rep.warnings]
-    if x_count[2] < sc.clearance + 6 * r:
-        warnings.append(
-            f"at suction.count_angle = {sc.count_angle} deg the holes are only "
-            f"{(x_count[2] - sc.clearance) * 1e3:.1f} mm above their lowest point: seeds of the bed "
-            "may still be counted; raise the count angle"
-        )
-    hold = su.holding_force(s)
-    weight = s.seed_mass * GRAVITY
-    if hold < weight:
-        warnings.append(
-            f"the holding force of a seated seed ({hold:.3g} N) is below its weight ({weight:.3g} N): "
-            "no seed can be carried; raise suction.vacuum"
-        )
-    try:
-        while scored < sc.holes_scored:
-            eng.run(min(chunk, _steps_until(th_exit, prev, omega, dt) + 1))
-            t = eng.time
-            now = _wrapped(hole_angles(S, t))
-            for h in np.nonzero(_crossed(prev, now, th_on))[0]:
-                vacuum_since[h] = t - _wrapped(now[h] - th_on) / omega
-            if count_in_patch:
-                for h in np.nonzero(_crossed(prev, now, th_count))[0]:
-                    carried[h] = len(seeds_held(eng, S, now[h], lx, ly, periodic))
-            for h in np.nonzero(_crossed(prev, now, th_exit))[0]:  # leaving the pick-up zone
-                held = seeds_held(eng, S, now[h], lx, ly, periodic)
-                if not count_in_patch:
-                    carried[h] = len(held) if hold >= weight else 0
-                # the held seeds leave with the hole, and any other seed at its mouth goes back
-                # to the bed too (past the zone the plate is not modelled)
-                gone = np.union1d(held, seeds_near(eng, S, now[h], lx, ly, periodic)).astype(np.int64)
-                if len(gone):
-                    eng.relocate(gone, hopper_positions(eng, gone, rng, lx, ly, S))
-            # between the hand-over and the patch's edge a hole has no suction but still its
-            # mouth: a seed that sits in it goes back to the bed before the mouth is gone
-            for h in np.nonzero((_wrapped(now - th_exit) > 0) & (_wrapped(now - th_edge) <= 0))[0]:
-                seated = seeds_seated(eng, S, now[h], lx, ly, periodic)
-                if len(seated):
-                    eng.relocate(seated, hopper_positions(eng, seated, rng, lx, ly, S))
-            for h in np.nonzero(_crossed(prev, now, th_count))[0]:
-                is_scored = vacuum_since[h] >= transient and scored < sc.holes_scored
-                rows.append(
-                    {
-                        "hole": int(h),
-                        "pass": int(passes[h]),
-                        "t_count": t,
-                        "seeds_held": int(carried[h]),
-                        "scored": bool(is_scored),
-                    }
-                )
-                scored += int(is_scored)
-                passes[h] += 1
-                carried[h] = 0
-            prev = now
-            if frames is not None:
-                frames.offer(eng)
-            if t >= transient:
-                t_s.append(t)
-                G_s.append(float(np.mean(eng.pos[:, 2])))
-                H_s.append(bed_height(eng.pos[:, 2], r) / h_s)
-                U_s.append(int(np.count_nonzero(np.abs(eng.pos[:, 1] - y_c) < half_w)))
-            if progress is not None:
-                progress(scored / sc.holes_scored, f"holes scored {scored}/{sc.holes_scored} (t = {t:.2f} s)")
-            if trigger(t):
-                save_checkpoint(
-                    checkpoint,
-                    "meter",
-                    toml_text,
-                    eng.state(),
-                    {
-                        "passes": passes,
-                        "carried": carried,
-                        "vacuum_since": vacuum_since,
-                        "prev": prev,
-                        "rows": rows,
-                        "scored": scored,
-                        "h_s": h_s,
-                        "t_s": t_s,
-                        "G_s": G_s,
-                        "H_s": H_s,
-                        "U_s": U_s,
-                        "rng": rng.bit_generator.state,
-                        "wall_s": wall_before + time.perf_counter() - wall0,
-                    },
-                )
-    except KeyboardInterrupt:
-        status = "interrupted"
-    wall = wall_before + time.perf_counter() - wall0
-    summary = metering_summary(rows, s)
-    summary.update(
-        {
-            "status": status,
-            "vibroseed_version": __version__,
-            "n_seeds": n_seeds(s),
-            "frequency": s.vibration.frequency,
-            "amplitude": s.vibration.amplitude,
-            "kv": s.vibration.vibration_intensity,
-            "vacuum": sc.vacuum,
-            "plate_speed": sc.plate_speed,
-            "plate": sc.plate,
-            "hole_diameter": sc.hole_diameter,
-            "holding_force": hold,
-            "holding_force_over_weight": hold / weight,
-            "holding_vacuum": su.holding_vacuum(s),
-            "open_hole_flow": su.open_flow(s),
-            "h_s": h_s,
-            "G0": float(np.mean(G_s)) if G_s else None,
-            "H0": float(np.mean(H_s)) if H_s else None,
-            "simulated_time_s": eng.time,
-            "wall_time_s": wall,
-            "warnings": warnings,
-        }
-    )
-    return MeteringResult(rows, summary, np.array(t_s), np.array(G_s), np.array(H_s), np.array(U_s))
+    return drive(MeteringRun(s), progress, checkpoint, checkpoint_every, resume_from, frames)
 
 
 def metering_summary(rows: list[dict], s: Scenario | None = None) -> dict:

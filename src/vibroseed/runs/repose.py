@@ -39,8 +39,6 @@ reach the angle at all (fitted friction at the top of its range).
 from __future__ import annotations
 
 import math
-import time
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -48,6 +46,7 @@ import numpy as np
 from vibroseed.engine import Engine, SimulationError, StaticTray
 from vibroseed.engine import params as P
 from vibroseed.runs.bed_setup import check_timestep, seed_sizes
+from vibroseed.runs.driver import Progress, Run, RunResult, drive
 from vibroseed.scenario import GRAVITY, Scenario, max_radius
 
 BASE_MASS_FACTOR = 1.0e4  # pinned (floor and cylinder) seeds: this many times heavier
@@ -64,16 +63,14 @@ SECTORS = 8
 FIT_BAND = (0.2, 0.8)  # flank: this band of the heap's height above the floor layer ...
 MONOLAYER = 2.5  # ... and at least this many radii above it (not the rolled-out monolayer)
 
-Progress = Callable[[float, str], None]
-
 
 @dataclass
-class ReposeResult:
+class ReposeResult(RunResult):
     pos: np.ndarray  # final centres of the heap's seeds [m], axis at x = y = 0
     radius: np.ndarray  # their radii [m]
-    rho: np.ndarray  # radial bin centres [m]
-    surface: np.ndarray  # (SECTORS, bins) top height [m] above the floor, NaN where empty
-    fit: tuple[float, float]  # (intercept, slope) of the pooled flank fit: h = intercept + slope rho
+    rho: np.ndarray | None  # radial bin centres [m] (None: interrupted before the heap formed)
+    surface: np.ndarray | None  # (SECTORS, bins) top height [m] above the floor, NaN where empty
+    fit: tuple[float, float] | None  # (intercept, slope) of the pooled flank fit: h = intercept + slope rho
     summary: dict
 
 
@@ -301,118 +298,158 @@ def fit_flank(
     return math.degrees(math.atan(-coef[0])), se, float(coef[0]), coef[::-1], h_max
 
 
+class ReposeRun(Run):
+    """The lifted-cylinder heap of the module docstring as a :class:`~vibroseed.runs.driver.Run`:
+    its frames are the stages (the column settling, the lift, the heap coming to rest), each
+    reporting its own progress. It writes no checkpoints (a stage is seconds of simulated time);
+    interrupted, it returns the seeds where they are, without an angle."""
+
+    STAGES = ("column settling", "lifting the cylinder", "heap coming to rest")
+
+    def prepare(self, progress):
+        s = self.s
+        self.report = progress
+        check_timestep(s)
+        rng = np.random.default_rng(s.run.random_seed)
+        radius, mass = seed_sizes(s, rng)
+        n = len(radius)
+        self.r0, rmax = s.seed.radius, max_radius(s)
+        r0 = self.r0
+        self.rc = rc = max(cylinder_radius(radius), 2.5 * rmax)
+        volume = float(np.sum(4.0 / 3.0 * np.pi * radius**3)) / PACKING
+        self.side = side = 2.0 * max(cone_radius(volume, 10.0), rc) + 12.0 * r0
+        c = side / 2.0
+        base_m = s.seed_mass * BASE_MASS_FACTOR
+        kn_w = s.pair_parameters("seed_wall")[0]
+        base_z = r0 - base_m * GRAVITY / kn_w  # at rest on the floor: the floor spring carries the weight
+        if (r0 - base_z) / r0 >= s.run.max_overlap:
+            raise SimulationError(
+                f"the floor layer's static overlap {(r0 - base_z) / r0:.2f} r exceeds "
+                f"run.max_overlap = {s.run.max_overlap}: stiffen contact.seed_wall.kn"
+            )
+        self.floor_top = floor_top = base_z + r0
+        floor_xy = floor_layer(side, r0, rng)
+        floor = np.column_stack([floor_xy, np.full(len(floor_xy), base_z)])
+        fill = column_fill(n, rc, rmax, floor_top + 1.1 * rmax, rng)
+        fill[:, :2] += c
+        top = float(np.max(fill[:, 2])) + rmax
+        wall = cylinder_wall(rc, r0, floor_top + 1.05 * r0, top + r0)
+        wall[:, :2] += c
+        self.nb = nb = len(floor) + len(wall)
+        pinned = np.vstack([floor, wall])
+        is_wall = np.r_[np.zeros(len(floor), bool), np.ones(len(wall), bool)]
+        eng = Engine(
+            np.vstack([pinned, fill]),
+            np.zeros((nb + n, 3)),
+            np.concatenate([np.full(nb, r0), radius]),
+            np.concatenate([np.full(nb, base_m), mass]),
+            _params(s, side),
+        )
+        eng.set_tray(StaticTray())
+        self.pin = _Pinned(eng, nb, is_wall)
+        self.free = slice(nb, nb + n)
+        self.threshold = s.run.settle_energy_ratio * s.seed_mass * GRAVITY * r0
+        self.warnings: list[str] = []
+        self.stage = 0
+        self.times = {"settle_time": None, "lift_time": None, "rest_time": None}
+        self.column_height = None
+        self.settled = False
+        return eng
+
+    def done(self) -> bool:
+        return self.stage == len(self.STAGES)
+
+    def frame(self, eng) -> float:
+        s, pin, r0 = self.s, self.pin, self.r0
+        if self.stage == 0:
+            t_settle, ok = pin.rest(s.run.settle, self.threshold, self.report, self.STAGES[0], 0.0, 0.2)
+            self.times["settle_time"] = t_settle
+            if not ok:
+                self.warnings.append(
+                    f"the column was not at rest after run.settle = {s.run.settle} s (mean KE above "
+                    "run.settle_energy_ratio x m g r); lifted anyway"
+                )
+            free = self.free
+            self.column_height = float(np.max(eng.pos[free, 2] + eng.radius[free]) - self.floor_top)
+        elif self.stage == 1:  # lift until the lowest ring is above the column's top
+            pin.lift = LIFT_SPEED
+            lift_time = self.times["lift_time"] = (self.column_height + 2 * r0) / LIFT_SPEED
+            steps = int(math.ceil(lift_time / eng.dt))
+            chunk = max(1, int(round(CHECK / eng.dt)))
+            done = 0
+            while done < steps:
+                k = min(chunk, steps - done)
+                pin.run(k)
+                done += k
+                if self.report is not None:
+                    self.report(0.2 + 0.4 * done / steps, f"{self.STAGES[1]}: {1e3 * pin.lifted:.1f} mm")
+            pin.lift = 0.0
+        else:  # then wait for rest
+            t_collapse, self.settled = pin.rest(COLLAPSE_MAX, self.threshold, self.report, self.STAGES[2], 0.6, 0.4)
+            self.times["rest_time"] = t_collapse
+        self.stage += 1
+        return eng.time
+
+    def conclude(self, eng, status: str, wall: float) -> ReposeResult:
+        s, r0, free = self.s, self.r0, self.free
+        radius = eng.radius[free].copy()
+        pos = eng.pos[free].copy()
+        pos[:, :2] -= np.mean(pos[:, :2], axis=0)  # around the heap's axis (the seeds' mean x, y)
+        ss, sw = s.pair_parameters("seed_seed"), s.pair_parameters("seed_wall")
+        summary = {
+            "status": status,
+            "n_seeds": len(radius),
+            "n_pinned_seeds": self.nb,
+            "cylinder_radius": self.rc,
+            "column_height": self.column_height,
+            "box_side": self.side,
+            "lift_speed": LIFT_SPEED,
+            "fit_band": list(FIT_BAND),
+            "sectors": SECTORS,
+            "friction_seed_seed": ss[4],
+            "friction_seed_wall": sw[4],
+            **self.times,
+            "heap_at_rest": self.settled,
+            "method": (
+                "lifted cylinder (a pinned ring wall of seeds, lifted at lift_speed) on a pinned hexagonal floor "
+                "layer of seeds; slope of a straight line fitted to the surface heights of 8 sectors between 20 % "
+                "and 80 % of the heap's height"
+            ),
+            "wall_time_s": wall,
+            "particle_steps_per_second": eng.step_count * eng.n / wall if wall > 0 else None,
+            "warnings": self.warnings,
+        }
+        if status != "complete":  # the seeds where they are: no heap to measure
+            summary["stage_reached"] = self.STAGES[min(self.stage, len(self.STAGES) - 1)]
+            return ReposeResult(pos, radius, None, None, None, summary)
+        rho, top_h = heap_surface(pos, radius, self.floor_top, 2.0 * r0)
+        angle, se, slope, coef, h_max = fit_flank(rho, top_h, MONOLAYER * r0)
+        if not self.settled:
+            self.warnings.append(
+                f"the heap was not at rest {COLLAPSE_MAX} s after the lift (mean KE above "
+                f"run.settle_energy_ratio x m g r): the angle is that of a still-moving heap"
+            )
+        if h_max < 4 * r0:
+            self.warnings.append(
+                f"the heap is only {h_max / (2 * r0):.1f} seed diameters high: its angle is coarse; "
+                "use more seeds (bed.seeds)"
+            )
+        summary.update(
+            {
+                "repose_angle_deg": angle,
+                "repose_angle_se_deg": se,
+                "heap_height": h_max,
+                "heap_radius": float(-coef[0] / slope) if slope < 0 else None,
+                "surface_slope": slope,
+            }
+        )
+        return ReposeResult(pos, radius, rho, top_h, (float(coef[0]), float(coef[1])), summary)
+
+
 def run_repose(s: Scenario, progress: Progress | None = None) -> ReposeResult:
-    """The lifted-cylinder heap of the module docstring for scenario ``s``."""
-    t_wall = time.perf_counter()
-    check_timestep(s)
-    rng = np.random.default_rng(s.run.random_seed)
-    radius, mass = seed_sizes(s, rng)
-    n = len(radius)
-    r0, rmax = s.seed.radius, max_radius(s)
-    rc = max(cylinder_radius(radius), 2.5 * rmax)
-    volume = float(np.sum(4.0 / 3.0 * np.pi * radius**3)) / PACKING
-    side = 2.0 * max(cone_radius(volume, 10.0), rc) + 12.0 * r0
-    c = side / 2.0
-    base_m = s.seed_mass * BASE_MASS_FACTOR
-    kn_w = s.pair_parameters("seed_wall")[0]
-    base_z = r0 - base_m * GRAVITY / kn_w  # at rest on the floor: the floor spring carries the weight
-    if (r0 - base_z) / r0 >= s.run.max_overlap:
-        raise SimulationError(
-            f"the floor layer's static overlap {(r0 - base_z) / r0:.2f} r exceeds "
-            f"run.max_overlap = {s.run.max_overlap}: stiffen contact.seed_wall.kn"
-        )
-    floor_top = base_z + r0
-    floor_xy = floor_layer(side, r0, rng)
-    floor = np.column_stack([floor_xy, np.full(len(floor_xy), base_z)])
-    fill = column_fill(n, rc, rmax, floor_top + 1.1 * rmax, rng)
-    fill[:, :2] += c
-    top = float(np.max(fill[:, 2])) + rmax
-    wall = cylinder_wall(rc, r0, floor_top + 1.05 * r0, top + r0)
-    wall[:, :2] += c
-    nb = len(floor) + len(wall)
-    pinned = np.vstack([floor, wall])
-    is_wall = np.r_[np.zeros(len(floor), bool), np.ones(len(wall), bool)]
-    eng = Engine(
-        np.vstack([pinned, fill]),
-        np.zeros((nb + n, 3)),
-        np.concatenate([np.full(nb, r0), radius]),
-        np.concatenate([np.full(nb, base_m), mass]),
-        _params(s, side),
-    )
-    eng.set_tray(StaticTray())
-    pin = _Pinned(eng, nb, is_wall)
-    threshold = s.run.settle_energy_ratio * s.seed_mass * GRAVITY * r0
-    warnings = []
-    t_settle, ok = pin.rest(s.run.settle, threshold, progress, "column settling", 0.0, 0.2)
-    if not ok:
-        warnings.append(
-            f"the column was not at rest after run.settle = {s.run.settle} s (mean KE above "
-            "run.settle_energy_ratio x m g r); lifted anyway"
-        )
-    free = slice(nb, nb + n)
-    column_height = float(np.max(eng.pos[free, 2] + eng.radius[free]) - floor_top)
-    # lift until the lowest ring is above the column's top, then wait for rest
-    pin.lift = LIFT_SPEED
-    lift_time = (column_height + 2 * r0) / LIFT_SPEED
-    steps = int(math.ceil(lift_time / eng.dt))
-    chunk = max(1, int(round(CHECK / eng.dt)))
-    done = 0
-    while done < steps:
-        k = min(chunk, steps - done)
-        pin.run(k)
-        done += k
-        if progress is not None:
-            progress(0.2 + 0.4 * done / steps, f"lifting the cylinder: {1e3 * pin.lifted:.1f} mm")
-    pin.lift = 0.0
-    t_collapse, settled = pin.rest(COLLAPSE_MAX, threshold, progress, "heap coming to rest", 0.6, 0.4)
-    # the surface and its slope, around the heap's axis (the seeds' mean x, y)
-    pos = eng.pos[free].copy()
-    pos[:, :2] -= np.mean(pos[:, :2], axis=0)
-    rho, top_h = heap_surface(pos, radius, floor_top, 2.0 * r0)
-    angle, se, slope, coef, h_max = fit_flank(rho, top_h, MONOLAYER * r0)
-    if not settled:
-        warnings.append(
-            f"the heap was not at rest {COLLAPSE_MAX} s after the lift (mean KE above "
-            f"run.settle_energy_ratio x m g r): the angle is that of a still-moving heap"
-        )
-    if h_max < 4 * r0:
-        warnings.append(
-            f"the heap is only {h_max / (2 * r0):.1f} seed diameters high: its angle is coarse; "
-            "use more seeds (bed.seeds)"
-        )
-    ss, sw = s.pair_parameters("seed_seed"), s.pair_parameters("seed_wall")
-    wall_t = time.perf_counter() - t_wall
-    summary = {
-        "status": "complete",
-        "repose_angle_deg": angle,
-        "repose_angle_se_deg": se,
-        "heap_height": h_max,
-        "heap_radius": float(-coef[0] / slope) if slope < 0 else None,
-        "n_seeds": n,
-        "n_pinned_seeds": nb,
-        "cylinder_radius": rc,
-        "column_height": column_height,
-        "box_side": side,
-        "lift_speed": LIFT_SPEED,
-        "fit_band": list(FIT_BAND),
-        "sectors": SECTORS,
-        "surface_slope": slope,
-        "friction_seed_seed": ss[4],
-        "friction_seed_wall": sw[4],
-        "settle_time": t_settle,
-        "lift_time": lift_time,
-        "rest_time": t_collapse,
-        "heap_at_rest": settled,
-        "method": (
-            "lifted cylinder (a pinned ring wall of seeds, lifted at lift_speed) on a pinned hexagonal floor "
-            "layer of seeds; slope of a straight line fitted to the surface heights of 8 sectors between 20 % "
-            "and 80 % of the heap's height"
-        ),
-        "wall_time_s": wall_t,
-        "particle_steps_per_second": eng.step_count * eng.n / wall_t if wall_t > 0 else None,
-        "warnings": warnings,
-    }
-    return ReposeResult(pos, radius, rho, top_h, (float(coef[0]), float(coef[1])), summary)
+    """The lifted-cylinder heap of the module docstring for scenario ``s`` (:class:`ReposeRun`
+    under :func:`~vibroseed.runs.driver.drive`)."""
+    return drive(ReposeRun(s), progress)
 
 
 def save_repose(res: ReposeResult, s: Scenario, out_dir, plots: bool = True) -> None:
@@ -427,6 +464,9 @@ def save_repose(res: ReposeResult, s: Scenario, out_dir, plots: bool = True) -> 
     out = Path(out_dir)
     (out / "scenario.toml").write_text(dump_scenario(s))
     write_csv(out / "heap.csv", {"x": res.pos[:, 0], "y": res.pos[:, 1], "z": res.pos[:, 2], "r": res.radius})
+    if res.surface is None:  # interrupted: the seeds as they were, no profile
+        write_json(out / "summary.json", res.summary)
+        return
     with np.errstate(all="ignore"):
         import warnings
 

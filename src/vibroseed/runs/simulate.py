@@ -31,8 +31,6 @@ sample that crosses each interval (:mod:`vibroseed.io.checkpoint`);
 from __future__ import annotations
 
 import math
-import time
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -53,13 +51,12 @@ from vibroseed.physics.bed_regime import (
     granular_temperature,
 )
 from vibroseed.runs.bed_setup import build_bed, settle, vibrating_tray
+from vibroseed.runs.driver import Progress, Run, RunResult, drive
 from vibroseed.scenario import GRAVITY, Scenario, n_seeds
-
-Progress = Callable[[float, str], None]
 
 
 @dataclass
-class SimulationResult:
+class SimulationResult(RunResult):
     """Time series and summary of one ``simulate`` run (SI units)."""
 
     t: np.ndarray
@@ -73,10 +70,6 @@ class SimulationResult:
     summary: dict = field(default_factory=dict)
     floor_force: np.ndarray | None = None  # tray force on the bed [N]
     v_mean: np.ndarray | None = None  # mean vertical seed velocity [m/s]
-
-    @property
-    def status(self) -> str:
-        return self.summary.get("status", "unknown")
 
 
 def _window_plan(s: Scenario) -> tuple[int | None, int]:
@@ -92,6 +85,126 @@ def _window_plan(s: Scenario) -> tuple[int | None, int]:
 _SERIES = ("G", "hv", "tz", "ff", "vm", "temp")
 
 
+class SimulationRun(Run):
+    """The protocol above as a :class:`~vibroseed.runs.driver.Run`: a frame is one sample."""
+
+    kind = "simulate"
+
+    def __init__(self, s: Scenario):
+        super().__init__(s)
+        f = s.vibration.frequency
+        self.dt = s.run.timestep
+        self.spp = samples_per_period(s.run.sample_rate, f)
+        self.first, self.n_window = _window_plan(s)
+        if self.first is not None:
+            self.max_periods = self.first + self.n_window
+        else:
+            self.max_periods = math.ceil(s.run.transient_max * f) + self.n_window
+        n_alloc = self.max_periods * self.spp
+        self.n_max = n_alloc
+        self.t = np.arange(n_alloc) * (1.0 / (f * self.spp))
+        self.rec = {name: np.empty(n_alloc) for name in _SERIES}
+        self.tray = vibrating_tray(s)
+        self.k = 0
+        self.onset = None
+        self.settle_time = self.settle_steps = self.h_s = None
+
+    def prepare(self, progress):
+        s = self.s
+        eng = build_bed(s)
+        self.settle_time = settle(eng, s, (lambda fr, msg: progress(0.0, msg)) if progress else None)
+        self.settle_steps = eng.step_count
+        self.h_s = bed_height(eng.pos[:, 2], s.seed.radius)
+        eng.set_tray(self.tray)
+        return eng
+
+    def restore(self, eng, record: dict) -> None:
+        self.settle_time, self.settle_steps, self.h_s = record["settle_time"], record["settle_steps"], record["h_s"]
+        self.k, self.onset, self.first, self.n_max = record["k"], record["onset"], record["first"], record["n_max"]
+        for name in _SERIES:
+            self.rec[name][: self.k] = record[name]
+
+    def done(self) -> bool:
+        return self.k >= self.n_max
+
+    def frame(self, eng) -> float:
+        """The next sample: positions interpolated within the step by the Verlet drift."""
+        s, k, rec, dt = self.s, self.k, self.rec, self.dt
+        r = s.seed.radius
+        target = int(math.floor(self.t[k] / dt + 1e-9))
+        if target > eng.step_count:
+            eng.run(target - eng.step_count)
+        tau = self.t[k] - eng.step_count * dt
+        az = eng.force[:, 2] * eng.inv_mass - GRAVITY
+        z = eng.pos[:, 2] + eng.vel[:, 2] * tau + 0.5 * az * tau * tau
+        rec["G"][k] = centre_of_gravity(z)
+        rec["hv"][k] = bed_height(z, r)
+        rec["tz"][k] = eng.tray_z + eng.tray_velocity * tau + 0.5 * eng.tray_acceleration * tau * tau
+        rec["ff"][k] = float(np.sum(eng.floor_fz))  # tray force on the bed [N]
+        rec["vm"][k] = float(np.mean(eng.vel[:, 2] + az * tau))  # mean vertical seed velocity [m/s]
+        rec["temp"][k] = granular_temperature(eng.vel)  # granular temperature [m^2/s^2]
+        self.k = k = k + 1
+        spp = self.spp
+        if k % spp == 0 and self.first is None and self.onset is None:
+            periods_done = k // spp
+            self.onset = periodic_onset(
+                [period_mismatch(rec["G"][:k], spp, 1e-3 * r)], s.run.periodic_tolerance, s.run.periodic_confirm
+            )
+            if self.onset is not None:
+                self.first = periods_done
+                self.n_max = (self.first + self.n_window) * spp
+            elif periods_done >= self.max_periods - self.n_window:
+                self.first = periods_done  # not detected within transient_max: sample anyway
+                self.n_max = (self.first + self.n_window) * spp
+        return self.t[k - 1]
+
+    def progress(self) -> tuple[float, str] | None:
+        if self.k % self.spp:
+            return None
+        periods_done, total = self.k // self.spp, self.n_max // self.spp
+        return periods_done / total, f"period {periods_done}/{total} (Kv {self.tray.vibration_intensity(GRAVITY):.2f})"
+
+    def record(self) -> dict:
+        k = self.k
+        return {
+            "k": k,
+            "onset": self.onset,
+            "first": self.first,
+            "n_max": self.n_max,
+            "settle_time": self.settle_time,
+            "settle_steps": self.settle_steps,
+            "h_s": self.h_s,
+            **{name: self.rec[name][:k].copy() for name in _SERIES},
+        }
+
+    def conclude(self, eng, status: str, wall: float) -> SimulationResult:
+        s, n, rec = self.s, self.k, self.rec
+        t, G, hv, tray_z = self.t[:n], rec["G"][:n], rec["hv"][:n], rec["tz"][:n]
+        floor_force, v_mean = rec["ff"][:n], rec["vm"][:n]
+        vib_steps = eng.step_count  # the clock restarted at the start of vibration
+        summary, window = analyse(
+            s,
+            t,
+            G,
+            hv,
+            tray_z,
+            floor_force,
+            v_mean,
+            rec["temp"][:n],
+            self.h_s,
+            self.first,
+            self.n_window,
+            self.settle_time,
+            self.settle_steps,
+            vib_steps,
+            wall,
+            float(np.sum(eng.mass)),
+            status,
+        )
+        H = hv / self.h_s
+        return SimulationResult(t, G, H, hv, tray_z, self.h_s, self.spp, window, summary, floor_force, v_mean)
+
+
 def run_simulation(
     s: Scenario,
     progress: Progress | None = None,
@@ -100,139 +213,15 @@ def run_simulation(
     resume_from: str | Path | None = None,
     frames=None,
 ) -> SimulationResult:
-    """Run the protocol above; returns the series and the summary.
+    """Run the protocol above (:class:`SimulationRun` under :func:`~vibroseed.runs.driver.drive`);
+    returns the series and the summary.
 
     ``checkpoint``/``checkpoint_every``: file and interval [s of vibration]
     of checkpoints; ``resume_from``: a checkpoint of this scenario to continue;
     ``frames``: offered the engine at every sample (e.g. a
     :class:`vibroseed.io.paraview.VtkSeries`).
     """
-    from vibroseed.engine import Engine
-    from vibroseed.io.checkpoint import (
-        CheckpointTrigger,
-        load_checkpoint,
-        save_checkpoint,
-    )
-    from vibroseed.scenario import dump_scenario
-
-    wall0 = time.perf_counter()
-    f = s.vibration.frequency
-    dt = s.run.timestep
-    spp = samples_per_period(s.run.sample_rate, f)
-    dts = 1.0 / (f * spp)
-    first, n_window = _window_plan(s)
-    max_periods = (first + n_window) if first is not None else math.ceil(s.run.transient_max * f) + n_window
-    n_alloc = max_periods * spp
-    n_max = n_alloc
-    t = np.arange(n_alloc) * dts
-    rec = {name: np.empty(n_alloc) for name in _SERIES}
-    G, hv, tz = rec["G"], rec["hv"], rec["tz"]
-    ff = rec["ff"]  # tray force on the bed [N]
-    vm = rec["vm"]  # mean vertical seed velocity [m/s]
-    temp = rec["temp"]  # granular temperature [m^2/s^2]
-    r = s.seed.radius
-    tray = vibrating_tray(s)
-    k = 0
-    onset = None
-    wall_before = 0.0
-    if resume_from is None:
-        eng = build_bed(s)
-        settle_time = settle(eng, s, (lambda fr, msg: progress(0.0, msg)) if progress else None)
-        settle_steps = eng.step_count
-        h_s = bed_height(eng.pos[:, 2], r)
-        eng.set_tray(tray)
-    else:
-        _, est, drv = load_checkpoint(resume_from, "simulate")
-        eng = Engine.from_state(est)
-        settle_time, settle_steps, h_s = drv["settle_time"], drv["settle_steps"], drv["h_s"]
-        k, onset, first, n_max, wall_before = drv["k"], drv["onset"], drv["first"], drv["n_max"], drv["wall_s"]
-        for name in _SERIES:
-            rec[name][:k] = drv[name]
-    trigger = CheckpointTrigger(checkpoint_every if checkpoint is not None else None, start=eng.time)
-    toml_text = dump_scenario(s) if checkpoint is not None else ""
-    status = "complete"
-    try:
-        while k < n_max:
-            target = int(math.floor(t[k] / dt + 1e-9))
-            if target > eng.step_count:
-                eng.run(target - eng.step_count)
-            tau = t[k] - eng.step_count * dt
-            az = eng.force[:, 2] * eng.inv_mass - GRAVITY
-            z = eng.pos[:, 2] + eng.vel[:, 2] * tau + 0.5 * az * tau * tau
-            G[k] = centre_of_gravity(z)
-            hv[k] = bed_height(z, r)
-            tz[k] = eng.tray_z + eng.tray_velocity * tau + 0.5 * eng.tray_acceleration * tau * tau
-            ff[k] = float(np.sum(eng.floor_fz))
-            vm[k] = float(np.mean(eng.vel[:, 2] + az * tau))
-            temp[k] = granular_temperature(eng.vel)
-            k += 1
-            if frames is not None:
-                frames.offer(eng)
-            if k % spp == 0:
-                periods_done = k // spp
-                if first is None and onset is None:
-                    onset = periodic_onset(
-                        [period_mismatch(G[:k], spp, 1e-3 * r)], s.run.periodic_tolerance, s.run.periodic_confirm
-                    )
-                    if onset is not None:
-                        first = periods_done
-                        n_max = (first + n_window) * spp
-                    elif periods_done >= max_periods - n_window:
-                        first = periods_done  # not detected within transient_max: sample anyway
-                        n_max = (first + n_window) * spp
-                if progress is not None:
-                    total = n_max // spp
-                    progress(
-                        periods_done / total,
-                        f"period {periods_done}/{total} (Kv {tray.vibration_intensity(GRAVITY):.2f})",
-                    )
-            if trigger(t[k - 1]):
-                save_checkpoint(
-                    checkpoint,
-                    "simulate",
-                    toml_text,
-                    eng.state(),
-                    {
-                        "k": k,
-                        "onset": onset,
-                        "first": first,
-                        "n_max": n_max,
-                        "settle_time": settle_time,
-                        "settle_steps": settle_steps,
-                        "h_s": h_s,
-                        "wall_s": wall_before + time.perf_counter() - wall0,
-                        **{name: rec[name][:k].copy() for name in _SERIES},
-                    },
-                )
-    except KeyboardInterrupt:
-        status = "interrupted"
-    vib_steps = eng.step_count  # the clock restarted at the start of vibration
-    n = k
-    t, G, hv, tray_z = t[:n], G[:n], hv[:n], tz[:n]
-    floor_force, v_mean = ff[:n], vm[:n]
-    H = hv / h_s
-    wall = wall_before + time.perf_counter() - wall0
-
-    summary, window = analyse(
-        s,
-        t,
-        G,
-        hv,
-        tray_z,
-        floor_force,
-        v_mean,
-        temp[:n],
-        h_s,
-        first,
-        n_window,
-        settle_time,
-        settle_steps,
-        vib_steps,
-        wall,
-        float(np.sum(eng.mass)),
-        status,
-    )
-    return SimulationResult(t, G, H, hv, tray_z, h_s, spp, window, summary, floor_force, v_mean)
+    return drive(SimulationRun(s), progress, checkpoint, checkpoint_every, resume_from, frames)
 
 
 def analyse(

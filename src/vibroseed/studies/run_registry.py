@@ -1,10 +1,15 @@
-"""The commands that run one case: a registry from a command's name to its run and its save,
-and the one case runner that sweeps and the design studies share.
+"""The commands that run one case: a registry from a command's name to its run, its save and
+its summary line, and the one case runner that sweeps and the design studies share.
 
-``RUNS[name].run(scenario)`` returns the command's result (``.summary`` is its
-``summary.json``); ``RUNS[name].save(result, scenario, folder, plots)`` writes its files,
-figures included. :func:`run_case` runs one case of any of them in a folder, on a Dask worker
-or here, and never raises: a failing case leaves ``error.txt`` and an error record.
+``RUNS[name].run(scenario, progress=None, **options)`` returns the command's result (a
+:class:`vibroseed.runs.driver.RunResult`: ``.summary`` is its ``summary.json``; the options of
+runs with ``checkpoints`` are those of :func:`vibroseed.runs.driver.drive`);
+``RUNS[name].save(result, scenario, folder, plots)`` writes its files, figures included;
+``RUNS[name].headline(result)`` is the line the command prints (None: nothing to print) and
+``RUNS[name].interrupted(result)`` what an interrupted run wrote. The CLI's ``simulate``,
+``meter`` and ``repose`` go through it, and so does :func:`run_case`, which runs one case of any
+of them in a folder, on a Dask worker or here, and never raises: a failing case leaves
+``error.txt`` and an error record.
 """
 
 from __future__ import annotations
@@ -20,17 +25,21 @@ from vibroseed.scenario import Scenario, load_scenario
 
 @dataclass(frozen=True)
 class RunCommand:
-    """One command that runs a single case: its name, its run and its save."""
+    """One command that runs a single case: its name, run, save and printed lines; ``checkpoints``:
+    whether it takes the checkpoint, resume and frame-writer options."""
 
     name: str
-    run: Callable[[Scenario], Any]
+    run: Callable[..., Any]
     save: Callable[[Any, Scenario, Path, bool], None]
+    headline: Callable[[Any], str | None]
+    interrupted: Callable[[Any], str]
+    checkpoints: bool = False
 
 
-def _simulate(s: Scenario):
+def _simulate(s: Scenario, progress=None, **options):
     from vibroseed.runs.simulate import run_simulation
 
-    return run_simulation(s)
+    return run_simulation(s, progress, **options)
 
 
 def _save_simulate(res, s: Scenario, out: Path, plots: bool) -> None:
@@ -39,10 +48,21 @@ def _save_simulate(res, s: Scenario, out: Path, plots: bool) -> None:
     save_simulation(res, s, out, plots=plots)
 
 
-def _meter(s: Scenario):
+def _simulate_line(res) -> str | None:
+    sm = res.summary
+    if res.status == "interrupted":
+        return None
+    return (
+        f"Kv {sm['kv']:.3f}  h_s {sm['h_s']:.3f}  G0 {sm['G0'] * 1e3:.3f} mm  H0 {sm['H0']:.3f}  "
+        f"periodic after {sm['transient_periods']} periods  "
+        f"{sm['particle_steps_per_second']:.3g} particle-steps/s"
+    )
+
+
+def _meter(s: Scenario, progress=None, **options):
     from vibroseed.metering.metering_run import run_metering
 
-    return run_metering(s)
+    return run_metering(s, progress, **options)
 
 
 def _save_meter(res, s: Scenario, out: Path, plots: bool) -> None:
@@ -51,10 +71,23 @@ def _save_meter(res, s: Scenario, out: Path, plots: bool) -> None:
     save_metering(res, s, out, plots=plots)
 
 
-def _repose(s: Scenario):
+def _meter_line(res) -> str | None:
+    sm = res.summary
+    if not sm["holes_scored"]:
+        return None
+    lo, hi = sm["pass_index_ci95"]
+    return (
+        f"pass index {100 * sm['pass_index']:.1f} % (95 % CI {100 * lo:.1f}–{100 * hi:.1f})  "
+        f"multiple {100 * sm['multiple_index']:.1f} %  miss {100 * sm['miss_index']:.1f} %  "
+        f"over {sm['holes_scored']} holes  (G0 {sm['G0'] * 1e3:.2f} mm, H0 {sm['H0']:.3f}; "
+        f"{sm['wall_time_s']:.0f} s)"
+    )
+
+
+def _repose(s: Scenario, progress=None, **options):
     from vibroseed.runs.repose import run_repose
 
-    return run_repose(s)
+    return run_repose(s, progress)
 
 
 def _save_repose(res, s: Scenario, out: Path, plots: bool) -> None:
@@ -63,12 +96,43 @@ def _save_repose(res, s: Scenario, out: Path, plots: bool) -> None:
     save_repose(res, s, out, plots=plots)
 
 
+def _repose_line(res) -> str | None:
+    sm = res.summary
+    if res.status == "interrupted":
+        return None
+    return (
+        f"angle of repose {sm['repose_angle_deg']:.1f}° ± {sm['repose_angle_se_deg']:.1f}° "
+        f"(heap of {sm['n_seeds']} seeds, height {1e3 * sm['heap_height']:.1f} mm, "
+        f"{sm['wall_time_s']:.0f} s)"
+    )
+
+
 #: Every command a sweep case or a design-study trial can run (imports are lazy: a worker
 #: loads only the command it runs).
 RUNS: dict[str, RunCommand] = {
-    "simulate": RunCommand("simulate", _simulate, _save_simulate),
-    "meter": RunCommand("meter", _meter, _save_meter),
-    "repose": RunCommand("repose", _repose, _save_repose),
+    "simulate": RunCommand(
+        "simulate",
+        _simulate,
+        _save_simulate,
+        _simulate_line,
+        lambda res: f"the {len(res.t)} samples computed so far",
+        checkpoints=True,
+    ),
+    "meter": RunCommand(
+        "meter",
+        _meter,
+        _save_meter,
+        _meter_line,
+        lambda res: f"the {res.summary['holes_scored']} holes scored so far",
+        checkpoints=True,
+    ),
+    "repose": RunCommand(
+        "repose",
+        _repose,
+        _save_repose,
+        _repose_line,
+        lambda res: f"the seeds as they were during {res.summary['stage_reached']}",
+    ),
 }
 
 

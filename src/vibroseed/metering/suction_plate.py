@@ -1,8 +1,11 @@
-"""Air suction: the rotating suction plate, its holes, and the forces they exert.
+"""The suction plate: an external force-and-contact provider of the engine.
 
-Compiled kernels only; the physics is documented in :mod:`vibroseed.metering.airflow`
-and the parameter vector ``S`` is built there. Per step
-(:func:`suction_forces`):
+The rotating plate, its holes and the forces they exert, plugged into the engine through its
+seam for external forces (:mod:`vibroseed.engine.external`): the arrays
+:class:`SuctionPlateArrays`, the kernel :func:`suction_forces` registered for them, and the
+provider :class:`SuctionPlate` that the engine holds (:meth:`vibroseed.engine.Engine.set_external`).
+The physics is documented in :mod:`vibroseed.metering.airflow` and the parameter vector ``S``
+is built there. Per step (:func:`suction_forces`):
 
 1. the holes in the bed patch with vacuum on are found from the plate's
    rotation (``active_holes``);
@@ -18,21 +21,25 @@ and the parameter vector ``S`` is built there. Per step
    mouth's rim (the circle of diameter d_seal), which seats it.
 
 The result goes into ``ext_force``/``ext_torque``, which the force kernel
-adds to each seed's contact forces.
+adds to each seed's contact forces. Files and figures draw the plate from its
+:class:`PlateDescription`.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit, prange
+from numba.extending import overload
 
-from . import params as P
-from .codes import ERR_CODE, ERR_OVERLAP, ERR_PARTNER, ERR_SEED, WALL_PLATE, wall_partner
-from .contact_laws import contact_force, pair_law
-from .forces import store_pair
+from vibroseed.engine import params as P
+from vibroseed.engine.codes import ERR_CODE, ERR_OVERLAP, ERR_PARTNER, ERR_SEED, WALL_PLATE, wall_partner
+from vibroseed.engine.contact_laws import contact_force, pair_law
+from vibroseed.engine.external import ExternalProvider, external_forces, is_arrays_of, register_provider
+from vibroseed.engine.forces import store_pair
 
 # plate types
 PLATE_NONE = 0
@@ -511,3 +518,111 @@ class PlateDescription:
         """1 for each hole under vacuum at time t [s] (within its angles), else 0."""
         th = self.hole_angles(t)
         return ((th >= self.theta_on) & (th <= self.theta_off)).astype(np.int64)
+
+
+class SuctionPlateArrays(NamedTuple):
+    """What the suction plate's kernel reads and writes each step (the engine passes it to
+    :func:`vibroseed.engine.external.external_forces`, which selects :func:`suction_forces` by this type)."""
+
+    params: np.ndarray  # the plate's parameter vector S (S_*)
+    holes: np.ndarray  # (MAX_ACTIVE, H_COLUMNS) the active holes of this step
+    grid_axial: np.ndarray  # gridded air field: axial coordinates [m]
+    grid_radial: np.ndarray  # radial coordinates [m]
+    grid_u_axial: np.ndarray  # axial air velocity [m/s]
+    grid_u_radial: np.ndarray  # radial air velocity [m/s]
+    ext_force: np.ndarray  # (N, 3) force on each seed [N]
+    ext_torque: np.ndarray  # (N, 3) torque on each seed [N m]
+    plate_xi: np.ndarray  # (N, 3) tangential spring of each seed on the plate [m]
+
+
+@overload(external_forces, jit_options={"cache": True})
+def _suction_plate_forces(ext, pos, vel_pred, omega_pred, radius, p, t, dt_hist, err):
+    if not is_arrays_of(ext, SuctionPlateArrays):
+        return None
+
+    def impl(ext, pos, vel_pred, omega_pred, radius, p, t, dt_hist, err):
+        suction_forces(
+            pos,
+            vel_pred,
+            omega_pred,
+            radius,
+            p,
+            ext.params,
+            t,
+            ext.holes,
+            ext.grid_axial,
+            ext.grid_radial,
+            ext.grid_u_axial,
+            ext.grid_u_radial,
+            ext.ext_force,
+            ext.ext_torque,
+            ext.plate_xi,
+            dt_hist,
+            err,
+        )
+
+    return impl
+
+
+#: the gridded air field's arrays when the analytic sink field is used (never read)
+_NO_GRID = (np.zeros(2), np.zeros(2), np.zeros((2, 2)), np.zeros((2, 2)))
+
+#: the provider's keys in the engine's state (the names vibroseed 0.2 used, so its checkpoints load)
+_STATE_KEYS = ("suction_params", "holes", "ext_force", "ext_torque", "plate_xi")
+
+
+@register_provider
+class SuctionPlate(ExternalProvider):
+    """The suction plate installed in an engine of ``n`` seeds: parameter vector ``params``
+    (:func:`vibroseed.metering.airflow.pack`) and optionally a gridded air field
+    ``grid = (axial, radial, u_axial, u_radial)`` ([m], [m], [m/s], [m/s]); without one the
+    analytic sink field is used."""
+
+    name = "suction_plate"
+
+    def __init__(self, n: int, params, grid=None):
+        params = np.ascontiguousarray(params, dtype=np.float64)
+        if params.shape != (S_SIZE,) or params[S_TYPE] == PLATE_NONE:
+            raise ValueError(f"SuctionPlate: params must be a plate's vector of {S_SIZE} values (airflow.pack)")
+        grid = _NO_GRID if grid is None else grid
+        self._arrays = SuctionPlateArrays(
+            params.copy(),
+            np.zeros((MAX_ACTIVE, H_COLUMNS)),
+            *(np.ascontiguousarray(a, dtype=np.float64).copy() for a in grid),
+            np.zeros((n, 3)),
+            np.zeros((n, 3)),
+            np.zeros((n, 3)),
+        )
+
+    @property
+    def arrays(self) -> SuctionPlateArrays:
+        return self._arrays
+
+    @property
+    def params(self) -> np.ndarray:
+        """The parameter vector S (a view: the kernels read it)."""
+        return self._arrays.params
+
+    def state(self) -> dict[str, np.ndarray]:
+        a = self._arrays
+        st = dict(zip(_STATE_KEYS, (a.params, a.holes, a.ext_force, a.ext_torque, a.plate_xi), strict=True))
+        for q, g in enumerate((a.grid_axial, a.grid_radial, a.grid_u_axial, a.grid_u_radial)):
+            st[f"grid{q}"] = g
+        return {k: v.copy() for k, v in st.items()}
+
+    @classmethod
+    def from_state(cls, st: dict) -> SuctionPlate:
+        plate = cls.__new__(cls)
+        c = [np.ascontiguousarray(st[k]).copy() for k in _STATE_KEYS]
+        grid = [np.ascontiguousarray(st[f"grid{q}"]).copy() for q in range(4)]
+        plate._arrays = SuctionPlateArrays(c[0], c[1], *grid, c[2], c[3], c[4])
+        return plate
+
+    def forget(self, seeds: np.ndarray) -> None:
+        self._arrays.plate_xi[seeds] = 0.0
+        self._arrays.ext_force[seeds] = 0.0
+        self._arrays.ext_torque[seeds] = 0.0
+
+    @property
+    def description(self) -> PlateDescription:
+        return PlateDescription.from_params(self._arrays.params)
