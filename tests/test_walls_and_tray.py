@@ -20,7 +20,7 @@ from numba import njit
 from vibroseed.engine import TRAY_MOTIONS, DynamicTray, Engine, SineTray, StaticTray
 from vibroseed.engine import params as P
 from vibroseed.engine.codes import N_WALLS
-from vibroseed.engine.walls import PlaneWall, tray_walls, wall_contact, wall_table
+from vibroseed.engine.walls import FLOOR, WALL_KIND, PlaneWall, floor_contact, tray_walls, wall_contact, wall_table
 
 from .conftest import PAPER_SW, R, make_params
 
@@ -29,22 +29,32 @@ LX, LY = 0.03, 0.02  # [m]
 
 @njit
 def _overlaps(walls, pts, r, tz, tv):
-    out = np.empty((pts.shape[0], walls.shape[0]))
+    """Each point's overlap with each row, as the sweep computes it (and, in the last column, the
+    floor's by the generic plane)."""
+    out = np.empty((pts.shape[0], walls.shape[0] + 1))
     for k in range(pts.shape[0]):
         for w in range(walls.shape[0]):
-            out[k, w] = wall_contact(walls, w, pts[k, 0], pts[k, 1], pts[k, 2], r, tz, tv)[3]
+            if walls[w, WALL_KIND] == FLOOR:
+                out[k, w] = floor_contact(walls, w, pts[k, 2], r, tz, tv)[0]
+            else:
+                out[k, w] = wall_contact(walls, w, pts[k, 0], pts[k, 1], pts[k, 2], r, tz, tv)[3]
+        out[k, -1] = wall_contact(walls, 0, pts[k, 0], pts[k, 1], pts[k, 2], r, tz, tv)[3]
     return out
 
 
 def test_the_tray_box_gives_the_old_overlaps_to_the_bit(rng):
     walls = wall_table(tray_walls(LX, LY, periodic=False))
-    assert walls.shape[0] == N_WALLS and wall_table(tray_walls(LX, LY, periodic=True)).shape[0] == 1
+    assert (
+        walls.shape[0] == N_WALLS
+        and walls[0, WALL_KIND] == FLOOR
+        and wall_table(tray_walls(LX, LY, periodic=True)).shape[0] == 1
+    )
     pts = rng.random((500, 3)) * [LX, LY, 0.01] - [0.0, 0.0, 0.002]
     pts[:3] = 0.0  # the corner, with signed zeros in the products
     for tz in (0.0, -1.3e-3, 2.7e-3):
         got = _overlaps(walls, pts, R, tz, 0.4)
         x, y, z = pts.T
-        old = np.stack([R - (z - tz), R - x, R - (LX - x), R - y, R - (LY - y)], axis=1)
+        old = np.stack([R - (z - tz), R - x, R - (LX - x), R - y, R - (LY - y), R - (z - tz)], axis=1)
         assert np.array_equal(got, old)
 
 

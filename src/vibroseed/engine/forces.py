@@ -63,7 +63,7 @@ from .contact_laws import contact_force, pair_law
 from .neighbors import C_CX, C_CY, C_CZ, C_FX, C_FY, C_FZ, C_XI
 from .space import minimum_image
 from .tray import tray_is_dynamic
-from .walls import WALL_LAW, WALL_MOTION, WITH_TRAY, wall_contact
+from .walls import FLOOR, WALL_KIND, WALL_LAW, WALL_MOTION, WITH_TRAY, floor_contact, wall_contact
 
 #: Rows of ``flags`` (one byte per seed each): the lower row has a contact this step (set by
 #: the rows, cleared by the seed's gather); the bits of the walls the seed touched (bit w:
@@ -315,7 +315,36 @@ def _gather_kick(
     ffz = 0.0
     on = np.int64(flags[WALLS, u])  # bit w: seed i's spring on wall w may be set
     now = on
-    for w in range(walls.shape[0]):
+    w0 = 0
+    if walls.shape[0] > 0 and walls[0, WALL_KIND] == FLOOR:
+        # the floor, row 0 of the tray's box, which every bed rests on: its normal e_z is written as
+        # constants, which the compiler folds into the contact law (docs/decisions.md)
+        w0 = 1
+        delta, wall_vz = floor_contact(walls, 0, pos[u, 2], r, floor_z, floor_vz)
+        if delta > 0.0:
+            if delta > maxov * r:
+                err[ERR_CODE] = ERR_OVERLAP
+                err[ERR_SEED] = i
+                err[ERR_PARTNER] = wall_partner(0)
+            law = np.int64(walls[0, WALL_LAW])
+            wfx, wfy, wfz, wtx, wty, wtz = _wall(
+                u, 0, 0.0, 0.0, 1.0, delta, vel_pred, omega_pred, r, wall_vz, wall_xi, p, law, clamp, dt_hist
+            )
+            fx += wfx
+            fy += wfy
+            fz += wfz
+            tx += wtx
+            ty += wty
+            tz += wtz
+            if walls[0, WALL_MOTION] == WITH_TRAY:  # the tray carries it: its force loads the tray
+                ffz += wfz
+            now |= 1
+        elif on & 1:  # the contact opened: its spring is forgotten
+            wall_xi[0, u, 0] = 0.0
+            wall_xi[0, u, 1] = 0.0
+            wall_xi[0, u, 2] = 0.0
+            now &= ~1
+    for w in range(w0, walls.shape[0]):  # any other wall, by the table's plane
         ux, uy, uz, delta, wall_vz = wall_contact(walls, w, pos[u, 0], pos[u, 1], pos[u, 2], r, floor_z, floor_vz)
         if delta > 0.0:
             if delta > maxov * r:
@@ -332,10 +361,10 @@ def _gather_kick(
             tx += wtx
             ty += wty
             tz += wtz
-            if walls[w, WALL_MOTION] == WITH_TRAY:  # the tray carries it: its force loads the tray
+            if walls[w, WALL_MOTION] == WITH_TRAY:
                 ffz += wfz
             now |= 1 << w
-        elif on & (1 << w):  # the contact opened: its spring is forgotten
+        elif on & (1 << w):
             wall_xi[w, u, 0] = 0.0
             wall_xi[w, u, 1] = 0.0
             wall_xi[w, u, 2] = 0.0

@@ -10,9 +10,14 @@ order of :mod:`vibroseed.engine.codes` (``WALL_FLOOR``, ``WALL_X0``, ...).
 
 Columns (``WALL_*``):
 
-* ``WALL_KIND``: the geometry, ``PLANE`` (the one kind so far: ``n . x = offset``, ``n`` the
-  unit normal pointing into the tray). A new kind is a code, a branch in
-  :func:`wall_contact` and a class here with its row.
+* ``WALL_KIND``: the geometry: ``PLANE`` (``n . x = offset``, ``n`` the unit normal pointing
+  into the tray) or ``FLOOR``, the plane of normal ``+z``, which every bed rests on. When the
+  floor is row 0 (as in the tray's box) the sweep evaluates it before the loop over the other
+  rows, with the normal's components written as constants (:func:`floor_contact`), which the
+  compiler folds into the contact law: the old kernel's code for the one wall of a periodic
+  bed (lock-step measurements in ``docs/decisions.md``). A row's kind follows from its normal
+  (:meth:`PlaneWall.row`). A new kind is a code, a branch in :func:`wall_contact` and a class
+  here with its row.
 * ``WALL_NX``, ``WALL_NY``, ``WALL_NZ``, ``WALL_OFFSET`` [m]: the plane with the tray at
   rest at height 0.
 * ``WALL_LAW``: where the wall's contact law starts in the parameter vector (a pair-type
@@ -36,10 +41,22 @@ WALL_KIND, WALL_NX, WALL_NY, WALL_NZ, WALL_OFFSET, WALL_LAW, WALL_MOTION = range
 WALL_COLUMNS = 7
 
 #: wall kinds (``WALL_KIND``)
-PLANE = 0
+FLOOR = 0
+PLANE = 1
 #: wall motions (``WALL_MOTION``)
 FIXED = 0
 WITH_TRAY = 1
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def floor_contact(walls, w, z, r, tray_z, tray_vz):
+    """A seed of radius ``r`` [m] at height ``z`` [m] against the ``FLOOR`` row ``w`` (the plane
+    ``z = offset``, raised by ``tray_z`` [m] when it moves with the tray, moving then at
+    ``tray_vz`` [m/s]): the overlap ``delta = r - (z - offset)`` [m] and the floor's vertical
+    velocity [m/s]; the normal is ``e_z``."""
+    if walls[w, WALL_MOTION] == WITH_TRAY:
+        return r - (z - (walls[w, WALL_OFFSET] + tray_z)), tray_vz
+    return r - (z - walls[w, WALL_OFFSET]), 0.0
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -58,7 +75,7 @@ def wall_contact(walls, w, x, y, z, r, tray_z, tray_vz):
     nz = walls[w, WALL_NZ]
     lifted = walls[w, WALL_MOTION] == WITH_TRAY
     offset = walls[w, WALL_OFFSET] + nz * tray_z if lifted else walls[w, WALL_OFFSET]
-    if walls[w, WALL_KIND] == PLANE:
+    if walls[w, WALL_KIND] == PLANE or walls[w, WALL_KIND] == FLOOR:
         delta = r - ((nx * x + ny * y + nz * z) - offset)
     else:  # an unknown kind touches nothing (the table is checked when it is built)
         delta = -1.0
@@ -86,7 +103,7 @@ class PlaneWall:
     def row(self) -> np.ndarray:
         """The wall's row of the table."""
         r = np.zeros(WALL_COLUMNS)
-        r[WALL_KIND] = PLANE
+        r[WALL_KIND] = FLOOR if tuple(self.normal) == (0.0, 0.0, 1.0) else PLANE
         r[[WALL_NX, WALL_NY, WALL_NZ]] = self.normal
         r[WALL_OFFSET] = self.offset
         r[WALL_LAW] = self.law
