@@ -135,6 +135,37 @@ def test_cli_simulate_checkpoint_and_resume(tmp_path):
     ok = runner.invoke(app, ["simulate", "--out", str(out), "--no-plots", "--resume"])
     assert ok.exit_code == 0, ok.output
     assert (out / "series.csv").read_text() == series
+    # issue 27: a run of another scenario into a folder holding an interrupted one was
+    # written over it, and its stale checkpoint later resumed
+    summary["status"] = "interrupted"
+    (out / "summary.json").write_text(json.dumps(summary))
+    other = runner.invoke(app, ["simulate", "--out", str(out), *sets, "--set", "vibration.frequency=12"])
+    assert other.exit_code != 0 and "holds another run (summary.json with status 'interrupted')" in other.output
+    assert (out / "series.csv").read_text() == series  # untouched
+    # the folder's scenario says 12 Hz, its checkpoint is of the 10.5 Hz run: --resume refuses, naming both
+    s12 = load_scenario(None, [*SMALL, "vibration.frequency=12"])
+    from vibroseed.scenario import dump_scenario
+
+    (out / "scenario.toml").write_text(dump_scenario(s12))
+    stale = runner.invoke(app, ["simulate", "--out", str(out), "--resume"])
+    assert stale.exit_code != 0 and "belongs to another run" in stale.output
+    assert "vibration.frequency: 10.5 in the checkpoint, 12.0 in the folder" in stale.output
+
+
+def test_force_replaces_a_run_and_its_traces(tmp_path):
+    from vibroseed.io.files import OutputError, prepare_out_dir
+
+    out = tmp_path / "run"
+    (out / "vtk").mkdir(parents=True)
+    for name in ("scenario.toml", "checkpoint.h5", "series.csv"):
+        (out / name).write_text("old")
+    traces = ("scenario.toml", "checkpoint.h5", "trajectory.h5", "vtk")
+    with pytest.raises(OutputError, match=r"holds another run \(scenario.toml, checkpoint.h5, vtk\)"):
+        prepare_out_dir(out, "summary.json", traces=traces)
+    prepare_out_dir(out, "summary.json", force=True, traces=traces)
+    assert sorted(p.name for p in out.iterdir()) == ["series.csv"]  # the traces are gone, results overwritten later
+    with pytest.raises(OutputError, match="is a file, not a folder"):
+        prepare_out_dir(out / "series.csv", "summary.json")
 
 
 def _full_rows_state(st: dict) -> dict:
@@ -193,3 +224,25 @@ def test_a_state_saved_with_the_full_row_list_continues_the_same():
     a.run(200)
     b.run(200)
     assert np.array_equal(a.pos, b.pos) and np.array_equal(a.omega, b.omega)
+
+
+def test_a_checkpoint_damaged_in_place_is_refused(tmp_path):
+    # issue 27: 4000 bytes overwritten in the middle of checkpoint.h5 resumed as complete, wrong
+    import h5py
+
+    path = tmp_path / "checkpoint.h5"
+    state = {"pos": np.linspace(0.0, 1.0, 3000).reshape(-1, 3), "params_layout": 2, "external": ""}
+    save_checkpoint(path, "simulate", "[seed]\n", state, {"k": 7, "G": np.arange(5.0)})
+    scenario, eng, drv = load_checkpoint(path, "simulate")  # intact: reads back
+    assert np.array_equal(eng["pos"], state["pos"]) and drv["k"] == 7 and scenario == "[seed]\n"
+    with h5py.File(path, "r") as fh:
+        offset = fh["engine/pos"].id.get_offset()  # where the positions' bytes lie in the file
+    data = bytearray(path.read_bytes())
+    data[offset + 800 : offset + 808] = np.float64(0.123).tobytes()  # one position changed
+    path.write_bytes(bytes(data))
+    with pytest.raises(CheckpointError, match="damaged: its contents no longer match the checksum"):
+        load_checkpoint(path, "simulate")
+    data[offset + 100 : offset + 4100] = bytes(4000)  # and a 4000-byte stretch zeroed
+    path.write_bytes(bytes(data))
+    with pytest.raises(CheckpointError, match="damaged|cannot be read"):
+        load_checkpoint(path, "simulate")

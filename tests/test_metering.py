@@ -274,3 +274,26 @@ def test_steps_until_next_hole():
     # nearest hole below 0.3 rad is at 0.1: 0.2 rad at 1 rad/s with 1 ms steps -> 200 steps
     assert _steps_until(0.3, now, 1.0, 1e-3) == 200
     assert _steps_until(0.1, np.array([0.1]), 1.0, 1e-3) == math.ceil(2 * math.pi / 1e-3)  # just passed: a turn
+
+
+def test_a_hole_the_seed_fits_through_is_refused_before_the_run(tmp_path):
+    # issue 27: a 5 mm hole under 2.8 mm seeds was accepted and scored a 100 % pass index
+    from typer.testing import CliRunner
+
+    from vibroseed.cli import app
+    from vibroseed.scenario import ScenarioError
+
+    big = load_scenario(None, ["suction.hole_diameter=5e-3"])
+    with pytest.raises(ScenarioError, match=r"suction.hole_diameter = 0.005 m: at most 0.8 x .* 0.00224 m"):
+        su.check_plate(big)
+    su.check_plate(load_scenario(None, ["suction.hole_diameter=2.2e-3"]))  # 0.79 d: still seated on the mouth
+    with pytest.raises(ScenarioError, match="0.0016 m"):  # the smallest seed decides
+        su.check_plate(load_scenario(None, [*_table_overrides(), "suction.hole_diameter=1.7e-3"]))
+    out = tmp_path / "meter"
+    res = CliRunner().invoke(app, ["meter", "--out", str(out), "--set", "suction.hole_diameter=5e-3"])
+    assert res.exit_code == 2 and "suction.hole_diameter = 0.005 m" in res.output
+    assert not out.exists()  # refused before the folder was claimed
+
+
+def _table_overrides():
+    return ["seed.size_distribution.kind='table'", "seed.size_distribution.radii=[1.4e-3, 1e-3]"]

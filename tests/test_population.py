@@ -62,3 +62,23 @@ def test_regime_order():
     assert classify_regime(5, 0.5, 1.0) == "period-doubled"
     assert classify_regime(5, 0.01, 0.05) == "boiling"
     assert classify_regime(5, 0.01, 0.001) == "bouncing"
+
+
+def test_a_bed_in_flight_throughout_is_airborne_not_resting():
+    # issue 27: a bed that never touches the tray in the window was reported as "resting"
+    bc = bed_collisions(np.zeros(500), np.linspace(1.0, -1.0, 500), W, 100)
+    assert len(bc.takeoff_phase_deg) == 0 and bc.flight_fraction == 1.0
+    assert classify_regime(0, 0.0, 0.0, bc.flight_fraction) == "airborne"
+    assert classify_regime(0, 0.0, 0.0, 0.0) == "resting"
+
+
+def test_flights_cut_by_the_window_count_in_the_flight_fraction():
+    f, v = _signal(periods=3, off=10, on=70)
+    cut = np.r_[np.zeros(30), f, np.zeros(40)]  # in flight for 30 samples at the start, 40 at the end
+    bc = bed_collisions(cut, np.r_[np.zeros(30), v, np.zeros(40)], W, 100)
+    assert len(bc.takeoff_phase_deg) == 3  # the complete flights only
+    # the leading flight ends at the first landing (the force jumps 0 -> W between samples 29
+    # and 30: the 0.1 W level is crossed at 29.1); the trailing one begins at the last takeoff
+    # (W -> 0 between samples 329 and 330, crossed at 329.9) and runs to the last sample, 369
+    complete = 3 * (69.1 - 9.9)
+    assert bc.flight_fraction == pytest.approx((29.1 + complete + (369 - 329.9)) / 370)

@@ -136,16 +136,58 @@ def _start_run(
         except CheckpointError as err:
             _fail(str(err))
         s = scenario_from_dict(tomllib.loads(text))
+        _same_run(s, out / "scenario.toml", out / CHECKPOINT_NAME)
     else:
         s = _load(scenario, set_)
+    from vibroseed.studies.run_registry import RUNS
+
+    if kind in RUNS and RUNS[kind].check is not None:  # before the folder is claimed
+        try:
+            RUNS[kind].check(s)
+        except ScenarioError as err:
+            _fail(str(err))
     _threads(threads)
+    from vibroseed.io.trajectory import TRAJECTORY_NAME
+
     try:
-        out_dir = prepare_out_dir(out, "summary.json", force)
+        traces = ("scenario.toml", CHECKPOINT_NAME, TRAJECTORY_NAME, "vtk")
+        out_dir = prepare_out_dir(out, "summary.json", force, resume, traces)
     except OutputError as err:
         _fail(str(err))
     (out_dir / "scenario.toml").write_text(dump_scenario(s))
     _print_reports(s)
     return s, out_dir
+
+
+def _same_run(s: Scenario, folder_scenario: Path, checkpoint: Path) -> None:
+    """Refuse to resume ``checkpoint`` (scenario ``s``) in a folder whose ``scenario.toml`` is
+    another run's, naming the keys that differ."""
+    if not folder_scenario.is_file():
+        return
+    try:
+        other = scenario_from_dict(tomllib.loads(folder_scenario.read_text()))
+    except (tomllib.TOMLDecodeError, ScenarioError, OSError) as err:
+        _fail(f"--resume: {folder_scenario} cannot be read ({err}); it does not show which run {checkpoint} is")
+    a, b = _flat(s.model_dump()), _flat(other.model_dump())
+    diff = [k for k in sorted(set(a) | set(b)) if a.get(k) != b.get(k)]
+    if diff:
+        shown = "; ".join(f"{k}: {a.get(k)!r} in the checkpoint, {b.get(k)!r} in the folder" for k in diff[:5])
+        _fail(
+            f"--resume: {checkpoint} belongs to another run than {folder_scenario} ({shown}"
+            f"{'; ...' if len(diff) > 5 else ''}); resume the run the folder holds from its own checkpoint, "
+            "or start again with --force"
+        )
+
+
+def _flat(d: dict, prefix: str = "") -> dict:
+    """A nested dict as ``{"a.b": value}``."""
+    out = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out.update(_flat(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
 
 
 class _Frames:

@@ -14,21 +14,48 @@ class OutputError(RuntimeError):
     """An output folder that would overwrite finished results."""
 
 
-def prepare_out_dir(out: str | Path, marker: str, force: bool = False) -> Path:
-    """Create ``out``; refuse when it holds a finished run (``marker`` with status complete)
-    unless ``force``."""
+def prepare_out_dir(
+    out: str | Path, marker: str, force: bool = False, resume: bool = False, traces: tuple[str, ...] = ()
+) -> Path:
+    """Create ``out`` for a run; refuse a folder that holds one unless ``force`` or ``resume``.
+
+    A folder holds a run when ``marker`` (its summary, written when the run ends: complete,
+    interrupted or failed) or any of ``traces`` (files or folders a run leaves as it goes: its
+    scenario, checkpoint, frames) is there. ``resume`` continues the run it holds (a finished
+    one is still refused); ``force`` replaces it: its traces are removed first, so nothing of
+    the old run (a stale checkpoint, old frames) is taken for the new one's.
+    """
     path = Path(out)
+    if path.exists() and not path.is_dir():
+        raise OutputError(f"--out {path}: is a file, not a folder; choose a folder")
     done = path / marker
-    if done.is_file() and not force:
+    status = None
+    if done.is_file():
         try:
             status = json.loads(done.read_text()).get("status")
-        except (json.JSONDecodeError, OSError):
+        except (json.JSONDecodeError, OSError, AttributeError):
             status = "unreadable"
+    found = [t for t in traces if (path / t).exists()]
+    if not force:
         if status == "complete":
             raise OutputError(
                 f"{path} already holds a finished run ({done}); choose another --out or pass --force to overwrite it"
             )
-    path.mkdir(parents=True, exist_ok=True)
+        if not resume and (status is not None or found):
+            what = f"{marker} with status {status!r}" if status is not None else ", ".join(found)
+            raise OutputError(
+                f"{path} holds another run ({what}); --resume continues it, --force replaces it, "
+                "or choose another --out"
+            )
+    else:
+        import shutil
+
+        for t in found:
+            (shutil.rmtree if (path / t).is_dir() else os.remove)(path / t)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise OutputError(f"--out {path}: cannot be created ({err.strerror}); choose another folder") from err
     return path
 
 

@@ -52,7 +52,26 @@ from pathlib import Path
 import numpy as np
 
 from vibroseed.metering import suction_plate as K
-from vibroseed.scenario import GRAVITY, Scenario, ScenarioError, max_radius
+from vibroseed.scenario import GRAVITY, Scenario, ScenarioError, max_radius, min_radius
+
+#: Largest suction hole (throat) diameter, as a fraction of the smallest seed's diameter: a
+#: sphere on a sharp circular edge of diameter d sinks r - sqrt(r^2 - d^2/4) into the hole,
+#: 0.4 r at d = 0.8 (2 r); beyond it the seed no longer sits on the mouth as the model assumes.
+MAX_HOLE_FRACTION = 0.8
+
+
+def check_plate(s: Scenario) -> None:
+    """Refuse a plate the metering model does not describe (:class:`ScenarioError`, naming the
+    key): a hole whose throat is not clearly smaller than the smallest seed."""
+    d_seed = 2.0 * min_radius(s)
+    d = s.suction.hole_diameter
+    if d > MAX_HOLE_FRACTION * d_seed:
+        raise ScenarioError(
+            f"suction.hole_diameter = {d} m: at most {MAX_HOLE_FRACTION} x the smallest seed's diameter, "
+            f"{MAX_HOLE_FRACTION * d_seed:.4g} m, is allowed. The metering model seats a seed on the hole's "
+            "mouth, outside the throat; a seed that fits the throat is drawn into it (or sinks more than "
+            "0.4 radii into it), which the model does not describe"
+        )
 
 
 def seal_diameter(s: Scenario) -> float:

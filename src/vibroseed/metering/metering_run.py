@@ -189,6 +189,7 @@ class MeteringRun(Run):
 
     def __init__(self, s: Scenario):
         super().__init__(s)
+        su.check_plate(s)
         sc = self.sc = s.suction
         self.grid = None
         grid_flow = None

@@ -8,7 +8,9 @@ bed's mean vertical velocity ``V(t)``:
 * the bed is **in flight** while ``F < threshold * W`` (``W`` the bed's
   weight; threshold 0.1 by default, so a few seeds rattling on the floor do
   not count as contact); only flights longer than ``min_flight`` of a period
-  count;
+  count as flights (takeoff, landing); the **flight fraction** is the share of
+  the window in flight, flights cut by the window's ends included (a bed in
+  flight throughout has 1);
 * the **takeoff phase** is where a flight begins and the **landing phase**
   where it ends, both from the tray's upward pass through its mean position
   (linear interpolation between samples), and the **takeoff velocity** is
@@ -23,6 +25,11 @@ its period near ``Kv = 3.7``.
 
 Regime of a run (:func:`classify_regime`), in this order:
 
+``airborne``
+    no complete flight, yet in flight for at least ``min_flight`` of the window:
+    the bed leaves the tray and does not come back within the window (a flight
+    longer than the window, Kv far above the bed's bifurcations); its takeoffs,
+    landings and regime are then unknown (the run says so in a warning);
 ``resting``
     no flight in the window: the bed never leaves the tray (Kv < 1, or too
     heavy a damping of the tray's motion);
@@ -104,7 +111,8 @@ def bed_collisions(
 
     ``floor_force`` [N]: tray force on the bed per sample; ``v_mean`` [m/s]:
     the bed's mean vertical velocity per sample; ``weight`` [N]; ``spp``:
-    samples per period. A flight cut by the window's ends is not counted.
+    samples per period. A flight cut by the window's ends is not counted as a flight (its
+    takeoff or landing is outside), but its time in flight counts in the flight fraction.
     """
     f = np.asarray(floor_force, dtype=float)
     v = np.asarray(v_mean, dtype=float)
@@ -119,6 +127,10 @@ def bed_collisions(
             (downs if contact[i - 1] else ups).append((x, v[i - 1] + s * (v[i] - v[i - 1])))
     takeoff, landing, vel = [], [], []
     flight_total = 0.0
+    if n and not contact[0]:  # in flight from the window's start to its first landing
+        flight_total += ups[0][0] if ups else n
+    if n and not contact[-1] and (ups or contact[0]):  # from the last takeoff to the window's end
+        flight_total += n - 1 - downs[-1][0]
     j = 0
     for x0, v0 in downs:
         while j < len(ups) and ups[j][0] <= x0:
@@ -140,14 +152,18 @@ def granular_temperature(vel: np.ndarray) -> float:
     return float(np.mean(np.einsum("ij,ij->i", d, d)) / 3.0)
 
 
-def classify_regime(flights: int, subharmonic_ratio: float, temperature_ratio: float) -> str:
-    """'resting', 'period-doubled', 'boiling' or 'bouncing' (criteria in the module docstring).
+def classify_regime(
+    flights: int, subharmonic_ratio: float, temperature_ratio: float, flight_fraction: float = 0.0
+) -> str:
+    """'airborne', 'resting', 'period-doubled', 'boiling' or 'bouncing' (criteria in the module
+    docstring).
 
-    ``subharmonic_ratio``: G's f/2 amplitude over its f amplitude;
-    ``temperature_ratio``: mean granular temperature over ``(A w)^2 / 3``.
+    ``flights``: complete flights in the window; ``subharmonic_ratio``: G's f/2 amplitude over
+    its f amplitude; ``temperature_ratio``: mean granular temperature over ``(A w)^2 / 3``;
+    ``flight_fraction``: the share of the window in flight, cut flights included.
     """
     if flights == 0:
-        return "resting"
+        return "airborne" if flight_fraction >= MIN_FLIGHT else "resting"
     if subharmonic_ratio > SUBHARMONIC_RATIO:
         return "period-doubled"
     if temperature_ratio > BOILING_TEMPERATURE_RATIO:

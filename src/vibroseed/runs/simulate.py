@@ -313,7 +313,7 @@ def analyse(
                 "granular_temperature": float(np.mean(temp[window[0] : window[1]])),
                 "temperature_ratio": t_ratio,
                 "subharmonic_ratio_G": sub,
-                "regime": classify_regime(len(bc.takeoff_phase_deg), sub, t_ratio),
+                "regime": classify_regime(len(bc.takeoff_phase_deg), sub, t_ratio, bc.flight_fraction),
                 "inelastic_takeoff_phase_deg": math.degrees(math.asin(1.0 / kv)) if kv > 1 else None,
                 "inelastic_takeoff_velocity": a_w * math.sqrt(1.0 - 1.0 / kv**2) if kv > 1 else None,
             }
@@ -329,6 +329,12 @@ def analyse(
                     "tray_kv": fund.amplitude * (2 * math.pi * f) ** 2 / GRAVITY,
                     "tray_mean_z": float(np.mean(tray_z[window[0] : window[1]])),
                 }
+            )
+        if summary["regime"] == "airborne":
+            summary["warnings"].append(
+                f"the bed is in flight for {100 * bc.flight_fraction:.0f} % of the window without landing "
+                f"and taking off again within it (Kv {kv:.2f}): its takeoff, landing and regime are unknown; "
+                "lower vibration.amplitude or vibration.frequency, or lengthen run.sample"
             )
         if detected is None:
             summary["warnings"].append(

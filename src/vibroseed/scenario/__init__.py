@@ -28,6 +28,7 @@ from vibroseed.scenario.schema import (
     Tray,
     Vibration,
     max_radius,
+    min_radius,
     n_seeds,
 )
 
@@ -50,6 +51,7 @@ __all__ = [
     "dump_scenario",
     "load_scenario",
     "max_radius",
+    "min_radius",
     "n_seeds",
     "parse_override",
     "scenario_from_dict",

@@ -361,6 +361,17 @@ class Scenario(Section):
         ]
 
 
+def min_radius(s: Scenario) -> float:
+    """The smallest seed radius the scenario can give [m] (a normal distribution's truncation,
+    or its mean less three standard deviations)."""
+    sd = s.seed.size_distribution
+    if sd is None:
+        return s.seed.radius
+    if sd.kind == "table":
+        return min(sd.radii)
+    return sd.min_radius if sd.min_radius is not None else s.seed.radius - 3.0 * sd.std
+
+
 def max_radius(s: Scenario) -> float:
     sd = s.seed.size_distribution
     if sd is None:

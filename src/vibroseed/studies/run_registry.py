@@ -34,6 +34,7 @@ class RunCommand:
     headline: Callable[[Any], str | None]
     interrupted: Callable[[Any], str]
     checkpoints: bool = False
+    check: Callable[[Scenario], None] | None = None  # refuses a scenario the run cannot do (ScenarioError)
 
 
 def _simulate(s: Scenario, progress=None, **options):
@@ -57,6 +58,12 @@ def _simulate_line(res) -> str | None:
         f"periodic after {sm['transient_periods']} periods  "
         f"{sm['particle_steps_per_second']:.3g} particle-steps/s"
     )
+
+
+def _check_meter(s: Scenario) -> None:
+    from vibroseed.metering.airflow import check_plate
+
+    check_plate(s)
 
 
 def _meter(s: Scenario, progress=None, **options):
@@ -125,6 +132,7 @@ RUNS: dict[str, RunCommand] = {
         _meter_line,
         lambda res: f"the {res.summary['holes_scored']} holes scored so far",
         checkpoints=True,
+        check=_check_meter,
     ),
     "repose": RunCommand(
         "repose",
