@@ -240,6 +240,24 @@ def test_clearance_below_the_bed_is_refused():
         run_metering(load_scenario(None, SMALL[:-1] + ["suction.clearance=0.003"]))
 
 
+def test_seeds_pressed_into_the_plate_name_its_clearance():
+    """An overlap beyond run.max_overlap while seeds touch the plate blames suction.clearance, not
+    the stiffness; without the plate the engine's own advice stands."""
+    from vibroseed.engine import SimulationError
+    from vibroseed.engine.codes import ERR_CODE, ERR_OVERLAP, ERR_PARTNER, ERR_SEED
+
+    s = load_scenario(None, ["suction.plate_speed=1e-3"])
+    r = s.seed.radius
+    x, y = 0.5 * s.tray.length, 0.5 * s.tray.width
+    eng = _hanging(s, extra_seeds=[(x + 4 * r, y, r)])
+    for touching, needle in ((True, "suction.clearance"), (False, "increase kn")):
+        if not touching:
+            eng.pos[0, 2] = 3 * r  # away from the plate
+        eng.err[[ERR_CODE, ERR_SEED, ERR_PARTNER]] = (ERR_OVERLAP, 0, 1)
+        with pytest.raises(SimulationError, match=needle):
+            eng._check()
+
+
 def test_hand_over_happens_within_two_steps_of_the_angle(monkeypatch):
     # the DEM's vacuum ends at the hand-over angle: a check even a degree later finds the seed
     # already falling off the mouth (this once zeroed every count after ~17 s of a run)

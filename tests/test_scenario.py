@@ -67,6 +67,14 @@ def test_layers():
         ("contact.seed_seed.restitution=1.5", "contact.seed_seed.restitution", "less than or equal to 1"),
         ("vibration.amplitude=-0.001", "vibration.amplitude", "greater than or equal to 0"),
         ("bed.seeds=0", "bed.seeds", "greater than 0"),
+        ("vibration.frequency=inf", "vibration.frequency", "finite number"),
+        ("run.sample_rate=inf", "run.sample_rate", "finite number"),
+        ("seed.mass=inf", "seed.mass", "finite number"),
+        ("seed.radius=nan", "seed.radius", "finite number"),
+        ("run.sample_rate=1e7", "run.sample_rate", "at most 100000 Hz"),
+        ("vibration.frequency=2e4", "vibration.frequency", "at most 12500 Hz"),
+        # an overdamped pair: the critical damping 2 sqrt(kn m / 2) = 2 sqrt(15000 x 1e-5) = 0.7746 N s/m
+        ("contact.seed_seed.cn=10", "contact.seed_seed", "critical 2 sqrt(k M) = 0.7746 N s/m"),
     ],
 )
 def test_errors_name_key_value_and_allowed(override, key, allowed):

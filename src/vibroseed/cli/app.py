@@ -59,6 +59,17 @@ TrajOpt = Annotated[
         "or plate check (meter), for 'vibroseed animate'",
     ),
 ]
+MaxStepsOpt = Annotated[
+    int | None,
+    typer.Option("--max-steps", help="refuse a run estimated above this many steps (default 1e8)"),
+]
+MaxMemoryOpt = Annotated[
+    float | None,
+    typer.Option("--max-memory", help="refuse a run estimated above this much memory [GiB] (default: what is free)"),
+]
+VerboseOpt = Annotated[
+    bool, typer.Option("--verbose", help="print the contact table and every contact warning, even if shown before")
+]
 ResumeOpt = Annotated[
     bool,
     typer.Option("--resume", help="continue the run in --out from its checkpoint.h5 (with the scenario stored there)"),
@@ -88,6 +99,60 @@ def _threads(n: int | None) -> None:
 
 
 def _print_reports(s: Scenario) -> None:
+    """The contact table and every warning of the pair reports."""
+    _print_table(s)
+    for r in s.contact_reports():
+        for w in r.warnings:
+            console.print(f"[yellow]warning:[/] {w}", highlight=False)
+
+
+def _seen_marker(s: Scenario) -> Path:
+    """A file under the user's cache (``$XDG_CACHE_HOME/vibroseed``) that marks the contact
+    warnings of these contact parameters, this step and this seed as shown once."""
+    import hashlib
+    import json
+    import os
+
+    key = json.dumps(
+        [s.contact.model_dump(), s.run.timestep, s.seed.model_dump(), [r.warnings for r in s.contact_reports()]],
+        sort_keys=True,
+        default=str,
+    )
+    cache = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "vibroseed" / "contact-warnings-shown"
+    return cache / hashlib.sha256(key.encode()).hexdigest()[:20]
+
+
+def _show_contact(s: Scenario, out_dir: Path, verbose: bool) -> None:
+    """What the contact parameters really give: in ``OUT/contact.json`` always; on the terminal
+    the table with ``verbose``, and the warnings in full the first time these parameters run on
+    this machine (or with ``verbose``), else one line that counts them."""
+    from vibroseed.io.files import write_json
+    from vibroseed.runs.collision import contact_study
+
+    write_json(out_dir / "contact.json", contact_study(s, False, 1))
+    if verbose:
+        _print_table(s)
+    warnings = [w for r in s.contact_reports() for w in r.warnings]
+    if not warnings:
+        return
+    marker = _seen_marker(s)
+    if verbose or not marker.exists():
+        for w in warnings:
+            console.print(f"[yellow]warning:[/] {w}", highlight=False)
+        try:
+            marker.parent.mkdir(parents=True, exist_ok=True)
+            marker.touch()
+        except OSError:
+            pass  # an unwritable cache: the warnings are shown every time
+    else:
+        console.print(
+            f"[yellow]warning:[/] the contact parameters have {len(warnings)} known inconsistencies, shown in full "
+            f"once (--verbose shows them again; listed in {out_dir / 'contact.json'} and summary.json)",
+            highlight=False,
+        )
+
+
+def _print_table(s: Scenario) -> None:
     table = Table(title="contact pairs (what the parameters really give)")
     for col in ("pair", "mass used", "e", "e if M = m", "tc [us]", "steps/contact", "advised dt [us]"):
         table.add_column(col)
@@ -102,9 +167,6 @@ def _print_reports(s: Scenario) -> None:
             f"{r.advised_timestep * 1e6:.2f}",
         )
     console.print(table)
-    for r in s.contact_reports():
-        for w in r.warnings:
-            console.print(f"[yellow]warning:[/] {w}", highlight=False)
 
 
 def _start_run(
@@ -116,10 +178,14 @@ def _start_run(
     resume: bool = False,
     kind: str = "simulate",
     checkpoint_every: float | None = None,
+    max_steps: int | None = None,
+    max_memory: float | None = None,
+    verbose: bool = False,
 ) -> tuple[Scenario, Path]:
-    """Load the scenario (``resume``: the one in the folder's checkpoint), set threads, claim
-    the output folder (never over a finished run), write the resolved scenario and print the
-    contact report."""
+    """Load the scenario (``resume``: the one in the folder's checkpoint), refuse a run it
+    cannot do or that would exceed ``max_steps``/``max_memory`` [GiB], set threads, claim the
+    output folder (never over a finished run), write the resolved scenario and the contact
+    report (:func:`_show_contact`)."""
     from vibroseed.io.checkpoint import (
         CHECKPOINT_NAME,
         CheckpointError,
@@ -139,23 +205,24 @@ def _start_run(
         _same_run(s, out / "scenario.toml", out / CHECKPOINT_NAME)
     else:
         s = _load(scenario, set_)
-    from vibroseed.studies.run_registry import RUNS
+    from vibroseed.runs.budget import Limits
+    from vibroseed.studies.run_registry import RUNS, check_case
 
-    if kind in RUNS and RUNS[kind].check is not None:  # before the folder is claimed
+    if kind in RUNS:  # before the folder is claimed
         try:
-            RUNS[kind].check(s)
+            check_case(kind, s, Limits.from_options(max_steps, max_memory))
         except ScenarioError as err:
             _fail(str(err))
     _threads(threads)
     from vibroseed.io.trajectory import TRAJECTORY_NAME
 
     try:
-        traces = ("scenario.toml", CHECKPOINT_NAME, TRAJECTORY_NAME, "vtk")
+        traces = ("scenario.toml", "contact.json", CHECKPOINT_NAME, TRAJECTORY_NAME, "vtk")
         out_dir = prepare_out_dir(out, "summary.json", force, resume, traces)
     except OutputError as err:
         _fail(str(err))
     (out_dir / "scenario.toml").write_text(dump_scenario(s))
-    _print_reports(s)
+    _show_contact(s, out_dir, verbose)
     return s, out_dir
 
 
@@ -274,17 +341,32 @@ def case_counter(bar: Progress, task, label: str):
     return progress
 
 
-def _with_progress(run, s: Scenario):
-    """``run(s, progress)`` under a progress bar with ETA; numerical trouble and an interruption
-    before anything was computed end the command with a message."""
+#: What the progress line says while a run's kernels compile, the first time on this machine.
+COMPILING = "compiling the kernels, once for this version (1-2 min; later runs start in seconds)"
+
+
+def _with_progress(run, s: Scenario, kind: str | None = None):
+    """``run(s, progress)`` under a progress bar with ETA (saying the kernels compile, the first
+    time the registered run ``kind`` runs); numerical trouble and an interruption before anything was computed end
+    the command with a message."""
+    from vibroseed.engine import compiled_marker
+
+    marker = compiled_marker(kind) if kind is not None else None
     with fraction_bar() as bar:
-        task = bar.add_task("starting", total=1.0)
+        task = bar.add_task(COMPILING if marker is not None and not marker.exists() else "starting", total=1.0)
 
         def progress(frac: float, msg: str) -> None:
             bar.update(task, completed=frac, description=msg)
 
         try:
-            return run(s, progress)
+            result = run(s, progress)
+            if marker is not None:
+                try:
+                    marker.parent.mkdir(parents=True, exist_ok=True)
+                    marker.touch()
+                except OSError:
+                    pass
+            return result
         except SimulationError as err:
             _fail(str(err), 3)
         except KeyboardInterrupt:
@@ -312,7 +394,7 @@ def _run_registered(
     run = cmd.run
     if cmd.checkpoints:
         run = _run_options(run, s, out_dir, checkpoint_every, resume, vtk_every, trajectory_every)
-    res = _with_progress(run, s)
+    res = _with_progress(run, s, name)
     cmd.save(res, s, out_dir, plots)
     line = cmd.headline(res)
     if line is not None:

@@ -7,7 +7,21 @@ from typing import Annotated
 
 import typer
 
-from vibroseed.cli.app import ForceOpt, ScenarioArg, SetOpt, _fail, _run_registered, _start_run, app, console, count_bar
+from vibroseed.cli.app import (
+    ForceOpt,
+    MaxMemoryOpt,
+    MaxStepsOpt,
+    ScenarioArg,
+    SetOpt,
+    VerboseOpt,
+    _fail,
+    _run_registered,
+    _start_run,
+    app,
+    console,
+    count_bar,
+)
+from vibroseed.studies.cluster import ClusterError
 
 EvaluatorOpt = Annotated[
     str,
@@ -149,7 +163,7 @@ def optimize(
 
         try:
             rep = run_optimize(ev, spec, out, trials, batch or workers or 2, startup, confirm, force, progress)
-        except OptimizeError as err:
+        except (OptimizeError, ClusterError) as err:
             _fail(str(err))
         finally:
             ev.close()
@@ -243,7 +257,7 @@ def calibrate(
 
         try:
             sm = run_calibration(ev, measured, params, out_dir, grid, max_evals, fd_step, scan, progress)
-        except (CalibrationError, EvaluationError) as err:
+        except (CalibrationError, EvaluationError, ClusterError) as err:
             _fail(str(err))
         except KeyboardInterrupt:
             _fail(
@@ -280,8 +294,13 @@ def repose(
     force: ForceOpt = False,
     threads: Annotated[int | None, typer.Option("--threads", help="numba threads")] = None,
     plots: Annotated[bool, typer.Option(help="write figures")] = True,
+    max_steps: MaxStepsOpt = None,
+    max_memory: MaxMemoryOpt = None,
+    verbose: VerboseOpt = False,
 ) -> None:
     """Angle of repose: seeds poured into a rough cylinder on a rough floor, the cylinder lifted slowly,
     the heap's flank fitted (bed.seeds seeds, the scenario's contact law)."""
-    s, out_dir = _start_run(scenario, set_, out, force, threads, kind="repose")
+    s, out_dir = _start_run(
+        scenario, set_, out, force, threads, kind="repose", max_steps=max_steps, max_memory=max_memory, verbose=verbose
+    )
     _run_registered("repose", s, out_dir, plots)

@@ -11,12 +11,15 @@ import typer
 from vibroseed.cli.app import (
     CheckpointOpt,
     ForceOpt,
+    MaxMemoryOpt,
+    MaxStepsOpt,
     OutOpt,
     ResumeOpt,
     ScenarioArg,
     SetOpt,
     ThreadsOpt,
     TrajOpt,
+    VerboseOpt,
     VtkOpt,
     _fail,
     _load,
@@ -44,6 +47,9 @@ def simulate(
     resume: ResumeOpt = False,
     vtk_every: VtkOpt = None,
     trajectory_every: TrajOpt = None,
+    max_steps: MaxStepsOpt = None,
+    max_memory: MaxMemoryOpt = None,
+    verbose: VerboseOpt = False,
     engine: Annotated[
         str,
         typer.Option(
@@ -74,7 +80,9 @@ def simulate(
             trajectory_every=trajectory_every,
         )
 
-    s, out_dir = _start_run(scenario, set_, out, force, threads, resume, "simulate", checkpoint_every)
+    s, out_dir = _start_run(
+        scenario, set_, out, force, threads, resume, "simulate", checkpoint_every, max_steps, max_memory, verbose
+    )
     _run_registered("simulate", s, out_dir, plots, checkpoint_every, resume, vtk_every, trajectory_every)
 
 
@@ -207,10 +215,15 @@ def meter(
     resume: ResumeOpt = False,
     vtk_every: VtkOpt = None,
     trajectory_every: TrajOpt = None,
+    max_steps: MaxStepsOpt = None,
+    max_memory: MaxMemoryOpt = None,
+    verbose: VerboseOpt = False,
 ) -> None:
     """Air-suction metering: the plate picks seeds from the vibrating bed; pass, multiple and
     miss index with 95 % intervals."""
-    s, out_dir = _start_run(scenario, set_, out, force, threads, resume, "meter", checkpoint_every)
+    s, out_dir = _start_run(
+        scenario, set_, out, force, threads, resume, "meter", checkpoint_every, max_steps, max_memory
+    )
     _run_registered("meter", s, out_dir, plots, checkpoint_every, resume, vtk_every, trajectory_every)
 
 

@@ -8,7 +8,18 @@ from typing import Annotated
 
 import typer
 
-from vibroseed.cli.app import OutOpt, ScenarioArg, SetOpt, _fail, app, case_counter, console, count_bar
+from vibroseed.cli.app import (
+    MaxMemoryOpt,
+    MaxStepsOpt,
+    OutOpt,
+    ScenarioArg,
+    SetOpt,
+    _fail,
+    app,
+    case_counter,
+    console,
+    count_bar,
+)
 
 
 @app.command()
@@ -61,12 +72,20 @@ def sweep(
         int | None, typer.Option(help="local cluster: cases run at once (default: one per core)")
     ] = None,
     threads_per_case: Annotated[int | None, typer.Option(help="numba threads per case")] = None,
+    max_steps: MaxStepsOpt = None,
+    max_memory: MaxMemoryOpt = None,
 ) -> None:
-    """Many cases of one command on a Dask cluster; resumable (finished cases are skipped)."""
-    from vibroseed.studies.sweep import SweepError, plot_results, run_sweep
+    """Many cases of one command on a Dask cluster; resumable (finished cases are skipped).
+    Exits with 1 when a case failed, 130 when interrupted."""
+    from vibroseed.runs.budget import BudgetError, Limits
+    from vibroseed.studies.sweep import SweepError, case_finished, plot_results, run_sweep
 
     if not vary:
         _fail("--vary KEY=START:STOP:STEP (or KEY=a,b,c) is required")
+    try:
+        limits = Limits.from_options(max_steps, max_memory)
+    except BudgetError as err:
+        _fail(str(err))
     with count_bar() as bar:
         task = bar.add_task("starting the cluster", total=None)
         progress = case_counter(bar, task, "cases: ")
@@ -83,9 +102,17 @@ def sweep(
                 workers,
                 threads_per_case,
                 progress,
+                limits,
             )
         except SweepError as err:
             _fail(str(err))
+    if rep.interrupted:
+        kept = sum(1 for c in rep.cases if case_finished(out / c.name))
+        _fail(
+            f"interrupted: {kept} of {len(rep.cases)} cases are finished and kept in {out} (results.csv); "
+            "run the same command to resume",
+            130,
+        )
     files = plot_results(out)
     console.print(
         f"{len(rep.cases)} cases: {rep.skipped} finished before, {rep.ran} run now, {len(rep.failed)} failed",
@@ -93,8 +120,11 @@ def sweep(
     )
     for f in rep.failed:
         console.print(f"[red]failed:[/] {f}", highlight=False)
-    if rep.interrupted:
-        console.print("[yellow]interrupted:[/] the finished cases are saved; run the same command to resume")
     print(f"wrote {rep.results}" + (f" and {len(files)} figures" if files else ""))
-    if rep.interrupted:
-        raise typer.Exit(130)
+    if rep.failed:
+        console.print(
+            f"[bold red]error:[/] {len(rep.failed)} of {len(rep.cases)} cases failed (each folder's error.txt "
+            "says why); run the same command to retry them",
+            highlight=False,
+        )
+        raise typer.Exit(1)

@@ -36,6 +36,13 @@ def _isolate_kernel_cache() -> None:
 
 _isolate_kernel_cache()
 
+
+def compiled_marker(kind: str) -> Path:
+    """A file in the kernel cache that marks the kernels of run ``kind`` as compiled and cached
+    (touched after its first run): until it exists, a run starts by compiling for 1-2 minutes."""
+    return Path(numba.config.CACHE_DIR) / f"compiled-{kind}"
+
+
 from . import body_force, params  # noqa: E402  (body_force: registers its external force provider)
 from .system import Engine, SimulationError, StateLayoutError  # noqa: E402
 from .tray import TRAY_MOTIONS, DynamicTray, SineTray, StaticTray  # noqa: E402
@@ -49,5 +56,6 @@ __all__ = [
     "StaticTray",
     "TRAY_MOTIONS",
     "body_force",
+    "compiled_marker",
     "params",
 ]

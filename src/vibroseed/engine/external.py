@@ -109,6 +109,12 @@ class ExternalProvider:
         """What files and figures draw (:mod:`vibroseed.io.paraview`), or None."""
         return None
 
+    def explain_overlap(self, eng, seeds: tuple[int, ...]) -> str | None:
+        """Why ``seeds`` overlap beyond ``run.max_overlap`` and what to change, when the provider's
+        surface is the cause (the engine's error then says this instead of blaming the
+        stiffness); None: not the provider's doing."""
+        return None
+
 
 #: provider name -> class; filled by :func:`register_provider` as provider modules are imported
 PROVIDERS: dict[str, type[ExternalProvider]] = {}

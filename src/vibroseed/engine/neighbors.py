@@ -38,6 +38,13 @@ from .space import minimum_image, minimum_image_array
 #: Most cells along z; seeds above are folded into the top cell (still exact,
 #: only slower), so a seed tossed far up cannot blow up memory.
 MAX_CELLS_Z = 4096
+#: The grid has at most ``CELLS_PER_SEED`` cells per seed plus ``CELLS_SPARE`` (memory linear
+#: in the seeds): a sparse bed on a large tray gets fewer, larger columns (at least three per
+#: side where the tray has three cells; still exact, only slower), and z at most
+#: ``max(MIN_CELLS_Z, budget / columns)`` cells. A bed of a layer or more never reaches it.
+CELLS_PER_SEED = 64
+CELLS_SPARE = 1024
+MIN_CELLS_Z = 64
 #: Columns of a slot's record in ``contact``: the pair's tangential spring [m] (three
 #: columns from ``C_XI``), then the result of the current step, the force on the
 #: lower-numbered seed i [N] and ``n x f`` [N] (``n`` the unit normal from j to i).
@@ -88,7 +95,13 @@ def _bin(pos, radius, lx, ly, skin):
     cut = 2.0 * rmax + skin
     nx = max(1, int(lx / cut))
     ny = max(1, int(ly / cut))
-    nz = min(max(1, int((zmax - zmin) / cut) + 1), MAX_CELLS_Z)
+    budget = CELLS_PER_SEED * n + CELLS_SPARE
+    if nx * ny > budget:
+        shrink = np.sqrt(nx * ny / budget)
+        nx = max(min(nx, 3), int(nx / shrink))
+        ny = max(min(ny, 3), int(ny / shrink))
+    nz_cap = min(MAX_CELLS_Z, max(MIN_CELLS_Z, budget // (nx * ny)))
+    nz = min(max(1, int((zmax - zmin) / cut) + 1), nz_cap)
     csx = lx / nx
     csy = ly / ny
     csz = cut

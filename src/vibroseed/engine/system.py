@@ -512,6 +512,13 @@ class Engine:
             wall = wall_of_partner(j)
             names = dict(enumerate(self.wall_names)) | {WALL_PLATE: WALL_NAMES[WALL_PLATE]}
             who = f"seeds {i} and {j}" if j >= 0 else f"seed {i} and {names.get(wall, f'wall {wall}')}"
+            seeds = (i, j) if j >= 0 else (i,)
+            reason = self.external.explain_overlap(self, seeds) if self.external is not None else None
+            if reason is not None:
+                raise SimulationError(
+                    f"t = {t:.6g} s: the overlap of {who} exceeds run.max_overlap = "
+                    f"{self.params[P.MAX_OVERLAP]} x radius. {reason}."
+                )
             raise SimulationError(
                 f"t = {t:.6g} s: the overlap of {who} exceeds run.max_overlap = "
                 f"{self.params[P.MAX_OVERLAP]} x radius. The contacts are too soft for the impact "

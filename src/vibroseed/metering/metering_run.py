@@ -51,6 +51,7 @@ from vibroseed.metering import airflow as su
 from vibroseed.metering import suction_plate as K
 from vibroseed.physics.bed_metrics import bed_height
 from vibroseed.physics.statistics import wilson_interval
+from vibroseed.runs import budget as B
 from vibroseed.runs.bed_setup import build_bed, settle, vibrating_tray
 from vibroseed.runs.driver import Progress, Run, RunResult, drive
 from vibroseed.scenario import GRAVITY, Scenario, n_seeds
@@ -366,6 +367,36 @@ class MeteringRun(Run):
         )
         arrays = (np.array(self.t_s), np.array(G_s), np.array(H_s), np.array(self.U_s))
         return MeteringResult(self.rows, summary, *arrays)
+
+
+def meter_budget(s: Scenario) -> B.Budget:
+    """``meter``: settling, the transient, then a revolution and the time for ``holes_scored``
+    hole passes at the count angle; the checks and the passes it records."""
+    sc, dt = s.suction, s.run.timestep
+    transient = 0.8 if s.run.transient == "auto" else float(s.run.transient)
+    revolution = 60.0 / sc.plate_speed
+    scoring = revolution + sc.holes_scored * revolution / sc.holes
+    duration = transient + scoring
+    checks = duration / revolution * 2.0 * math.pi / CHECK_ANGLE
+    passes = duration / revolution * sc.holes
+    terms = (
+        B.settle_cost(s),
+        B.Cost("run.transient", f"run.transient = {transient:g} s", steps=B.steps_for(transient, dt)),
+        B.Cost(
+            "suction.holes_scored",
+            f"suction.holes_scored = {sc.holes_scored} passes of {sc.holes} holes at suction.plate_speed = "
+            f"{sc.plate_speed:g} r/min: {scoring:.3g} s",
+            steps=B.steps_for(scoring, dt),
+            memory=int(passes * B.BYTES_PER_PASS),
+        ),
+        B.seeds_cost(s, n_seeds(s)),
+        B.Cost(
+            "suction.plate_speed",
+            f"{checks:.3g} plate checks of {math.degrees(CHECK_ANGLE):g} deg",
+            memory=int(checks * B.BYTES_PER_CHECK),
+        ),
+    )
+    return B.Budget("meter", terms)
 
 
 def run_metering(

@@ -598,6 +598,23 @@ class SuctionPlate(ExternalProvider):
     def arrays(self) -> SuctionPlateArrays:
         return self._arrays
 
+    def explain_overlap(self, eng, seeds: tuple[int, ...]) -> str | None:
+        """The plate's doing when seeds touch it: the tray presses the bed against the plate."""
+        lx, periodic = eng.params[P.LX], bool(eng.params[P.PERIODIC])
+        S = self._arrays.params
+        touching = [
+            i
+            for i in range(eng.n)
+            if _plate_surface(S, eng.pos[i, 0], eng.pos[i, 1], eng.pos[i, 2], lx, periodic)[0] < eng.radius[i]
+        ]
+        if not touching:
+            return None
+        return (
+            f"{len(touching)} seeds touch the suction plate: the bed reaches the plate and the tray presses "
+            "it against the plate. Raise suction.clearance (the hole mouth's height above the floor), or "
+            "lower bed.seeds or vibration.amplitude"
+        )
+
     @property
     def params(self) -> np.ndarray:
         """The parameter vector S (a view: the kernels read it)."""

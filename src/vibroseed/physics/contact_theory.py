@@ -62,18 +62,21 @@ def damping_ratio(k: float, c: float, mass: float) -> float:
     return c / (2.0 * math.sqrt(k * mass))
 
 
-def _check_underdamped(zeta: float) -> None:
+def _check_underdamped(k: float, c: float, mass: float) -> float:
+    """The damping ratio, or a :class:`ContactError` naming the critical damping ``2 sqrt(k M)``."""
+    zeta = damping_ratio(k, c, mass)
     if not 0.0 <= zeta < 1.0:
         raise ContactError(
-            f"damping ratio {zeta:.4g} is not in [0, 1): the contact is overdamped "
-            "and never releases; reduce the damping coefficient"
+            f"damping {c:.4g} N s/m gives a damping ratio of {zeta:.4g}: the contact is overdamped and "
+            f"never releases; allowed: damping below the critical 2 sqrt(k M) = {2.0 * math.sqrt(k * mass):.4g} "
+            f"N s/m (k = {k:.4g} N/m, M = {mass:.4g} kg)"
         )
+    return zeta
 
 
 def restitution(k: float, c: float, mass: float, clamped: bool = False) -> float:
     """Normal coefficient of restitution of the spring–dashpot (see module docstring)."""
-    zeta = damping_ratio(k, c, mass)
-    _check_underdamped(zeta)
+    zeta = _check_underdamped(k, c, mass)
     if not clamped:
         return math.exp(-math.pi * zeta / math.sqrt(1.0 - zeta * zeta))
     return math.exp(-zeta * math.sqrt(k / mass) * contact_time(k, c, mass, clamped=True))
@@ -81,8 +84,7 @@ def restitution(k: float, c: float, mass: float, clamped: bool = False) -> float
 
 def contact_time(k: float, c: float, mass: float, clamped: bool = False) -> float:
     """Duration [s] of one normal collision (see module docstring)."""
-    zeta = damping_ratio(k, c, mass)
-    _check_underdamped(zeta)
+    zeta = _check_underdamped(k, c, mass)
     omega0 = math.sqrt(k / mass)
     omega = omega0 * math.sqrt(1.0 - zeta * zeta)
     if not clamped:

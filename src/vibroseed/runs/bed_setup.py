@@ -58,11 +58,13 @@ def insert_seeds(s: Scenario, radius: np.ndarray, rng: np.random.Generator) -> t
             xs = np.array([lx / 2])
         if ny == 1:
             ys = np.array([ly / 2])
+    # the lattice's first n sites, filled from the bottom (layer by layer, row by row in y, x
+    # fastest), computed site by site: never the whole lattice of a large tray
+    site = np.arange(n)
     per_layer = nx * ny
-    layers = math.ceil(n / per_layer)
-    gx, gy, gz = np.meshgrid(xs, ys, rmax * 1.1 + a * np.arange(layers), indexing="xy")
-    grid = np.column_stack([gx.ravel(), gy.ravel(), gz.ravel()])
-    grid = grid[np.lexsort((grid[:, 0], grid[:, 1], grid[:, 2]))][:n]  # fill from the bottom
+    grid = np.column_stack(
+        [xs[site % nx], ys[(site % per_layer) // nx], rmax * 1.1 + a * (site // per_layer).astype(float)]
+    )
     # number the seeds slab by slab along x: each thread's contiguous share of seeds is then
     # a full-height slab of the bed (balanced work) whose neighbours are near in memory
     grid = grid[np.lexsort((grid[:, 2], grid[:, 1], grid[:, 0]))]

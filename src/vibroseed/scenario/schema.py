@@ -18,6 +18,7 @@ from pydantic import Field, model_validator
 
 from vibroseed.engine.space import STANDARD_GRAVITY
 from vibroseed.physics import contact_theory as _contact
+from vibroseed.physics.bed_metrics import samples_per_period
 from vibroseed.scenario.base import Section
 from vibroseed.scenario.contact_models import MODELS, LinearContact
 
@@ -320,7 +321,32 @@ class Scenario(Section):
                     f"seed.size_distribution.std = {sd.std}: allows radii <= 0 [m]; "
                     "set seed.size_distribution.min_radius > 0"
                 )
+        for pair in ("seed_seed", "seed_wall"):
+            try:
+                self.pair_report(pair)
+            except _contact.ContactError as err:
+                given = getattr(self.contact, pair).model_dump(exclude_none=True)
+                keys = ", ".join(f"{k} = {v}" for k, v in given.items() if k != "model")
+                raise ValueError(f"contact.{pair} ({keys}): {err}") from None
+        self._check_sampling()
         return self
+
+    def _check_sampling(self) -> None:
+        """At most one sample per step: whole samples per period (at least eight) of the vibration."""
+        f, rate, dt = self.vibration.frequency, self.run.sample_rate, self.run.timestep
+        spp = samples_per_period(rate, f)
+        if 1.0 / (f * spp) >= dt:
+            return
+        if rate > 1.0 / dt:
+            raise ValueError(
+                f"run.sample_rate = {rate:g} Hz: more than one sample per step of run.timestep = {dt:g} s; "
+                f"allowed: at most {1.0 / dt:g} Hz"
+            )
+        raise ValueError(
+            f"vibration.frequency = {f:g} Hz: its period ({1.0 / f:.3g} s) needs at least 8 samples, "
+            f"more than one per step of run.timestep = {dt:g} s; allowed: at most {1.0 / (8 * dt):g} Hz "
+            "at this step (or a smaller run.timestep)"
+        )
 
     # -- derived quantities -------------------------------------------------
     @property
@@ -350,15 +376,18 @@ class Scenario(Section):
         """A pair type's law block for the engine (:mod:`vibroseed.engine.contact_laws`)."""
         return self.pair_model(pair).pack(self.pair_parameters(pair))
 
+    def pair_report(self, pair: Literal["seed_seed", "seed_wall"]) -> _contact.PairReport:
+        """Effective restitution, contact time and step advice for one pair type (a seed against
+        a seed of the nominal mass, or against a wall)."""
+        m = self.seed_mass
+        partner = m if pair == "seed_seed" else None
+        return self.pair_model(pair).report(
+            pair, self.pair_parameters(pair), m, partner, self.run.timestep, self.contact.clamp_normal_force
+        )
+
     def contact_reports(self) -> list[_contact.PairReport]:
         """Effective restitution, contact time and step advice for both pair types."""
-        m = self.seed_mass
-        return [
-            self.pair_model(pair).report(
-                pair, self.pair_parameters(pair), m, partner, self.run.timestep, self.contact.clamp_normal_force
-            )
-            for pair, partner in (("seed_seed", m), ("seed_wall", None))
-        ]
+        return [self.pair_report(pair) for pair in ("seed_seed", "seed_wall")]
 
 
 def min_radius(s: Scenario) -> float:

@@ -169,7 +169,7 @@ class DemEvaluator:
     def _start(self, n_todo: int) -> None:
         if self._client is not None:
             return
-        from distributed import Client, LocalCluster
+        from vibroseed.studies.cluster import open_cluster
 
         w_default, t_default = default_layout(max(n_todo, self.workers or 1))
         n_workers = self.workers or w_default
@@ -179,13 +179,7 @@ class DemEvaluator:
             self._threads = 1
         else:
             self._threads = t_default if self.workers is None else max(1, (os.cpu_count() or 1) // n_workers)
-        if self.scheduler is None:
-            self._cluster = LocalCluster(
-                n_workers=n_workers, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=40
-            )
-            self._client = Client(self._cluster)
-        else:
-            self._client = Client(self.scheduler)
+        self._client, self._cluster = open_cluster(self.scheduler, n_workers)
 
     def evaluate(self, points: list[dict[str, Any]], progress: BatchProgress | None = None) -> list[dict]:
         results: list[dict | None] = [None] * len(points)

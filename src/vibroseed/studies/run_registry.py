@@ -5,6 +5,8 @@ its summary line, and the one case runner that sweeps and the design studies sha
 :class:`vibroseed.runs.driver.RunResult`: ``.summary`` is its ``summary.json``; the options of
 runs with ``checkpoints`` are those of :func:`vibroseed.runs.driver.drive`);
 ``RUNS[name].save(result, scenario, folder, plots)`` writes its files, figures included;
+``check_case(name, scenario, limits)`` refuses a case before anything is allocated (the
+command's own ``check`` and its cost, :mod:`vibroseed.runs.budget`);
 ``RUNS[name].headline(result)`` is the line the command prints (None: nothing to print) and
 ``RUNS[name].interrupted(result)`` what an interrupted run wrote. The CLI's ``simulate``,
 ``meter`` and ``repose`` go through it, and so does :func:`run_case`, which runs one case of any
@@ -20,6 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from vibroseed.runs.budget import Budget, Limits, check_budget
 from vibroseed.scenario import Scenario, load_scenario
 
 
@@ -35,6 +38,7 @@ class RunCommand:
     interrupted: Callable[[Any], str]
     checkpoints: bool = False
     check: Callable[[Scenario], None] | None = None  # refuses a scenario the run cannot do (ScenarioError)
+    budget: Callable[[Scenario], Budget] | None = None  # its estimated steps and memory (runs.budget)
 
 
 def _simulate(s: Scenario, progress=None, **options):
@@ -53,10 +57,11 @@ def _simulate_line(res) -> str | None:
     sm = res.summary
     if res.status == "interrupted":
         return None
+    n = sm["transient_periods"]
+    periodic = f"periodic after {n} periods" if n is not None else "no periodic state detected"
     return (
         f"Kv {sm['kv']:.3f}  h_s {sm['h_s']:.3f}  G0 {sm['G0'] * 1e3:.3f} mm  H0 {sm['H0']:.3f}  "
-        f"periodic after {sm['transient_periods']} periods  "
-        f"{sm['particle_steps_per_second']:.3g} particle-steps/s"
+        f"{periodic}  {sm['particle_steps_per_second']:.3g} particle-steps/s"
     )
 
 
@@ -64,6 +69,24 @@ def _check_meter(s: Scenario) -> None:
     from vibroseed.metering.airflow import check_plate
 
     check_plate(s)
+
+
+def _simulate_budget(s: Scenario) -> Budget:
+    from vibroseed.runs.budget import simulate_budget
+
+    return simulate_budget(s)
+
+
+def _meter_budget(s: Scenario) -> Budget:
+    from vibroseed.metering.metering_run import meter_budget
+
+    return meter_budget(s)
+
+
+def _repose_budget(s: Scenario) -> Budget:
+    from vibroseed.runs.budget import repose_budget
+
+    return repose_budget(s)
 
 
 def _meter(s: Scenario, progress=None, **options):
@@ -124,6 +147,7 @@ RUNS: dict[str, RunCommand] = {
         _simulate_line,
         lambda res: f"the {len(res.t)} samples computed so far",
         checkpoints=True,
+        budget=_simulate_budget,
     ),
     "meter": RunCommand(
         "meter",
@@ -133,6 +157,7 @@ RUNS: dict[str, RunCommand] = {
         lambda res: f"the {res.summary['holes_scored']} holes scored so far",
         checkpoints=True,
         check=_check_meter,
+        budget=_meter_budget,
     ),
     "repose": RunCommand(
         "repose",
@@ -140,8 +165,20 @@ RUNS: dict[str, RunCommand] = {
         _save_repose,
         _repose_line,
         lambda res: f"the seeds as they were during {res.summary['stage_reached']}",
+        budget=_repose_budget,
     ),
 }
+
+
+def check_case(command: str, s: Scenario, limits: Limits | None = None) -> None:
+    """Refuse a case the run cannot do (its command's ``check``) or that would exceed ``limits``
+    (:mod:`vibroseed.runs.budget`): a :class:`~vibroseed.scenario.ScenarioError` naming the key,
+    raised before anything is allocated."""
+    cmd = RUNS[command]
+    if cmd.check is not None:
+        cmd.check(s)
+    if cmd.budget is not None:
+        check_budget(cmd.budget(s), limits)
 
 
 def run_case(
@@ -151,6 +188,7 @@ def run_case(
     case_overrides: list[str],
     folder: str,
     threads: int,
+    limits: Limits | None = None,
 ) -> dict:
     """Run one case of ``command`` in ``folder`` with ``threads`` numba threads; returns its
     summary, or ``{"status": "failed", "error": ...}`` with the traceback in ``error.txt``.
@@ -166,6 +204,7 @@ def run_case(
             raise ValueError(f"command {command!r}: allowed {', '.join(RUNS)}")
         numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
         s = load_scenario(scenario_path, [*base_overrides, *case_overrides])
+        check_case(command, s, limits)
         res = RUNS[command].run(s)
         RUNS[command].save(res, s, out, True)
         (out / "error.txt").unlink(missing_ok=True)

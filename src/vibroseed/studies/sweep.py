@@ -4,8 +4,9 @@ Orchestration order (written once, here):
 
 1. expand the ``--vary`` specifications into a grid of cases (cartesian
    product, in the order given; ``seeds`` > 1 adds ``run.random_seed``
-   1..seeds as the innermost axis) and validate every case's scenario
-   before anything runs, so a typo fails at once, not after an hour;
+   1..seeds as the innermost axis) and validate every case's scenario and
+   its cost before anything runs, so a typo fails at once, not after an hour;
+   a folder that holds another sweep is refused (its results are never replaced);
 2. give each case a folder named by its index and a hash of its overrides;
    a folder whose ``summary.json`` says ``complete`` is finished and skipped
    (this is what makes a sweep resumable);
@@ -35,8 +36,9 @@ from pathlib import Path
 from typing import Any
 
 from vibroseed.io.files import write_rows
+from vibroseed.runs.budget import Limits
 from vibroseed.scenario import ScenarioError, load_scenario, parse_override
-from vibroseed.studies.run_registry import run_case
+from vibroseed.studies.run_registry import check_case, run_case
 
 #: Commands a sweep can run (``meter`` joins when it exists).
 COMMANDS = ("simulate", "meter")  # of run_registry.RUNS: the commands whose results a sweep plots
@@ -201,6 +203,25 @@ def write_results(out: Path, cases: list[Case]) -> Path:
     return write_rows(out / "results.csv", [case_row(c, out / c.name) for c in cases])
 
 
+def _check_same_sweep(out: Path, spec: dict) -> None:
+    """Refuse ``out`` if it holds another sweep (its ``sweep.json`` names another command, grid,
+    scenario or fixed overrides), naming what differs: its results are never replaced."""
+    f = out / "sweep.json"
+    if not f.is_file():
+        return
+    try:
+        old = json.loads(f.read_text())
+    except (OSError, json.JSONDecodeError) as err:
+        raise SweepError(f"--out {out}: its sweep.json cannot be read ({err}); give another --out") from None
+    labels = {"command": "--command", "vary": "--vary", "seeds": "--seeds", "scenario": "SCENARIO", "set": "--set"}
+    differ = [f"{labels[k]} {old.get(k)!r} there, {spec[k]!r} now" for k in labels if old.get(k) != spec[k]]
+    if differ:
+        raise SweepError(
+            f"--out {out} holds another sweep ({'; '.join(differ)}); give another --out (a sweep's results "
+            "are never replaced), or run the same command to resume it"
+        )
+
+
 @dataclass
 class SweepReport:
     cases: list[Case]
@@ -236,8 +257,11 @@ def run_sweep(
     workers: int | None = None,
     threads_per_case: int | None = None,
     progress: Progress | None = None,
+    limits: Limits | None = None,
 ) -> SweepReport:
-    """Run the sweep described above; returns what ran, what was skipped and what failed."""
+    """Run the sweep described above; returns what ran, what was skipped and what failed.
+    ``limits``: what each case may cost (:mod:`vibroseed.runs.budget`), checked for every case
+    before any runs."""
     if command not in COMMANDS:
         raise SweepError(f"command {command!r}: allowed {', '.join(COMMANDS)}")
     base = list(base_overrides or [])
@@ -246,25 +270,25 @@ def run_sweep(
     cases = expand(varies, seeds, base_fingerprint(command, scenario_path, base))
     for c in cases:  # validate every case before running any
         try:
-            load_scenario(scenario_path, [*base, *c.overrides])
+            s = load_scenario(scenario_path, [*base, *c.overrides])
+        except ScenarioError as err:
+            raise SweepError(f"case {c.index} ({', '.join(c.overrides)}): {err}") from None
+        try:
+            check_case(command, s, limits)
         except ScenarioError as err:
             raise SweepError(f"case {c.index} ({', '.join(c.overrides)}): {err}") from None
     out = Path(out)
+    spec = {
+        "command": command,
+        "vary": varies,
+        "seeds": seeds,
+        "scenario": scenario_path,
+        "set": base,
+        "cases": [{"case": c.name, **c.values} for c in cases],
+    }
+    _check_same_sweep(out, spec)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "sweep.json").write_text(
-        json.dumps(
-            {
-                "command": command,
-                "vary": varies,
-                "seeds": seeds,
-                "scenario": scenario_path,
-                "set": base,
-                "cases": [{"case": c.name, **c.values} for c in cases],
-            },
-            indent=2,
-        )
-        + "\n"
-    )
+    (out / "sweep.json").write_text(json.dumps(spec, indent=2) + "\n")
     report = SweepReport(cases)
     todo = [c for c in cases if not case_finished(out / c.name)]
     report.skipped = len(cases) - len(todo)
@@ -272,7 +296,9 @@ def run_sweep(
     if not todo:
         return report
 
-    from distributed import Client, LocalCluster, as_completed
+    from distributed import as_completed
+
+    from vibroseed.studies.cluster import ClusterError, open_cluster
 
     w_default, t_default = default_layout(len(todo))
     n_workers = workers or w_default
@@ -282,14 +308,10 @@ def run_sweep(
         threads = 1  # a remote cluster: one case per worker thread slot, single-threaded
     else:
         threads = t_default if workers is None else max(1, (os.cpu_count() or 1) // n_workers)
-    cluster = None
-    if scheduler is None:
-        cluster = LocalCluster(
-            n_workers=n_workers, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=40
-        )
-        client = Client(cluster)
-    else:
-        client = Client(scheduler)
+    try:
+        client, cluster = open_cluster(scheduler, n_workers)
+    except ClusterError as err:
+        raise SweepError(str(err)) from None
     futures = {}
     started = time.perf_counter()
     try:
@@ -302,6 +324,7 @@ def run_sweep(
                 c.overrides,
                 str(out / c.name),
                 threads,
+                limits,
                 key=f"{c.name}-{os.getpid()}",
                 pure=False,
             )
