@@ -163,8 +163,14 @@ def test_headline_without_periodic_state():
 
     class Res:
         status = "complete"
-        summary = {"kv": 1.0, "h_s": 1.0, "G0": 1e-3, "H0": 1.0, "transient_periods": None,
-                   "particle_steps_per_second": 1e6}
+        summary = {
+            "kv": 1.0,
+            "h_s": 1.0,
+            "G0": 1e-3,
+            "H0": 1.0,
+            "transient_periods": None,
+            "particle_steps_per_second": 1e6,
+        }
 
     line = _simulate_line(Res())
     assert "None" not in line and "no periodic state detected" in line
