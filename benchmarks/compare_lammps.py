@@ -37,7 +37,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import statistics
 import sys
@@ -46,7 +45,6 @@ import time
 from pathlib import Path
 
 import numba
-import numpy as np
 
 from vibroseed.engine import Engine, SineTray
 from vibroseed.lammps import (
@@ -54,12 +52,11 @@ from vibroseed.lammps import (
     find_lammps,
     require_granular,
     run_deck,
-    run_simulation_lammps,
     timed_loops,
 )
 from vibroseed.runs.bed_setup import build_bed, settle
-from vibroseed.runs.simulate import run_simulation
 from vibroseed.studies.bench import CASES, WARMUP_PERIODS, bench_scenario
+from vibroseed.studies.lammps_compare import compare_beds, compare_table
 
 
 def speed(
@@ -137,36 +134,6 @@ def speed(
     return recs
 
 
-def physics(seeds: int, transient: float, sample: float, work: Path, log) -> dict:
-    out = {"vibroseed": [], "lammps": []}
-    for k in range(1, seeds + 1):
-        s = bench_scenario(1000, [f"run.random_seed={k}", f"run.transient={transient}", f"run.sample={sample}"])
-        numba.set_num_threads(min(2, numba.config.NUMBA_NUM_THREADS))
-        t0 = time.perf_counter()
-        v = run_simulation(s).summary
-        log(f"physics seed {k}: vibroseed done in {time.perf_counter() - t0:.0f} s")
-        t0 = time.perf_counter()
-        lm = run_simulation_lammps(s, work / f"physics-seed{k}", mpi=2).summary
-        log(f"physics seed {k}: LAMMPS done in {time.perf_counter() - t0:.0f} s")
-        for code, sm in (("vibroseed", v), ("lammps", lm)):
-            h1 = (
-                next((h["amplitude"] for h in sm["H_harmonics"] if h["label"] == "f"), None)
-                if sm["H_harmonics"]
-                else None
-            )
-            out[code].append(
-                {
-                    "seed": k,
-                    "G0": sm["G0"],
-                    "H0": sm["H0"],
-                    "H1": h1,
-                    "h_s": sm["h_s"],
-                    "transient_periods": sm["transient_periods"],
-                }
-            )
-    return out
-
-
 def mapping(log) -> list[dict]:
     """Restitution of one normal collision in each code and in contact theory, per pair and law,
     at the benchmark's step (16 contact-start offsets within a step)."""
@@ -182,13 +149,6 @@ def mapping(log) -> list[dict]:
             v = measure_spread(pair, s.pair_parameters(pair), s.seed.radius, s.seed_mass, s.run.timestep, clamp, 16)
             rows.append({"pair": pair, "clamped": clamp, "theory": theory[pair], "lammps": lm, "vibroseed": v})
     return rows
-
-
-def _stats(vals):
-    vals = [x for x in vals if x is not None]
-    if not vals:
-        return None, None, 0
-    return float(np.mean(vals)), (float(np.std(vals, ddof=1)) if len(vals) > 1 else float("nan")), len(vals)
 
 
 def main() -> None:
@@ -273,7 +233,7 @@ def main() -> None:
             "ratio = vibroseed / LAMMPS)"
         )
     if not a.no_physics and a.physics_seeds > 0:
-        ph = physics(a.physics_seeds, a.physics_transient, a.physics_sample, work, log)
+        ph = compare_beds(a.physics_seeds, a.physics_transient, a.physics_sample, work, log)
         result["physics"] = ph
         print(
             f"\nphysics, tray-1k, {a.physics_seeds} random seeds, transient {a.physics_transient} s, "
@@ -283,26 +243,19 @@ def main() -> None:
             f"{'quantity':18s} {'vibroseed':>22s} {'LAMMPS':>22s} {'difference':>11s} {'spread':>9s} "
             f"{'diff/spread':>11s}"
         )
-        for key, label, scale in (
-            ("G0", "G0 [mm]", 1e3),
-            ("H0", "H0 [-]", 1.0),
-            ("H1", "H at f, amp [-]", 1.0),
-            ("transient_periods", "transient periods", 1.0),
-            ("h_s", "h_s [-]", 1.0),
-        ):
-            mv, sv, nv = _stats([r[key] for r in ph["vibroseed"]])
-            ml, sl, nl = _stats([r[key] for r in ph["lammps"]])
-            if mv is None or ml is None:
+        for row in compare_table(ph):
+            v, lm, scale, label = row["vibroseed"], row["lammps"], row["scale"], row["label"]
+            if row["difference"] is None:
                 print(f"{label:18s} {'(not reached)':>22s}")
                 continue
-            spread = math.sqrt(sv**2 + sl**2) if nv > 1 and nl > 1 else float("nan")
-            d = ml - mv
+            d, spread = row["difference"], row["spread"]
             print(
-                f"{label:18s} {mv * scale:11.4g} +- {sv * scale:<7.3g} {ml * scale:11.4g} +- {sl * scale:<7.3g} "
-                f"{d * scale:11.3g} {spread * scale:9.3g} {abs(d) / spread if spread > 0 else float('nan'):11.2f}"
+                f"{label:18s} {v['mean'] * scale:11.4g} +- {v['sd'] * scale:<7.3g} {lm['mean'] * scale:11.4g} +- "
+                f"{lm['sd'] * scale:<7.3g} {d * scale:11.3g} {spread * scale:9.3g} "
+                f"{abs(d) / spread if spread > 0 else float('nan'):11.2f}"
                 + (
-                    f"   (reached in {nv}/{a.physics_seeds} and {nl}/{a.physics_seeds} runs)"
-                    if min(nv, nl) < a.physics_seeds
+                    f"   (reached in {v['n']}/{a.physics_seeds} and {lm['n']}/{a.physics_seeds} runs)"
+                    if min(v["n"], lm["n"]) < a.physics_seeds
                     else ""
                 )
             )

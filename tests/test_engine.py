@@ -81,11 +81,16 @@ def test_energy_conserved_without_damping_and_friction(rng):
         make_params(dt=5e-7, gravity=9.81, seed_seed=ss, seed_wall=sw, lx=lx, ly=lx),
     )
     e0 = _energy(e, ss[0], sw[0], 9.81)
-    for _ in range(20):
-        e.run(1000)
+    with_pairs = with_floor = 0
+    for _ in range(200):
+        e.run(100)
         # symplectic integrator: energy error bounded, ~ (omega dt)^2 of the contact energy;
         # 1e-3 of the total is far above that and far below any damping (e = 0.5 would lose ~75 %)
         assert _energy(e, ss[0], sw[0], 9.81) == pytest.approx(e0, rel=1e-3)
+        with_pairs += len(e.contact_pairs()) > 0
+        with_floor += bool(np.any(e.pos[:, 2] < e.radius))
+    # the energy was tested through contacts, of seeds with seeds and with the floor
+    assert with_pairs >= 20 and with_floor >= 20, (with_pairs, with_floor)
 
 
 def test_momentum_conserved_in_seed_collisions(rng):

@@ -12,6 +12,7 @@ tolerance. Any change of the physics moves the result by far more, which the las
 (the seed-seed stiffness changed by 1e-6 of itself).
 """
 
+import os
 from pathlib import Path
 
 import numba
@@ -66,3 +67,29 @@ def test_the_tolerance_catches_a_change_of_the_law(one_thread):
     n = int(DATA[f"{case}/steps"])
     diff = float(np.max(np.abs(eng.pos - DATA[f"{case}/final_pos"])))
     assert diff > 10 * n * float(DATA[f"{case}/sensitivity_pos"])
+
+
+def test_stored_file_says_where_it_came_from():
+    for key in ("commit", "vibroseed", "numba", "numpy", "python", "date"):
+        assert f"provenance/{key}" in DATA.files, key
+    assert str(DATA["provenance/commit"]) != "unknown"
+
+
+def test_regenerating_compares_and_refuses_to_overwrite_without_force():
+    """The generator prints each array's change from the stored file (0 for this engine) and
+    leaves the file as it was unless given --force."""
+    import subprocess
+    import sys
+
+    script = Path(__file__).parent / "data" / "make_engine_regression.py"
+    stored = script.with_name("engine_regression.npz")
+    before = stored.read_bytes()
+    proc = subprocess.run(
+        [sys.executable, str(script)], capture_output=True, text=True, env={**os.environ, "NUMBA_NUM_THREADS": "1"}
+    )
+    assert proc.returncode == 1, proc.stdout + proc.stderr
+    assert "not overwritten" in proc.stderr and "--force" in proc.stderr
+    changes = [line for line in proc.stdout.splitlines() if "largest change" in line]
+    assert len(changes) == 3 * len(CASES)
+    assert all("largest change 0 = 0 x" in line for line in changes), proc.stdout
+    assert stored.read_bytes() == before

@@ -42,9 +42,10 @@ def test_impact_phase_limits():
 def test_event_map_matches_closed_form_in_period_one_window(kv):
     label, v, ph, _ = I.event_orbit(kv, F, 0.5)
     assert label == "1"
-    # exact map against the exact orbit: far inside 0.1 % (root finding to 1e-13)
-    assert v == pytest.approx(I.takeoff_velocity(F), rel=1e-3)
-    assert math.radians(ph) == pytest.approx(I.impact_phase(kv, 0.5), rel=1e-3)
+    # exact map against the exact orbit: root finding to 1e-13 leaves errors of 1e-13 to 1e-12
+    # (measured: at most 9e-13 over these three Kv); 1e-10 fails on any real discrepancy
+    assert v == pytest.approx(I.takeoff_velocity(F), rel=1e-10)
+    assert math.radians(ph) == pytest.approx(I.impact_phase(kv, 0.5), rel=1e-10)
 
 
 def test_event_map_with_mass_ratio():
@@ -52,7 +53,8 @@ def test_event_map_with_mass_ratio():
     assert I.threshold_kv(e, mu) < kv < I.flip_kv(e, mu)
     label, v, ph, _ = I.event_orbit(kv, F, e, mu)
     assert label == "1"
-    assert math.radians(ph) == pytest.approx(I.impact_phase(kv, e, mu), rel=1e-3)
+    assert math.radians(ph) == pytest.approx(I.impact_phase(kv, e, mu), rel=1e-10)  # measured 6e-13
+    assert v == pytest.approx(I.takeoff_velocity(F), rel=1e-10)
 
 
 def test_period_two_just_above_the_flip():
@@ -100,7 +102,7 @@ def test_cli_impact_writes_tables_and_figures(tmp_path):
     assert len(rows) == 3 * 2
     r = next(r for r in rows if float(r["kv"]) == 1.2 and float(r["restitution"]) == 0.5)
     assert r["period_theory"] == "1" and r["period_event"] == "1"
-    assert float(r["phase_event_deg"]) == pytest.approx(float(r["phase_theory_deg"]), rel=1e-3)
+    assert float(r["phase_event_deg"]) == pytest.approx(float(r["phase_theory_deg"]), rel=1e-9)
     # fixed amplitude: Kv is varied by frequency
     assert float(r["amplitude"]) == 4e-3
     assert float(r["frequency"]) == pytest.approx(math.sqrt(1.2 * 9.81 / 4e-3) / (2 * math.pi))

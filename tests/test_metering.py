@@ -83,10 +83,26 @@ def _hanging(s, extra_seeds=()):
     return eng
 
 
+def _holding_vacuum_closed_form(s) -> float:
+    """The vacuum that holds a seated seed against its weight, written out here (airflow's module
+    docstring): the seal circle d_seal = min(d_h + 2 depth tan(a/2), 2 r cos(a/2)); the throat
+    A_o = C_d pi d_h^2 / 4 and the leak curtain A_g = C_g pi d_seal s_leak in series,
+    A_eff = (A_o^-2 + A_g^-2)^(-1/2); the pressure drop across the curtain, dP (A_eff / A_g)^2,
+    on the seal area pi d_seal^2 / 4 balances m g."""
+    sc, r = s.suction, s.seed.radius
+    half = math.radians(sc.cone_angle) / 2
+    d_seal = min(sc.hole_diameter + 2 * sc.cone_depth * math.tan(half), 2 * r * math.cos(half))
+    a_o = sc.discharge_coefficient * math.pi * sc.hole_diameter**2 / 4
+    a_g = sc.gap_coefficient * math.pi * d_seal * sc.leak_gap
+    a_eff = (a_o**-2 + a_g**-2) ** -0.5
+    return s.seed_mass * 9.80665 / ((a_eff / a_g) ** 2 * math.pi * d_seal**2 / 4)
+
+
 @pytest.mark.parametrize("factor, held", [(1.03, True), (0.97, False)])
 def test_seed_on_a_hole_is_held_exactly_when_the_pressure_force_beats_its_weight(factor, held):
     base = load_scenario(None, ["suction.plate_speed=1e-3"])
-    dp = su.holding_vacuum(base)  # m g / (A_seal (A_eff/A_g)^2): 166 Pa for the defaults
+    dp = _holding_vacuum_closed_form(base)  # 166 Pa for the defaults
+    assert su.holding_vacuum(base) == pytest.approx(dp, rel=1e-12)
     s = load_scenario(None, ["suction.plate_speed=1e-3", f"suction.vacuum={factor * dp}"])
     eng = _hanging(s)
     z0 = eng.pos[0, 2]
@@ -228,8 +244,14 @@ def test_cli_meter_writes_holes_and_summary(tmp_path):
     assert sm["pass_index"] + sm["multiple_index"] + sm["miss_index"] == pytest.approx(1.0)
     with open(tmp_path / "holes.csv") as fh:
         rows = list(csv.DictReader(fh))
-    assert sum(r["scored"] == "True" for r in rows) == 8
-    assert sm["pass_index"] > 0  # the default 3 kPa picks seeds from the boiling bed
+    scored = [int(r["seeds_held"]) for r in rows if r["scored"] == "True"]
+    assert len(scored) == 8
+    # the indices are the shares of scored passes with one, several and no seeds (holes.csv),
+    # and each interval is the Wilson interval of its count
+    for name, counted in (("pass", lambda k: k == 1), ("multiple", lambda k: k > 1), ("miss", lambda k: k == 0)):
+        k = sum(map(counted, scored))
+        assert sm[f"{name}_index"] == k / 8
+        assert sm[f"{name}_index_ci95"] == pytest.approx(_wilson_reference(k, 8), abs=1e-12)
     assert (tmp_path / "metering.png").is_file()
     again = CliRunner().invoke(app, args)
     assert again.exit_code == 2 and "finished run" in again.output

@@ -63,6 +63,19 @@ def test_tiny_plan_runs_every_stage_and_writes_the_report(tiny_run):
     assert (out / "report.html").is_file()
 
 
+def test_tiny_plan_finds_what_the_paper_states_and_where_it_errs(tiny_run):
+    """The findings that do not depend on the bed's size: the paper's threshold trends hold
+    (closed form and event-driven map), its seed-seed damping does not give its e = 0.5 (e = 0.366
+    with the pair's effective mass m/2), and its seed-tray e = 0.5 holds only with ~8 steps per
+    contact."""
+    out, _ = tiny_run
+    verdicts = {f["topic"]: f["verdict"] for f in json.loads((out / "findings.json").read_text())}
+    assert verdicts["threshold against e"] == "agrees"
+    assert verdicts["threshold against μ"] == "agrees"
+    assert verdicts["seed–seed restitution"] == "differs"
+    assert verdicts["seed–tray restitution and the step"] == "partly"
+
+
 def _images(html_text: str) -> list[str]:
     return re.findall(r"<img[^>]*\ssrc=\"([^\"]*)\"", html_text)
 

@@ -139,7 +139,10 @@ def test_cli_bench_json():
     data = json.loads(res.stdout[res.stdout.index("{") :])
     case = data["cases"][0]
     assert case["seeds"] == 1000 and case["threads"] == 1 and case["steps"] == 50 and case["repeats"] == 2
-    assert case["particle_steps_per_second"] > 0
+    # the rates are the seeds' steps over the median and the best wall time of the repeats
+    assert case["particle_steps_per_second"] == pytest.approx(1000 * 50 / case["wall_s"], rel=1e-12)
+    assert case["best_particle_steps_per_second"] >= case["particle_steps_per_second"]
+    assert case["ns_per_particle_step"] * case["particle_steps_per_second"] == pytest.approx(1e9, rel=1e-12)
 
 
 def test_interleaved_ratio_times_whole_periods_of_both_beds():
@@ -186,9 +189,17 @@ def test_whole_bed_on_a_dynamic_tray():
     sm = heavy.summary
     assert sm["mass_ratio"] == pytest.approx(150 * 2e-5 / 0.3)
     assert sm["tray_amplitude"] == pytest.approx(4e-3, rel=0.03)
-    assert sm["G0"] is not None
     light = run_simulation(load_scenario(None, SMALL + ["tray.mass=0.003", "tray.suspension_frequency=3"]))
-    assert light.summary["tray_amplitude"] < 0.9 * 4e-3
+    # the closed-form bounds of the light tray: the drive F0 = A |k - M w^2 + i c w| gives the
+    # empty tray A; with the bed riding it rigidly (mass M + m) it would give
+    # F0 / |k - (M + m) w^2 + i c w| = 0.50 A; a tossed bed loads it less, so the amplitude lies
+    # between the two, and at least 10 % below A
+    w, M, m = 2 * np.pi * 10.5, 0.003, 150 * 2e-5
+    k = M * (2 * np.pi * 3) ** 2
+    c = 2 * 0.5 * np.sqrt(k * M)
+    rigid = 4e-3 * abs(k - M * w**2 + 1j * c * w) / abs(k - (M + m) * w**2 + 1j * c * w)
+    assert rigid == pytest.approx(0.496 * 4e-3, rel=1e-2)
+    assert rigid < light.summary["tray_amplitude"] < 0.9 * 4e-3
     # the series' tray height is the engine's, not the prescribed sine
     assert not np.allclose(light.tray_z, 4e-3 * np.sin(2 * np.pi * 10.5 * light.t), atol=1e-4)
 

@@ -7,6 +7,8 @@ import pytest
 from typer.testing import CliRunner
 
 from vibroseed.cli import app
+from vibroseed.runs.simulate import run_simulation
+from vibroseed.scenario import load_scenario
 from vibroseed.studies.sweep import (
     SweepError,
     default_layout,
@@ -79,9 +81,13 @@ def test_sweep_on_local_dask_cluster_resumes_and_isolates_failures(tmp_path):
         rows = list(csv.DictReader(fh))
     assert [r["status"] for r in rows] == ["complete", "failed", "complete", "failed"]
     ok = rows[0]
-    assert float(ok["vibration.frequency"]) == 10.5 and float(ok["G0"]) > 0 and float(ok["H0"]) > 0
+    assert float(ok["vibration.frequency"]) == 10.5
     case_dir = tmp_path / ok["case"]
-    assert json.loads((case_dir / "summary.json").read_text())["frequency"] == 10.5
+    case_summary = json.loads((case_dir / "summary.json").read_text())
+    assert case_summary["frequency"] == 10.5
+    # a case on a worker is the same run as here, bit for bit (any thread count)
+    here = run_simulation(load_scenario(None, [*TINY, "vibration.frequency=10.5", "run.timestep=1e-5"])).summary
+    assert (case_summary["G0"], case_summary["H0"]) == (here["G0"], here["H0"])
     assert (case_dir / "series.csv").is_file() and (case_dir / "scenario.toml").is_file()
     assert "unstable" in (tmp_path / rows[1]["case"] / "error.txt").read_text()
     stamp = (case_dir / "summary.json").stat().st_mtime_ns

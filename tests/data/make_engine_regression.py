@@ -7,14 +7,25 @@ coordinate is moved by one ulp, up or down) is stored with it: the test allows N
 accumulated effect of rounding differences of about one ulp per step, each amplified at most
 as a one-ulp change of the initial state is.
 
-    NUMBA_NUM_THREADS=1 python tests/data/make_engine_regression.py
+    NUMBA_NUM_THREADS=1 python tests/data/make_engine_regression.py          # compare only
+    NUMBA_NUM_THREADS=1 python tests/data/make_engine_regression.py --force  # and overwrite
+
+It always prints how far the new results are from the stored file (in units of the test's
+tolerance N x R); it writes only with ``--force``, and stores its provenance with the data (the
+commit and whether the tree had changes, vibroseed, numba, numpy and Python versions, the date).
 """
 
+import argparse
+import platform
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import numba
 import numpy as np
 
+import vibroseed
 from vibroseed.engine import Engine, SineTray
 from vibroseed.runs.bed_setup import build_bed, engine_params, settle
 from vibroseed.scenario import load_scenario
@@ -40,7 +51,59 @@ def run_case(overrides, init, steps):
     return eng
 
 
+STORED = Path(__file__).with_name("engine_regression.npz")
+
+
+def provenance() -> dict[str, str]:
+    """Where the data came from: commit (with ``+changes`` for a dirty tree) and versions."""
+    root = Path(__file__).resolve().parents[2]
+
+    def git(*args: str) -> str:
+        try:
+            return subprocess.run(["git", *args], cwd=root, capture_output=True, text=True, check=True).stdout.strip()
+        except (OSError, subprocess.CalledProcessError):
+            return "unknown"
+
+    commit = git("rev-parse", "HEAD")
+    if git("status", "--porcelain", "--untracked-files=no"):
+        commit += "+changes"
+    return {
+        "commit": commit,
+        "vibroseed": vibroseed.__version__,
+        "numba": numba.__version__,
+        "numpy": np.__version__,
+        "python": platform.python_version(),
+        "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
+        "command": " ".join(["python", *sys.argv]),
+    }
+
+
+def report_difference(out: dict) -> float:
+    """Print, per case and array, the largest change from the stored file in units of the test's
+    tolerance (steps x sensitivity); returns the largest (inf: no stored file or another case set)."""
+    if not STORED.is_file():
+        print(f"no stored {STORED.name}: nothing to compare")
+        return np.inf
+    old = np.load(STORED)
+    worst = 0.0
+    for name in CASES:
+        for k in ("pos", "vel", "omega"):
+            key = f"{name}/final_{k}"
+            if key not in old.files or old[key].shape != out[key].shape:
+                print(f"{key}: not comparable with the stored file")
+                worst = np.inf
+                continue
+            tol = float(old[f"{name}/steps"]) * float(old[f"{name}/sensitivity_{k}"])
+            diff = float(np.max(np.abs(out[key] - old[key])))
+            worst = max(worst, diff / tol if tol > 0 else (np.inf if diff else 0.0))
+            print(f"{key}: largest change {diff:.3g} = {diff / tol if tol else 0.0:.3g} x the tolerance {tol:.3g}")
+    return worst
+
+
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--force", action="store_true", help=f"overwrite {STORED.name}")
+    args = parser.parse_args()
     numba.set_num_threads(1)
     out = {}
     for name, ov in CASES.items():
@@ -63,7 +126,14 @@ def main() -> None:
             out[f"{name}/final_{k}"] = getattr(ref, k).copy()
             out[f"{name}/sensitivity_{k}"] = np.array(sens[k])
         print(name, "contacts at start", len(e0.contact_pairs()), "sensitivity", sens)
-    np.savez_compressed(Path(__file__).with_name("engine_regression.npz"), **out)
+    report_difference(out)
+    if STORED.is_file() and not args.force:
+        print(f"{STORED} exists: not overwritten (give --force to replace it)", file=sys.stderr)
+        raise SystemExit(1)
+    for k, v in provenance().items():
+        out[f"provenance/{k}"] = np.array(v)
+    np.savez_compressed(STORED, **out)
+    print(f"wrote {STORED}")
 
 
 if __name__ == "__main__":
