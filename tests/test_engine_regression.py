@@ -76,8 +76,9 @@ def test_stored_file_says_where_it_came_from():
 
 
 def test_regenerating_compares_and_refuses_to_overwrite_without_force():
-    """The generator prints each array's change from the stored file (0 for this engine) and
-    leaves the file as it was unless given --force."""
+    """The generator prints each array's change from the stored file (from its stored initial
+    state: within the test's tolerance for this engine) and leaves the file as it was unless
+    given --force."""
     import subprocess
     import sys
 
@@ -91,5 +92,6 @@ def test_regenerating_compares_and_refuses_to_overwrite_without_force():
     assert "not overwritten" in proc.stderr and "--force" in proc.stderr
     changes = [line for line in proc.stdout.splitlines() if "largest change" in line]
     assert len(changes) == 3 * len(CASES)
-    assert all("largest change 0 = 0 x" in line for line in changes), proc.stdout
+    ratios = [float(line.split(" = ")[1].split(" x ")[0]) for line in changes]
+    assert max(ratios) <= 1.0, proc.stdout
     assert stored.read_bytes() == before

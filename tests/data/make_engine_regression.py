@@ -10,8 +10,9 @@ as a one-ulp change of the initial state is.
     NUMBA_NUM_THREADS=1 python tests/data/make_engine_regression.py          # compare only
     NUMBA_NUM_THREADS=1 python tests/data/make_engine_regression.py --force  # and overwrite
 
-It always prints how far the new results are from the stored file (in units of the test's
-tolerance N x R); it writes only with ``--force``, and stores its provenance with the data (the
+It always prints how far this engine's results are from the stored file (from the stored initial
+state, in units of the test's tolerance N x R) and whether the newly settled initial state is the
+stored one; it writes only with ``--force``, and stores its provenance with the data (the
 commit and whether the tree had changes, vibroseed, numba, numpy and Python versions, the date).
 """
 
@@ -79,24 +80,33 @@ def provenance() -> dict[str, str]:
 
 
 def report_difference(out: dict) -> float:
-    """Print, per case and array, the largest change from the stored file in units of the test's
-    tolerance (steps x sensitivity); returns the largest (inf: no stored file or another case set)."""
+    """Print, per case and array, the largest change of this engine's end state from the stored
+    one, both from the *stored* initial state (what the test checks), in units of the test's
+    tolerance (steps x sensitivity), and whether the newly settled initial state is the stored
+    one; returns the largest change in tolerances (inf: no stored file or another case set)."""
     if not STORED.is_file():
         print(f"no stored {STORED.name}: nothing to compare")
         return np.inf
     old = np.load(STORED)
     worst = 0.0
     for name in CASES:
+        if f"{name}/overrides" not in old.files:
+            print(f"{name}: not in the stored file")
+            worst = np.inf
+            continue
+        init = {k: old[f"{name}/init_{k}"] for k in ("pos", "vel", "omega", "radius", "mass")}
+        same_init = all(np.array_equal(init[k], out[f"{name}/init_{k}"]) for k in init)
+        print(f"{name}: the settled initial state is {'the stored one' if same_init else 'not the stored one'}")
+        steps = int(old[f"{name}/steps"])
+        eng = run_case([str(x) for x in old[f"{name}/overrides"]], init, steps)
         for k in ("pos", "vel", "omega"):
-            key = f"{name}/final_{k}"
-            if key not in old.files or old[key].shape != out[key].shape:
-                print(f"{key}: not comparable with the stored file")
-                worst = np.inf
-                continue
-            tol = float(old[f"{name}/steps"]) * float(old[f"{name}/sensitivity_{k}"])
-            diff = float(np.max(np.abs(out[key] - old[key])))
+            tol = steps * float(old[f"{name}/sensitivity_{k}"])
+            diff = float(np.max(np.abs(getattr(eng, k) - old[f"{name}/final_{k}"])))
             worst = max(worst, diff / tol if tol > 0 else (np.inf if diff else 0.0))
-            print(f"{key}: largest change {diff:.3g} = {diff / tol if tol else 0.0:.3g} x the tolerance {tol:.3g}")
+            print(
+                f"{name}/final_{k} from the stored initial state: largest change {diff:.3g} = "
+                f"{diff / tol if tol else 0.0:.3g} x the tolerance {tol:.3g}"
+            )
     return worst
 
 
