@@ -95,7 +95,7 @@ def _holding_vacuum_closed_form(s) -> float:
     a_o = sc.discharge_coefficient * math.pi * sc.hole_diameter**2 / 4
     a_g = sc.gap_coefficient * math.pi * d_seal * sc.leak_gap
     a_eff = (a_o**-2 + a_g**-2) ** -0.5
-    return s.seed_mass * 9.80665 / ((a_eff / a_g) ** 2 * math.pi * d_seal**2 / 4)
+    return s.seed_mass * 9.81 / ((a_eff / a_g) ** 2 * math.pi * d_seal**2 / 4)  # g: the paper's 9.81
 
 
 @pytest.mark.parametrize("factor, held", [(1.03, True), (0.97, False)])

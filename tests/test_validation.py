@@ -12,10 +12,12 @@ bed against theory and against LAMMPS, and one seed against its closed-form peri
 import math
 import shutil
 
+import numba
 import numpy as np
 import pytest
 
 from vibroseed.engine import Engine, SineTray
+from vibroseed.engine.events import EV_START, EV_V_OUT
 from vibroseed.physics.contact_theory import damping_from_restitution
 
 from .conftest import M, R, make_params
@@ -45,24 +47,24 @@ def test_single_seed_period_one_orbit_at_kv_1_3():
     )
     eng.set_tray(SineTray(A, f))
     eng.step_count = round(t0 / dt)
-    chunk = 20
-    impacts, takeoff_v = [], []
-    in_contact = False
-    for _ in range(int(40 * T / (chunk * dt))):
-        eng.run(chunk)
-        touching = eng.floor_fz[0] != 0.0
-        if touching and not in_contact:
-            impacts.append(eng.time)
-        if in_contact and not touching:
-            takeoff_v.append(eng.vel[0, 2])
-        in_contact = touching
-    # closed form (DESIGN §1.5, mu = 0): cos(delta) = pi (1 - e) / (Kv (1 + e)), v = g T / 2
-    last = np.array(impacts[-10:])
+    # every floor contact logged by the compiled loop: its first step and the take-off velocity
+    before = numba.get_num_threads()
+    numba.set_num_threads(1)  # one seed: a second thread only adds the launches' cost
+    try:
+        log = eng.run_logging_tray_contacts(int(80 * T / dt))
+    finally:
+        numba.set_num_threads(before)
+    impacts, takeoff_v = log[:, EV_START] * dt, log[:, EV_V_OUT]
+    # closed form (DESIGN §1.5, mu = 0): cos(delta) = pi (1 - e) / (Kv (1 + e)), v = g T / 2;
+    # 80 periods: started off the orbit, the seed approaches it slowly, oscillating (measured:
+    # its period within 1.3 % after 30 periods, 0.3 % after 50, 3e-4 after 70)
+    last = impacts[-10:]
     phases = np.degrees((2 * math.pi * f * last) % (2 * math.pi))
     assert np.allclose(np.diff(last), T, rtol=2e-3)  # one impact per period
-    # tolerances: contact lasts 83 us = 0.27 deg of phase and the 20-step sampling 0.14 deg
+    # tolerances: a contact lasts 83 us = 0.27 deg of phase (the phase is read at touch-down,
+    # the take-off comes a contact later), and e at 1 us is within 0.1 % of the closed form
     assert phases == pytest.approx(delta, abs=1.0)
-    assert np.array(takeoff_v[-10:]) == pytest.approx(g * T / 2, rel=1e-2)
+    assert takeoff_v[-10:] == pytest.approx(g * T / 2, rel=1e-2)
 
 
 def test_bed_takes_off_near_the_inelastic_bed_phase():

@@ -11,6 +11,9 @@ from pathlib import Path
 
 import numba
 
+#: What marks a module outside the engine as compiling kernels into it.
+KERNEL_MARKS = (b"@njit", b"@overload", b"numba.extending", b"register_jitable")
+
 
 def _isolate_kernel_cache() -> None:
     """Give each version of the kernel sources its own numba cache folder.
@@ -24,10 +27,13 @@ def _isolate_kernel_cache() -> None:
     if os.environ.get("NUMBA_CACHE_DIR"):
         return
     digest = hashlib.sha1()
-    package = Path(__file__).parent.parent
+    engine = Path(__file__).parent
+    package = engine.parent
     for f in sorted(package.rglob("*.py")):
         text = f.read_bytes()
-        if b"numba" in text:
+        # the engine's modules (kernels, and the constants and types they fold in) and any
+        # module that compiles a kernel; not those that only set numba's thread count
+        if f.parent == engine or any(mark in text for mark in KERNEL_MARKS):
             digest.update(f.relative_to(package).as_posix().encode())
             digest.update(text)
     base = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "vibroseed"
