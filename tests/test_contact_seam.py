@@ -26,8 +26,10 @@ from .conftest import PAPER_SS, make_params
 
 
 @njit
-def _force(law, n, delta, v, xi, clamp, dt_hist):
-    return L.contact_force(law, n[0], n[1], n[2], delta, v[0], v[1], v[2], xi[0], xi[1], xi[2], clamp, dt_hist)
+def _force(law, n, delta, v, xi, clamp, dt_hist, ri, rj, inv_mass):
+    return L.contact_force(
+        law, n[0], n[1], n[2], delta, v[0], v[1], v[2], xi[0], xi[1], xi[2], clamp, dt_hist, ri, rj, inv_mass, 0, 1
+    )
 
 
 def _eq1(kn, cn, kt, ct, mu, n, delta, v, clamp):
@@ -61,7 +63,7 @@ def test_linear_law_through_the_dispatcher_is_eq1(n, delta, v, mu, clamp):
     v = np.array(v)
     kn, cn, kt, ct, _ = PAPER_SS
     law = MODELS["linear"].pack((kn, cn, kt, ct, mu))
-    f = np.array(_force(law, n, delta, v, np.zeros(3), clamp, 0.0)[:3])
+    f = np.array(_force(law, n, delta, v, np.zeros(3), clamp, 0.0, 1.4e-3, 1.4e-3, np.array([5e4, 5e4]))[:3])
     expect = _eq1(kn, cn, kt, ct, mu, n, delta, v, clamp)
     scale = kn * delta + cn * np.linalg.norm(v) + 1e-30
     assert np.allclose(f, expect, rtol=0.0, atol=1e-12 * scale)

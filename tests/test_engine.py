@@ -391,6 +391,7 @@ def test_one_sweep_equals_the_two_passes(nblock):
             ref["_vel_pred"],
             ref["_omega_pred"],
             e.radius,
+            e.inv_mass,
             e.up_start,
             e.up_j,
             ref["slot_on"],

@@ -36,8 +36,11 @@ from numba.extending import intrinsic
 
 # -- sub-model codes (a law's PAIR_NORMAL, PAIR_DAMPING, PAIR_TANGENTIAL, PAIR_ROLLING) --------
 NORMAL_HOOKE = 0  # f = kn delta (paper eq. 1; LAMMPS "hooke")
+NORMAL_HERTZ = 1  # f = 4/3 E* sqrt(R*) delta^(3/2) (Hertz 1882; LAMMPS "hertz/material")
 DAMPING_VELOCITY = 0  # eta = cn, constant (paper eq. 1; LAMMPS "damping velocity")
+DAMPING_HERTZIAN = 1  # eta = gamma_n sqrt(m* E* a), a = sqrt(R* delta) (EDEM, LAMMPS tsuji / coeff_restitution)
 TANGENTIAL_LINEAR_HISTORY = 0  # kt, ct on the history, Coulomb cap (LAMMPS "linear_history")
+TANGENTIAL_MINDLIN = 1  # kt = 8 G* a, eta_t = gamma_t sqrt(m* G* a) on the history (LAMMPS "mindlin")
 ROLLING_NONE = 0  # no rolling resistance (LAMMPS "rolling none")
 
 # -- columns of a law (a pair type's block of the parameter vector) ----------------------------
@@ -51,6 +54,16 @@ PAIR_KT = 6  # tangential stiffness kt [N/m]
 PAIR_CT = 7  # tangential damping ct [N s/m]
 PAIR_MU = 8  # Coulomb friction coefficient [-]
 PAIR_SIZE = 9
+#: The Hertzian sub-models (``hertz``, ``hertzian`` damping, ``mindlin``) read the same four
+#: parameter columns under these names: the effective Young's modulus E* [Pa] and shear
+#: modulus G* [Pa], and the dimensionless damping factors of ``eta_n = gamma_n sqrt(m* E* a)`` and
+#: ``eta_t = gamma_t sqrt(m* G* a)`` (a = sqrt(R* delta) the contact radius [m], m* the pair's
+#: effective mass [kg]); the Python side turns a restitution into them by the chosen definition
+#: (:mod:`vibroseed.scenario.contact_models`).
+PAIR_E_EFF = PAIR_KN
+PAIR_GAMMA_N = PAIR_CN
+PAIR_G_EFF = PAIR_KT
+PAIR_GAMMA_T = PAIR_CT
 
 # -- pair types: which block a contact reads -----------------------------------------------
 PAIR_SEED_SEED = 0
@@ -62,11 +75,14 @@ N_PAIR_TYPES = 3
 #: The sub-model codes the selectors below know, per code column (``params.pack`` refuses
 #: any other): a new sub-model adds its code here.
 KNOWN_SUBMODELS = {
-    PAIR_NORMAL: (NORMAL_HOOKE,),
-    PAIR_DAMPING: (DAMPING_VELOCITY,),
-    PAIR_TANGENTIAL: (TANGENTIAL_LINEAR_HISTORY,),
+    PAIR_NORMAL: (NORMAL_HOOKE, NORMAL_HERTZ),
+    PAIR_DAMPING: (DAMPING_VELOCITY, DAMPING_HERTZIAN),
+    PAIR_TANGENTIAL: (TANGENTIAL_LINEAR_HISTORY, TANGENTIAL_MINDLIN),
     PAIR_ROLLING: (ROLLING_NONE,),
 }
+#: Sub-models that read the contact radius and the effective mass, which only a Hertzian normal
+#: sub-model computes (``params.pack`` refuses them after ``hooke``).
+NEEDS_HERTZ = {PAIR_DAMPING: (DAMPING_HERTZIAN,), PAIR_TANGENTIAL: (TANGENTIAL_MINDLIN,)}
 
 
 def linear_law(kn: float, cn: float, kt: float, ct: float, mu: float) -> tuple[float, ...]:
@@ -78,6 +94,25 @@ def linear_law(kn: float, cn: float, kt: float, ct: float, mu: float) -> tuple[f
     law[PAIR_TANGENTIAL] = TANGENTIAL_LINEAR_HISTORY
     law[PAIR_ROLLING] = ROLLING_NONE
     law[PAIR_KN], law[PAIR_CN], law[PAIR_KT], law[PAIR_CT], law[PAIR_MU] = kn, cn, kt, ct, mu
+    return tuple(float(x) for x in law)
+
+
+def hertz_mindlin_law(e_eff: float, gamma_n: float, g_eff: float, gamma_t: float, mu: float) -> tuple[float, ...]:
+    """The law block of Hertz–Mindlin (no slip): ``hertz`` normal, ``hertzian`` damping,
+    ``mindlin`` tangential; ``e_eff`` = E* [Pa], ``g_eff`` = G* [Pa], the damping factors
+    ``gamma_n``, ``gamma_t`` [-] (see :data:`PAIR_E_EFF`) and ``mu`` [-]."""
+    law = [0.0] * PAIR_SIZE
+    law[PAIR_NORMAL] = NORMAL_HERTZ
+    law[PAIR_DAMPING] = DAMPING_HERTZIAN
+    law[PAIR_TANGENTIAL] = TANGENTIAL_MINDLIN
+    law[PAIR_ROLLING] = ROLLING_NONE
+    law[PAIR_E_EFF], law[PAIR_GAMMA_N], law[PAIR_G_EFF], law[PAIR_GAMMA_T], law[PAIR_MU] = (
+        e_eff,
+        gamma_n,
+        g_eff,
+        gamma_t,
+        mu,
+    )
     return tuple(float(x) for x in law)
 
 
@@ -120,31 +155,46 @@ def pair_law(p, base):
 
 # -- normal sub-models -----------------------------------------------------------------------
 @njit(cache=True, error_model="numpy", inline="always")
-def normal_stiffness(law, delta):
+def normal_stiffness(law, delta, a):
     """The elastic normal force over the overlap, ``k(delta)`` [N/m], of the law's normal
-    sub-model: ``hooke``, ``f = kn delta`` (paper eq. 1)."""
+    sub-model: ``hooke``, ``f = kn delta`` (paper eq. 1); ``hertz``, ``k = 4/3 E* a`` with the
+    contact radius ``a = sqrt(R* delta)`` [m], so ``f = 4/3 E* sqrt(R*) delta^(3/2)`` (Hertz,
+    J. reine angew. Math. 92, 1882; Johnson, Contact Mechanics, 1985, eq. 4.23)."""
     if law[PAIR_NORMAL] == NORMAL_HOOKE:
         return law[PAIR_KN]
+    if law[PAIR_NORMAL] == NORMAL_HERTZ:
+        return (4.0 / 3.0) * law[PAIR_E_EFF] * a
     return math.nan  # no such sub-model (refused when the law is packed)
 
 
 # -- damping sub-models ----------------------------------------------------------------------
 @njit(cache=True, error_model="numpy", inline="always")
-def damping_coefficient(law, delta):
+def damping_coefficient(law, delta, a, m_eff):
     """The normal dashpot's coefficient ``eta`` [N s/m], ``f_d = -eta v_n``, of the law's damping
-    sub-model: ``velocity``, ``eta = cn`` (paper eq. 1)."""
+    sub-model: ``velocity``, ``eta = cn`` (paper eq. 1); ``hertzian``,
+    ``eta = gamma_n sqrt(m* E* a)`` (m* [kg] the pair's effective mass): EDEM's
+    ``2 sqrt(5/6) |beta| sqrt(S_n m*)`` with ``S_n = 2 E* a``, and LAMMPS' ``tsuji`` and
+    ``coeff_restitution`` are this form with other factors (Tsuji et al., Powder Technol. 71,
+    1992)."""
     if law[PAIR_DAMPING] == DAMPING_VELOCITY:
         return law[PAIR_CN]
+    if law[PAIR_DAMPING] == DAMPING_HERTZIAN:
+        return law[PAIR_GAMMA_N] * math.sqrt(m_eff * law[PAIR_E_EFF] * a)
     return math.nan
 
 
 # -- tangential sub-models -------------------------------------------------------------------
 @njit(cache=True, error_model="numpy", inline="always")
-def tangential_coefficients(law, delta):
+def tangential_coefficients(law, delta, a, m_eff):
     """The tangential spring's stiffness [N/m] and dashpot [N s/m] of the law's tangential
-    sub-model: ``linear_history``, ``kt`` and ``ct``."""
+    sub-model: ``linear_history``, ``kt`` and ``ct``; ``mindlin`` (no slip),
+    ``kt = 8 G* a`` and ``eta_t = gamma_t sqrt(m* G* a)`` (Mindlin, J. Appl. Mech. 16, 1949;
+    EDEM's ``S_t = 8 G* a``, ``2 sqrt(5/6) |beta| sqrt(S_t m*)``), on the total tangential
+    displacement like LAMMPS' ``mindlin``."""
     if law[PAIR_TANGENTIAL] == TANGENTIAL_LINEAR_HISTORY:
         return law[PAIR_KT], law[PAIR_CT]
+    if law[PAIR_TANGENTIAL] == TANGENTIAL_MINDLIN:
+        return 8.0 * law[PAIR_G_EFF] * a, law[PAIR_GAMMA_T] * math.sqrt(m_eff * law[PAIR_G_EFF] * a)
     return math.nan, math.nan
 
 
@@ -198,20 +248,35 @@ def tangential_history(nx, ny, nz, vn, vx, vy, vz, xi0, xi1, xi2, fn, kt, ct, mu
 
 # -- the dispatcher --------------------------------------------------------------------------
 @njit(cache=True, error_model="numpy", inline="always")
-def contact_force(law, nx, ny, nz, delta, vx, vy, vz, xi0, xi1, xi2, clamp, dt_hist):
+def contact_force(law, nx, ny, nz, delta, vx, vy, vz, xi0, xi1, xi2, clamp, dt_hist, ri, rj, inv_mass, i, j):
     """Force on seed i of one contact under ``law`` (:func:`pair_law`), and its updated
     tangential spring: ``f_n = k(delta) delta - eta v_n`` along ``n`` (clamped at >= 0 if
     ``clamp``: no pull at the end of a contact), plus the tangential force on the history
     (:func:`tangential_history`). The linear law (``hooke``, ``velocity``, ``linear_history``)
     is the paper's eq. 1. Units: m, m/s, N; ``dt_hist`` [s] grows the spring (0: forces only).
 
+    ``ri``, ``rj`` [m] are the radii (``rj = 0``: a wall, flat and fixed), ``inv_mass`` the
+    seeds' inverse masses [1/kg] and ``i``, ``j`` the two seeds (``j`` unread for a wall): only
+    a Hertzian law reads them, for the effective radius ``R* = ri rj / (ri + rj)`` and mass
+    ``m* = 1 / (1/m_i + 1/m_j)`` (a wall: ``R* = ri``, ``m* = m_i``); a linear law never loads
+    them.
+
     Returns ``(fx, fy, fz, xi0, xi1, xi2)``.
     """
+    a = 0.0
+    m_eff = 0.0
+    if law[PAIR_NORMAL] == NORMAL_HERTZ:
+        if rj > 0.0:
+            a = math.sqrt(ri * rj / (ri + rj) * delta)
+            m_eff = 1.0 / (inv_mass[i] + inv_mass[j])
+        else:
+            a = math.sqrt(ri * delta)
+            m_eff = 1.0 / inv_mass[i]
     vn = dot3(vx, vy, vz, nx, ny, nz)
-    fn = fma(normal_stiffness(law, delta), delta, -(damping_coefficient(law, delta) * vn))
+    fn = fma(normal_stiffness(law, delta, a), delta, -(damping_coefficient(law, delta, a, m_eff) * vn))
     if clamp and fn < 0.0:
         fn = 0.0
-    kt, ct = tangential_coefficients(law, delta)
+    kt, ct = tangential_coefficients(law, delta, a, m_eff)
     ftx, fty, ftz, xi0, xi1, xi2 = tangential_history(
         nx, ny, nz, vn, vx, vy, vz, xi0, xi1, xi2, fn, kt, ct, law[PAIR_MU], dt_hist
     )

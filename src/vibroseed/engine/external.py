@@ -45,7 +45,7 @@ class NoExternal(NamedTuple):
     ext_torque: np.ndarray  # (0, 3) [N m]
 
 
-def external_forces(ext, pos, vel_pred, omega_pred, radius, p, t, dt_hist, err):
+def external_forces(ext, pos, vel_pred, omega_pred, radius, inv_mass, p, t, dt_hist, err):
     """The provider's forces on every seed into ``ext.ext_force``, ``ext.ext_torque``.
 
     ``pos`` [m], ``vel_pred`` [m/s] and ``omega_pred`` [rad/s] are the seeds' positions and
@@ -65,10 +65,10 @@ def is_arrays_of(ext, cls) -> bool:
 
 
 @overload(external_forces, jit_options={"cache": True})
-def _no_external(ext, pos, vel_pred, omega_pred, radius, p, t, dt_hist, err):
+def _no_external(ext, pos, vel_pred, omega_pred, radius, inv_mass, p, t, dt_hist, err):
     if is_arrays_of(ext, NoExternal):
 
-        def impl(ext, pos, vel_pred, omega_pred, radius, p, t, dt_hist, err):
+        def impl(ext, pos, vel_pred, omega_pred, radius, inv_mass, p, t, dt_hist, err):
             pass
 
         return impl

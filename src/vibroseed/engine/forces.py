@@ -77,7 +77,7 @@ BOX_SIZE = 6
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _wall(i, w, ux, uy, uz, delta, vel, omega, r, wall_vz, wall_xi, p, law, clamp, dt_hist):
+def _wall(i, w, ux, uy, uz, delta, vel, omega, r, inv_mass, wall_vz, wall_xi, p, law, clamp, dt_hist):
     """One seed–wall contact (wall velocity (0, 0, wall_vz), the contact law starting at ``p[law]``);
     returns force and torque on i.
 
@@ -104,6 +104,11 @@ def _wall(i, w, ux, uy, uz, delta, vel, omega, r, wall_vz, wall_xi, p, law, clam
         wall_xi[w, i, 2],
         clamp,
         dt_hist,
+        r,
+        0.0,  # a wall: flat and fixed
+        inv_mass,
+        i,
+        i,
     )
     wall_xi[w, i, 0] = x0
     wall_xi[w, i, 1] = x1
@@ -115,7 +120,7 @@ def _wall(i, w, ux, uy, uz, delta, vel, omega, r, wall_vz, wall_xi, p, law, clam
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _pair_row(i, pos, vel_pred, omega_pred, radius, up_start, up_j, slot_on, flags, contact, p, dt_hist, err):
+def _pair_row(i, pos, vel_pred, omega_pred, radius, inv_mass, up_start, up_j, slot_on, flags, contact, p, dt_hist, err):
     """Row i of pass 1 (:func:`pair_forces`): seed i's contacts with its partners ``j > i``.
 
     Returns seed i's sums over them (force, and ``-n x f``, in row order), the part of its
@@ -186,6 +191,11 @@ def _pair_row(i, pos, vel_pred, omega_pred, radius, up_start, up_j, slot_on, fla
             contact[s, C_XI + 2],
             clamp,
             dt_hist,
+            ri,
+            rj,
+            inv_mass,
+            u,
+            j,
         )
         contact[s, C_XI] = x0
         contact[s, C_XI + 1] = x1
@@ -209,7 +219,7 @@ def _pair_row(i, pos, vel_pred, omega_pred, radius, up_start, up_j, slot_on, fla
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
-def pair_forces(pos, vel_pred, omega_pred, radius, up_start, up_j, slot_on, flags, contact, p, dt_hist, err):
+def pair_forces(pos, vel_pred, omega_pred, radius, inv_mass, up_start, up_j, slot_on, flags, contact, p, dt_hist, err):
     """Pass 1: evaluate each seed–seed contact once, in the row of its lower-numbered seed.
 
     Slot ``s`` of row i (``up_start[i] <= s < up_start[i + 1]``) holds the
@@ -225,7 +235,9 @@ def pair_forces(pos, vel_pred, omega_pred, radius, up_start, up_j, slot_on, flag
     the order). Only contacts write results, so a seed in flight costs a read of its row.
     """
     for i in prange(pos.shape[0]):
-        _pair_row(i, pos, vel_pred, omega_pred, radius, up_start, up_j, slot_on, flags, contact, p, dt_hist, err)
+        _pair_row(
+            i, pos, vel_pred, omega_pred, radius, inv_mass, up_start, up_j, slot_on, flags, contact, p, dt_hist, err
+        )
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -328,7 +340,7 @@ def _gather_kick(
                 err[ERR_PARTNER] = wall_partner(0)
             law = np.int64(walls[0, WALL_LAW])
             wfx, wfy, wfz, wtx, wty, wtz = _wall(
-                u, 0, 0.0, 0.0, 1.0, delta, vel_pred, omega_pred, r, wall_vz, wall_xi, p, law, clamp, dt_hist
+                u, 0, 0.0, 0.0, 1.0, delta, vel_pred, omega_pred, r, inv_mass, wall_vz, wall_xi, p, law, clamp, dt_hist
             )
             fx += wfx
             fy += wfy
@@ -353,7 +365,7 @@ def _gather_kick(
                 err[ERR_PARTNER] = wall_partner(w)
             law = np.int64(walls[w, WALL_LAW])
             wfx, wfy, wfz, wtx, wty, wtz = _wall(
-                u, w, ux, uy, uz, delta, vel_pred, omega_pred, r, wall_vz, wall_xi, p, law, clamp, dt_hist
+                u, w, ux, uy, uz, delta, vel_pred, omega_pred, r, inv_mass, wall_vz, wall_xi, p, law, clamp, dt_hist
             )
             fx += wfx
             fy += wfy
@@ -619,7 +631,20 @@ def contacts_and_kick(
         bxlo, bxhi, bylo, byhi, bzlo, bzhi = _empty_box()  # the block's box of displacements
         for i in range(lo, hi):
             own = _pair_row(
-                i, pos, vel_pred, omega_pred, radius, up_start, up_j, slot_on, flags, contact, p, dt_hist, err
+                i,
+                pos,
+                vel_pred,
+                omega_pred,
+                radius,
+                inv_mass,
+                up_start,
+                up_j,
+                slot_on,
+                flags,
+                contact,
+                p,
+                dt_hist,
+                err,
             )
             # the lower row lists partners in increasing order, and slots in seed order: its first
             # slot lies below row lo exactly when the lowest partner is below the block

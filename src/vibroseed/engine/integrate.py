@@ -142,7 +142,7 @@ def _forces(seeds, nl, p, walls, t, floor_z, floor_vz, kick, dt_hist, drift, ext
         nl.lo_slot,
         nl.pos_build,
     )
-    external_forces(ext, pos, vel_pred, omega_pred, radius, p, t, dt_hist, err)
+    external_forces(ext, pos, vel_pred, omega_pred, radius, inv_mass, p, t, dt_hist, err)
     contacts_and_kick(
         pos,
         vel,

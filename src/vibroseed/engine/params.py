@@ -13,11 +13,14 @@ import numpy as np
 from .contact_laws import (
     KNOWN_SUBMODELS,
     N_PAIR_TYPES,
+    NEEDS_HERTZ,
+    NORMAL_HERTZ,
     PAIR_CN,
     PAIR_CT,
     PAIR_KN,
     PAIR_KT,
     PAIR_MU,
+    PAIR_NORMAL,
     PAIR_SEED_PLATE,
     PAIR_SEED_SEED,
     PAIR_SEED_WALL,
@@ -71,6 +74,13 @@ def _law(label: str, law) -> tuple[float, ...]:
     for col, known in KNOWN_SUBMODELS.items():
         if law[col] not in known:
             raise ValueError(f"{label} law: sub-model code {law[col]:g} in column {col} is not one of {known}")
+    if law[PAIR_NORMAL] != NORMAL_HERTZ:
+        for col, hertzian in NEEDS_HERTZ.items():
+            if law[col] in hertzian:
+                raise ValueError(
+                    f"{label} law: sub-model code {law[col]:g} in column {col} needs the contact radius of a "
+                    f"Hertzian normal sub-model (code {NORMAL_HERTZ}), not {law[PAIR_NORMAL]:g}"
+                )
     kn, cn, kt, ct, mu = (law[c] for c in (PAIR_KN, PAIR_CN, PAIR_KT, PAIR_CT, PAIR_MU))
     if not kn > 0.0 or min(cn, kt, ct, mu) < 0.0:
         raise ValueError(

@@ -260,6 +260,7 @@ def suction_forces(
     vel_pred,
     omega_pred,
     radius,
+    inv_mass,
     p,
     S,
     t,
@@ -442,6 +443,11 @@ def suction_forces(
                 plate_xi[i, 2],
                 clamp,
                 dt_hist,
+                r,
+                0.0,  # the plate: a wall
+                inv_mass,
+                i,
+                i,
             )
             plate_xi[i, 0] = x0
             plate_xi[i, 1] = x1
@@ -536,16 +542,17 @@ class SuctionPlateArrays(NamedTuple):
 
 
 @overload(external_forces, jit_options={"cache": True})
-def _suction_plate_forces(ext, pos, vel_pred, omega_pred, radius, p, t, dt_hist, err):
+def _suction_plate_forces(ext, pos, vel_pred, omega_pred, radius, inv_mass, p, t, dt_hist, err):
     if not is_arrays_of(ext, SuctionPlateArrays):
         return None
 
-    def impl(ext, pos, vel_pred, omega_pred, radius, p, t, dt_hist, err):
+    def impl(ext, pos, vel_pred, omega_pred, radius, inv_mass, p, t, dt_hist, err):
         suction_forces(
             pos,
             vel_pred,
             omega_pred,
             radius,
+            inv_mass,
             p,
             ext.params,
             t,
