@@ -68,15 +68,18 @@ def test_default_layout():
 def test_bad_case_fails_before_anything_runs(tmp_path):
     with pytest.raises(SweepError, match="vibration.frequency"):
         run_sweep("simulate", ["vibration.frequency=10,-1"], tmp_path, base_overrides=TINY)
+    # 5e-5 s is above the seed-wall stability limit: refused with the case, before any runs
+    with pytest.raises(SweepError, match="case 1 .*run.timestep = 5e-05 s is unstable"):
+        run_sweep("simulate", ["run.timestep=1e-5,5e-5"], tmp_path, base_overrides=TINY)
     assert not (tmp_path / "results.csv").exists()
 
 
 def test_sweep_on_local_dask_cluster_resumes_and_isolates_failures(tmp_path):
-    # 5e-5 s is above the seed-wall stability limit: that case must fail alone
-    varies = ["vibration.frequency=10.5,12", "run.timestep=1e-5,5e-5"]
+    # 0.1 ms is too short for the bed to settle: those cases fail while running, alone
+    varies = ["vibration.frequency=10.5,12", "run.settle=1,1e-4"]
     rep = run_sweep("simulate", varies, tmp_path, base_overrides=TINY, workers=2, threads_per_case=1)
     assert rep.ran == 4 and rep.skipped == 0
-    assert len(rep.failed) == 2 and all("timestep" in f for f in rep.failed)
+    assert len(rep.failed) == 2 and all("run.settle" in f for f in rep.failed)
     with open(tmp_path / "results.csv") as fh:
         rows = list(csv.DictReader(fh))
     assert [r["status"] for r in rows] == ["complete", "failed", "complete", "failed"]
@@ -86,10 +89,10 @@ def test_sweep_on_local_dask_cluster_resumes_and_isolates_failures(tmp_path):
     case_summary = json.loads((case_dir / "summary.json").read_text())
     assert case_summary["frequency"] == 10.5
     # a case on a worker is the same run as here, bit for bit (any thread count)
-    here = run_simulation(load_scenario(None, [*TINY, "vibration.frequency=10.5", "run.timestep=1e-5"])).summary
+    here = run_simulation(load_scenario(None, [*TINY, "vibration.frequency=10.5", "run.settle=1"])).summary
     assert (case_summary["G0"], case_summary["H0"]) == (here["G0"], here["H0"])
     assert (case_dir / "series.csv").is_file() and (case_dir / "scenario.toml").is_file()
-    assert "unstable" in (tmp_path / rows[1]["case"] / "error.txt").read_text()
+    assert "did not settle" in (tmp_path / rows[1]["case"] / "error.txt").read_text()
     stamp = (case_dir / "summary.json").stat().st_mtime_ns
     # run again: the finished cases are skipped (only the failed ones are retried)
     again = run_sweep("simulate", varies, tmp_path, base_overrides=TINY, workers=2, threads_per_case=1)

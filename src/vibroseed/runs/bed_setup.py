@@ -17,7 +17,7 @@ import numpy as np
 
 from vibroseed.engine import DynamicTray, Engine, SimulationError, SineTray, StaticTray
 from vibroseed.engine import params as P
-from vibroseed.scenario import GRAVITY, Scenario, max_radius, n_seeds
+from vibroseed.scenario import GRAVITY, Scenario, max_radius, min_radius, n_seeds
 
 SETTLE_CHECK = 5.0e-3  # s between kinetic-energy checks while settling
 LATTICE_SPACING = 2.2  # lattice pitch in units of the largest radius
@@ -107,6 +107,18 @@ def check_timestep(s: Scenario) -> None:
                 f"run.timestep = {s.run.timestep:g} s is unstable for {rep.pair} contacts: the "
                 f"limit is {rep.critical_timestep:.3g} s; use at most {rep.advised_timestep:.3g} s "
                 "(advised) or stiffen less"
+            )
+    if s.pair_model("seed_wall").name == "linear":
+        # a lone seed at rest on the floor: its own weight compresses the floor spring by m g / kn
+        r_min, kn = min_radius(s), s.pair_parameters("seed_wall")[0]
+        m_min = s.seed_mass * (r_min / s.seed.radius) ** 3
+        sag = m_min * GRAVITY / kn
+        if sag > s.run.max_overlap * r_min:
+            raise SimulationError(
+                f"seed.radius = {s.seed.radius:g} m: a seed of {r_min:g} m at rest on the floor overlaps it "
+                f"by its weight over contact.seed_wall.kn, {sag:.3g} m = {sag / r_min:.3g} radii, more than "
+                f"run.max_overlap = {s.run.max_overlap:g}; allowed: a larger seed, a stiffer contact "
+                f"(kn above {m_min * GRAVITY / (s.run.max_overlap * r_min):.3g} N/m) or a lighter one"
             )
     if s.tray.mass is not None:
         period = 1.0 / s.tray.suspension_frequency

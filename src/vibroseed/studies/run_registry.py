@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from vibroseed.runs.budget import Budget, Limits, check_budget
-from vibroseed.scenario import Scenario, load_scenario
+from vibroseed.scenario import Scenario, ScenarioError, load_scenario
 
 
 @dataclass(frozen=True)
@@ -174,7 +174,14 @@ def check_case(command: str, s: Scenario, limits: Limits | None = None) -> None:
     """Refuse a case the run cannot do (its command's ``check``) or that would exceed ``limits``
     (:mod:`vibroseed.runs.budget`): a :class:`~vibroseed.scenario.ScenarioError` naming the key,
     raised before anything is allocated."""
+    from vibroseed.engine import SimulationError
+    from vibroseed.runs.bed_setup import check_timestep
+
     cmd = RUNS[command]
+    try:
+        check_timestep(s)  # the step and the static overlap, which every run's bed needs
+    except SimulationError as err:
+        raise ScenarioError(str(err)) from None
     if cmd.check is not None:
         cmd.check(s)
     if cmd.budget is not None:
