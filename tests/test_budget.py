@@ -227,3 +227,16 @@ def test_first_run_says_the_kernels_compile(tmp_path, monkeypatch):
         cli_app._with_progress(lambda s, progress: "done", None, "simulate")
     assert seen == [cli_app.COMPILING, "starting"]
     assert compiled_marker("simulate").exists()
+
+
+@pytest.mark.parametrize(
+    "command, module", [("simulate", "run_commands"), ("meter", "run_commands"), ("repose", "design_commands")]
+)
+def test_verbose_reaches_every_run_command(tmp_path, monkeypatch, command, module):
+    """--verbose prints the contact table before the run (the run itself replaced by nothing)."""
+    monkeypatch.setattr(importlib.import_module(f"vibroseed.cli.{module}"), "_run_registered", lambda *a, **k: None)
+    res = runner.invoke(
+        app, [command, "--verbose", "--out", str(tmp_path / "o"), *sum((["--set", o] for o in SMALL), [])]
+    )
+    assert res.exit_code == 0, res.output
+    assert "contact pairs" in res.output and res.output.count("warning:") >= 3

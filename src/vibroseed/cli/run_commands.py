@@ -222,7 +222,7 @@ def meter(
     """Air-suction metering: the plate picks seeds from the vibrating bed; pass, multiple and
     miss index with 95 % intervals."""
     s, out_dir = _start_run(
-        scenario, set_, out, force, threads, resume, "meter", checkpoint_every, max_steps, max_memory
+        scenario, set_, out, force, threads, resume, "meter", checkpoint_every, max_steps, max_memory, verbose
     )
     _run_registered("meter", s, out_dir, plots, checkpoint_every, resume, vtk_every, trajectory_every)
 
