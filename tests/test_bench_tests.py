@@ -43,9 +43,11 @@ def test_slide_test_angle_is_the_friction_angle(base, tmp_path):
 
 
 def test_repose_angle_rises_with_rolling_friction():
-    """The rapeseed preset's heap (400 seeds) without rolling resistance and with mu_r = 0.3
-    (EDEM's constant torque, seed-seed and seed-wall)."""
-    heap = [*RAPESEED, "bed.seeds=400", "run.settle_energy_ratio=1e-3"]
+    """The rapeseed preset's heap (1000 seeds) without rolling resistance and with mu_r = 0.3
+    (EDEM's constant torque, seed-seed and seed-wall). 1000 seeds, not fewer: a heap of 400 gave
+    19.6 +- 2.5 and 24.0 +- 2.0 deg, a rise of 1.4 standard errors (one rounding-level change of
+    the rolling code moved it across 3); 1000 give 19.4 +- 1.0 and 28.2 +- 0.9 deg (session 17)."""
+    heap = [*RAPESEED, "bed.seeds=1000", "run.settle_energy_ratio=1e-3"]
     angles = {}
     for mu_r in (0.0, 0.3):
         rolling = [f"contact.{p}.rolling_friction={mu_r}" for p in ("seed_seed", "seed_wall")]

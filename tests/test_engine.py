@@ -152,11 +152,11 @@ def test_wrap_positions():
     assert pos[0, 0] == pytest.approx(0.029) and pos[1, 1] == pytest.approx(0.0299)
 
 
-def _dense_bed(capacity=16, n=400, steps=3000, slots_per_seed=6):
+def _dense_bed(capacity=16, n=400, steps=3000, slots_per_seed=6, overrides=()):
     from vibroseed.runs.bed_setup import engine_params, insert_seeds
     from vibroseed.scenario import load_scenario
 
-    s = load_scenario(None, [f"bed.seeds={n}", "tray.length=0.02", "tray.width=0.02"])
+    s = load_scenario(None, [f"bed.seeds={n}", "tray.length=0.02", "tray.width=0.02", *overrides])
     radius = np.full(n, R)
     pos, vel = insert_seeds(s, radius, np.random.default_rng(3))
     e = Engine(pos, vel, radius, np.full(n, M), engine_params(s), capacity=capacity, slots_per_seed=slots_per_seed)
@@ -332,11 +332,26 @@ def test_packed_rows_and_their_transpose():
     assert len(half) > e.n and set(zip(owner.tolist(), j.tolist())) == half
 
 
-@pytest.mark.parametrize("nblock", [1, 2, 3, 7, 400])
-def test_one_sweep_equals_the_two_passes(nblock):
+#: Hertz-Mindlin with both rolling models: the spring-dashpot-slider between seeds, the constant
+#: torque on the floor and the side walls (the bench's rapeseed material on the paper's seed)
+ROLLING_BED = (
+    'seed.preset="rapeseed"',
+    "seed.radius=1.4e-3",
+    "seed.mass=2e-5",
+    "seed.size_distribution.std=0",
+    'contact.seed_seed.rolling="sds"',
+    'contact.seed_wall.rolling="constant"',
+)
+
+
+@pytest.mark.parametrize(
+    "nblock, overrides",
+    [(1, ()), (2, ()), (3, ()), (7, ()), (400, ()), (1, ROLLING_BED), (3, ROLLING_BED), (400, ROLLING_BED)],
+)
+def test_one_sweep_equals_the_two_passes(nblock, overrides):
     # the production sweep (contacts, gather, kick and drift per seed, blocks with deferred seeds)
     # against the two-pass reference: the same arithmetic in the same order, so the same bits,
-    # whatever the number of blocks (threads)
+    # whatever the number of blocks (threads); with rolling resistance too
     from vibroseed.engine.forces import (
         LOWER,
         WALLS,
@@ -345,8 +360,10 @@ def test_one_sweep_equals_the_two_passes(nblock):
         walls_and_kick,
     )
 
-    e = _dense_bed(steps=6000)  # walled, landed: some 350 contacts, rows of every length
+    e = _dense_bed(steps=6000, overrides=overrides)  # walled, landed: some 350 contacts, rows of every length
     assert len(e.contact_pairs()) > 100
+    assert e.rolling == bool(overrides)
+    records = e._nl.records
 
     def arrays():
         st = e.state()
@@ -400,6 +417,7 @@ def test_one_sweep_equals_the_two_passes(nblock):
             e.params,
             dt,
             ref["err"],
+            records,
         )
         assert ref_flags[LOWER].any()  # the flags the gather reads
         tail = (e.params, e.tray_z, e.tray_velocity, 0.5 * dt, dt, drift, e.pos_build)
@@ -419,6 +437,7 @@ def test_one_sweep_equals_the_two_passes(nblock):
             ref["err"],
             e.ext_force,
             e.ext_torque,
+            records,
         )
         contacts_and_kick(
             *args(got),
@@ -440,6 +459,7 @@ def test_one_sweep_equals_the_two_passes(nblock):
             np.zeros(e.n, np.int64),
             np.zeros((2 * nblock, 6)),
             nblock,
+            records,
         )
         for k in ref:
             assert np.array_equal(ref[k], got[k]), (drift, k)

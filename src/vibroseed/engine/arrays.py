@@ -55,3 +55,4 @@ class NeighbourList(NamedTuple):
     scratch: np.ndarray  # (N,) the sweep's deferred seeds; a build's row counts
     boxes: np.ndarray  # (2 threads, BOX_SIZE) the sweep's boxes of displacements [m]
     flags: np.ndarray  # (2, N) uint8: forces.LOWER and forces.WALLS
+    records: tuple  # layout marker, neighbors.ShortRecords or RollingRecords: a type the kernels compile for

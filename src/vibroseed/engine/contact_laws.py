@@ -204,32 +204,35 @@ def normal_stiffness(law, delta, a):
 
 # -- damping sub-models ----------------------------------------------------------------------
 @njit(cache=True, error_model="numpy", inline="always")
-def damping_coefficient(law, delta, a, m_eff):
+def damping_coefficient(law, delta, a, root_ma):
     """The normal dashpot's coefficient ``eta`` [N s/m], ``f_d = -eta v_n``, of the law's damping
     sub-model: ``velocity``, ``eta = cn`` (paper eq. 1); ``hertzian``,
-    ``eta = gamma_n sqrt(m* E* a)`` (m* [kg] the pair's effective mass): EDEM's
+    ``eta = gamma_n sqrt(m* E* a)`` (m* [kg] the pair's effective mass), computed as
+    ``gamma_n sqrt(E*) root_ma`` with ``root_ma = sqrt(m* a)`` [kg^1/2 m^1/2], the root the
+    tangential dashpot shares (``sqrt(E*)`` is the law's, computed once per row): EDEM's
     ``2 sqrt(5/6) |beta| sqrt(S_n m*)`` with ``S_n = 2 E* a``, and LAMMPS' ``tsuji`` and
     ``coeff_restitution`` are this form with other factors (Tsuji et al., Powder Technol. 71,
     1992)."""
     if law[PAIR_DAMPING] == DAMPING_VELOCITY:
         return law[PAIR_CN]
     if law[PAIR_DAMPING] == DAMPING_HERTZIAN:
-        return law[PAIR_GAMMA_N] * math.sqrt(m_eff * law[PAIR_E_EFF] * a)
+        return law[PAIR_GAMMA_N] * math.sqrt(law[PAIR_E_EFF]) * root_ma
     return math.nan
 
 
 # -- tangential sub-models -------------------------------------------------------------------
 @njit(cache=True, error_model="numpy", inline="always")
-def tangential_coefficients(law, delta, a, m_eff):
+def tangential_coefficients(law, delta, a, root_ma):
     """The tangential spring's stiffness [N/m] and dashpot [N s/m] of the law's tangential
     sub-model: ``linear_history``, ``kt`` and ``ct``; ``mindlin`` (no slip),
-    ``kt = 8 G* a`` and ``eta_t = gamma_t sqrt(m* G* a)`` (Mindlin, J. Appl. Mech. 16, 1949;
+    ``kt = 8 G* a`` and ``eta_t = gamma_t sqrt(m* G* a)``, as ``gamma_t sqrt(G*) root_ma``
+    (``root_ma = sqrt(m* a)``, see :func:`damping_coefficient`) (Mindlin, J. Appl. Mech. 16, 1949;
     EDEM's ``S_t = 8 G* a``, ``2 sqrt(5/6) |beta| sqrt(S_t m*)``), on the total tangential
     displacement like LAMMPS' ``mindlin``."""
     if law[PAIR_TANGENTIAL] == TANGENTIAL_LINEAR_HISTORY:
         return law[PAIR_KT], law[PAIR_CT]
     if law[PAIR_TANGENTIAL] == TANGENTIAL_MINDLIN:
-        return 8.0 * law[PAIR_G_EFF] * a, law[PAIR_GAMMA_T] * math.sqrt(m_eff * law[PAIR_G_EFF] * a)
+        return 8.0 * law[PAIR_G_EFF] * a, law[PAIR_GAMMA_T] * math.sqrt(law[PAIR_G_EFF]) * root_ma
     return math.nan, math.nan
 
 
@@ -299,20 +302,20 @@ def contact_force(law, nx, ny, nz, delta, vx, vy, vz, xi0, xi1, xi2, clamp, dt_h
     Returns ``(fx, fy, fz, xi0, xi1, xi2, fn)``, ``fn`` [N] the normal force (for
     :func:`rolling_torque`; a caller without rolling resistance drops it).
     """
-    a = 0.0
-    m_eff = 0.0
+    a = 0.0  # the contact radius [m]
+    root_ma = 0.0  # sqrt(m* a) [kg^1/2 m^1/2], shared by the two Hertzian dashpots
     if law[PAIR_NORMAL] == NORMAL_HERTZ:
         if rj > 0.0:
             a = math.sqrt(ri * rj / (ri + rj) * delta)
-            m_eff = 1.0 / (inv_mass[i] + inv_mass[j])
+            root_ma = math.sqrt(a / (inv_mass[i] + inv_mass[j]))
         else:
             a = math.sqrt(ri * delta)
-            m_eff = 1.0 / inv_mass[i]
+            root_ma = math.sqrt(a / inv_mass[i])
     vn = dot3(vx, vy, vz, nx, ny, nz)
-    fn = fma(normal_stiffness(law, delta, a), delta, -(damping_coefficient(law, delta, a, m_eff) * vn))
+    fn = fma(normal_stiffness(law, delta, a), delta, -(damping_coefficient(law, delta, a, root_ma) * vn))
     if clamp and fn < 0.0:
         fn = 0.0
-    kt, ct = tangential_coefficients(law, delta, a, m_eff)
+    kt, ct = tangential_coefficients(law, delta, a, root_ma)
     ftx, fty, ftz, xi0, xi1, xi2 = tangential_history(
         nx, ny, nz, vn, vx, vy, vz, xi0, xi1, xi2, fn, kt, ct, law[PAIR_MU], dt_hist
     )

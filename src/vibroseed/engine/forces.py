@@ -61,7 +61,6 @@ from .codes import (
 )
 from .contact_laws import contact_force, has_rolling, pair_law, rolling_torque
 from .neighbors import (
-    C_COLUMNS,
     C_CX,
     C_CY,
     C_CZ,
@@ -74,6 +73,7 @@ from .neighbors import (
     C_XI,
     C_XR,
     XI_ROLLING,
+    rolls,
 )
 from .space import SPHERE_INERTIA_FACTOR, minimum_image
 from .tray import tray_is_dynamic
@@ -90,124 +90,16 @@ BOX_XLO, BOX_XHI, BOX_YLO, BOX_YHI, BOX_ZLO, BOX_ZHI = range(6)
 BOX_SIZE = 6
 
 
-@njit(cache=True, error_model="numpy")
-def _rolling_row(i, pos, omega_pred, radius, inv_mass, up_start, up_j, slot_on, contact, p, dt_hist):
-    """Row i's rolling torques, after its forces (:func:`_pair_row`): for each slot in contact, the
-    torque on i (``contact[s, C_MX:]``; on j its negative) and its rolling spring
-    (``contact[s, C_XR:]``), from the stored force's normal part ``f . n``. A pass of its own,
-    called (not inlined) only for a law with rolling resistance, so that the row loop of a bed
-    without runs the code it ran before."""
-    law = pair_law(p, P.SEED_SEED_LAW)
-    if not has_rolling(law):
-        return
-    periodic = p[P.PERIODIC] > 0.0
-    lx = p[P.LX]
-    ly = p[P.LY]
-    dt = p[P.DT]
-    u = np.uint64(i)
-    ri = radius[u]
-    for s0 in range(up_start[i], up_start[i + 1]):
-        s = np.uint64(s0)
-        if not slot_on[s]:
-            continue
-        j = np.uint64(up_j[s])
-        dx = pos[u, 0] - pos[j, 0]
-        dy = pos[u, 1] - pos[j, 1]
-        dz = pos[u, 2] - pos[j, 2]
-        if periodic:
-            dx, dy = minimum_image(dx, dy, lx, ly)
-        inv = 1.0 / math.sqrt(dx * dx + dy * dy + dz * dz)
-        ux = dx * inv
-        uy = dy * inv
-        uz = dz * inv
-        rj = radius[j]
-        fn = contact[s, C_FX] * ux + contact[s, C_FY] * uy + contact[s, C_FZ] * uz
-        mx, my, mz, y0, y1, y2 = rolling_torque(
-            law,
-            ux,
-            uy,
-            uz,
-            omega_pred[u, 0] - omega_pred[j, 0],
-            omega_pred[u, 1] - omega_pred[j, 1],
-            omega_pred[u, 2] - omega_pred[j, 2],
-            fn,
-            ri * rj / (ri + rj),
-            contact[s, C_XR],
-            contact[s, C_XR + 1],
-            contact[s, C_XR + 2],
-            dt_hist,
-            inv_mass[u] / (SPHERE_INERTIA_FACTOR * ri * ri) + inv_mass[j] / (SPHERE_INERTIA_FACTOR * rj * rj),
-            dt,
-        )
-        contact[s, C_XR] = y0
-        contact[s, C_XR + 1] = y1
-        contact[s, C_XR + 2] = y2
-        contact[s, C_MX] = mx
-        contact[s, C_MY] = my
-        contact[s, C_MZ] = mz
-
-
-@njit(cache=True, error_model="numpy")
-def _walls_rolling(i, pos, vel, omega, r, inv_mass, wall_xi, walls, p, tray_z, tray_vz, clamp, dt_hist):
-    """Seed i's rolling torques [N m] from the walls it touches, after their forces: each wall of a
-    law with rolling resistance, its normal force recomputed (the contact law with ``dt_hist = 0``:
-    the springs are not touched) and its rolling spring ``wall_xi[w, i, XI_ROLLING:]`` updated. A
-    pass of its own, called (not inlined) only when the records carry rolling columns."""
-    mx = 0.0
-    my = 0.0
-    mz = 0.0
-    dt = p[P.DT]
-    for w in range(walls.shape[0]):
-        law = pair_law(p, np.int64(walls[w, WALL_LAW]))
-        if not has_rolling(law):
-            continue
-        ux, uy, uz, delta, wall_vz = wall_contact(walls, w, pos[i, 0], pos[i, 1], pos[i, 2], r, tray_z, tray_vz)
-        if not delta > 0.0:
-            continue
-        wx = r * omega[i, 0]
-        wy = r * omega[i, 1]
-        wz = r * omega[i, 2]
-        vx = vel[i, 0] - (wy * uz - wz * uy)
-        vy = vel[i, 1] - (wz * ux - wx * uz)
-        vz = vel[i, 2] - wall_vz - (wx * uy - wy * ux)
-        fn = contact_force(
-            law, ux, uy, uz, delta, vx, vy, vz, wall_xi[w, i, 0], wall_xi[w, i, 1], wall_xi[w, i, 2], clamp, 0.0,
-            r, 0.0, inv_mass, i, i,
-        )[6]  # fmt: skip
-        ax, ay, az, y0, y1, y2 = rolling_torque(
-            law,
-            ux,
-            uy,
-            uz,
-            omega[i, 0],
-            omega[i, 1],
-            omega[i, 2],
-            fn,
-            r,
-            wall_xi[w, i, XI_ROLLING],
-            wall_xi[w, i, XI_ROLLING + 1],
-            wall_xi[w, i, XI_ROLLING + 2],
-            dt_hist,
-            inv_mass[i] / (SPHERE_INERTIA_FACTOR * r * r),  # 1/I of the seed; the wall does not turn
-            dt,
-        )
-        wall_xi[w, i, XI_ROLLING] = y0
-        wall_xi[w, i, XI_ROLLING + 1] = y1
-        wall_xi[w, i, XI_ROLLING + 2] = y2
-        mx += ax
-        my += ay
-        mz += az
-    return mx, my, mz
-
-
 @njit(cache=True, error_model="numpy", inline="always")
-def _wall(i, w, ux, uy, uz, delta, vel, omega, r, inv_mass, wall_vz, wall_xi, p, law, clamp, dt_hist):
+def _wall(i, w, ux, uy, uz, delta, vel, omega, r, inv_mass, wall_vz, wall_xi, p, law, clamp, dt_hist, records):
     """One seed–wall contact (wall velocity (0, 0, wall_vz), the contact law starting at ``p[law]``);
     returns force and torque on i.
 
     ``wall_xi[w, i]`` is seed i's tangential spring on wall w (wall-major, so
     the floor's springs of all seeds are one contiguous stream), followed by its rolling spring
-    when the law has rolling resistance (``wall_xi`` then has ``XI_COLUMNS_ROLLING`` columns).
+    when some law has rolling resistance (``records`` is then ``RollingRecords`` and ``wall_xi``
+    has ``XI_COLUMNS_ROLLING`` columns); the torque then includes the wall's rolling
+    resistance (:func:`~vibroseed.engine.contact_laws.rolling_torque`, the wall turning not).
     """
     wall_law = pair_law(p, law)
     wx = r * omega[i, 0]
@@ -242,22 +134,59 @@ def _wall(i, w, ux, uy, uz, delta, vel, omega, r, inv_mass, wall_vz, wall_xi, p,
     tx = -r * (uy * fz - uz * fy)
     ty = -r * (uz * fx - ux * fz)
     tz = -r * (ux * fy - uy * fx)
+    if rolls(records) and has_rolling(wall_law):
+        mx, my, mz, y0, y1, y2 = rolling_torque(
+            wall_law,
+            ux,
+            uy,
+            uz,
+            omega[i, 0],
+            omega[i, 1],
+            omega[i, 2],
+            fn,
+            r,
+            wall_xi[w, i, XI_ROLLING],
+            wall_xi[w, i, XI_ROLLING + 1],
+            wall_xi[w, i, XI_ROLLING + 2],
+            dt_hist,
+            inv_mass[i] / (SPHERE_INERTIA_FACTOR * r * r),  # 1/I of the seed; the wall does not turn
+            p[P.DT],
+        )
+        wall_xi[w, i, XI_ROLLING] = y0
+        wall_xi[w, i, XI_ROLLING + 1] = y1
+        wall_xi[w, i, XI_ROLLING + 2] = y2
+        tx += mx
+        ty += my
+        tz += mz
     return fx, fy, fz, tx, ty, tz
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _forget_wall_spring(wall_xi, w, u):
-    """Seed u's springs on wall w (tangential, and rolling where kept) set to zero: the contact opened."""
-    for c in range(wall_xi.shape[2]):
-        wall_xi[w, u, c] = 0.0
+def _forget_wall_spring(wall_xi, w, u, records):
+    """Seed u's springs on wall w (tangential, and with rolling records the rolling one) set to
+    zero: the contact opened. Column by column: a loop over the columns becomes a call to
+    ``memset``, and a call in the sweep makes it keep its values on the stack (every vector
+    register is the callee's to overwrite), which cost the linear bed some 8 % (docs/decisions.md)."""
+    wall_xi[w, u, 0] = 0.0
+    wall_xi[w, u, 1] = 0.0
+    wall_xi[w, u, 2] = 0.0
+    if rolls(records):
+        wall_xi[w, u, XI_ROLLING] = 0.0
+        wall_xi[w, u, XI_ROLLING + 1] = 0.0
+        wall_xi[w, u, XI_ROLLING + 2] = 0.0
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _pair_row(i, pos, vel_pred, omega_pred, radius, inv_mass, up_start, up_j, slot_on, flags, contact, p, dt_hist, err):
+def _pair_row(
+    i, pos, vel_pred, omega_pred, radius, inv_mass, up_start, up_j, slot_on, flags, contact, p, dt_hist, err, records
+):
     """Row i of pass 1 (:func:`pair_forces`): seed i's contacts with its partners ``j > i``.
 
     Returns seed i's sums over them (force, and ``-n x f``, in row order), the part of its
-    gather that its own row gives (:func:`_own_sum` reads the same sums back from the slots)."""
+    gather that its own row gives (:func:`_own_sum` reads the same sums back from the slots).
+    With rolling records (``records``, :func:`~vibroseed.engine.neighbors.rolls`) a law with
+    rolling resistance also stores each contact's rolling torque on i and its rolling spring,
+    and the torque sums include ``M / r_i`` (the gather scales them by ``r_i``)."""
     sfx = 0.0
     sfy = 0.0
     sfz = 0.0
@@ -270,7 +199,11 @@ def _pair_row(i, pos, vel_pred, omega_pred, radius, inv_mass, up_start, up_j, sl
     ly = p[P.LY]
     maxov = p[P.MAX_OVERLAP]
     law = pair_law(p, P.SEED_SEED_LAW)  # read once per row
-    roll = has_rolling(law)
+    roll = rolls(records) and has_rolling(law)  # (a constant False where the records have no rolling)
+    dt = p[P.DT]
+    smx = 0.0  # the row's rolling torques on i [N m]
+    smy = 0.0
+    smz = 0.0
     u = np.uint64(i)  # unsigned: see the module docstring
     ri = radius[u]
     for s0 in range(up_start[i], up_start[i + 1]):
@@ -353,11 +286,44 @@ def _pair_row(i, pos, vel_pred, omega_pred, radius, inv_mass, up_start, up_j, sl
         stx -= cx
         sty -= cy
         stz -= cz
+        if roll:
+            mx, my, mz, y0, y1, y2 = rolling_torque(
+                law,
+                ux,
+                uy,
+                uz,
+                omega_pred[u, 0] - omega_pred[j, 0],
+                omega_pred[u, 1] - omega_pred[j, 1],
+                omega_pred[u, 2] - omega_pred[j, 2],
+                fn,
+                ri * rj / rs,
+                contact[s, C_XR],
+                contact[s, C_XR + 1],
+                contact[s, C_XR + 2],
+                dt_hist,
+                inv_mass[u] / (SPHERE_INERTIA_FACTOR * ri * ri) + inv_mass[j] / (SPHERE_INERTIA_FACTOR * rj * rj),
+                dt,
+            )
+            contact[s, C_XR] = y0
+            contact[s, C_XR + 1] = y1
+            contact[s, C_XR + 2] = y2
+            contact[s, C_MX] = mx
+            contact[s, C_MY] = my
+            contact[s, C_MZ] = mz
+            smx += mx
+            smy += my
+            smz += mz
+    if rolls(records):  # as :func:`_own_sum` adds them (zero where the law has no rolling)
+        stx += smx / ri
+        sty += smy / ri
+        stz += smz / ri
     return sfx, sfy, sfz, stx, sty, stz
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
-def pair_forces(pos, vel_pred, omega_pred, radius, inv_mass, up_start, up_j, slot_on, flags, contact, p, dt_hist, err):
+def pair_forces(
+    pos, vel_pred, omega_pred, radius, inv_mass, up_start, up_j, slot_on, flags, contact, p, dt_hist, err, records
+):
     """Pass 1: evaluate each seed–seed contact once, in the row of its lower-numbered seed.
 
     Slot ``s`` of row i (``up_start[i] <= s < up_start[i + 1]``) holds the
@@ -371,26 +337,43 @@ def pair_forces(pos, vel_pred, omega_pred, radius, inv_mass, up_start, up_j, slo
     sets ``flags[LOWER, j] = 1`` for j's gather. Thread i writes only its own slots
     (and, to 1, flags that other threads may also set to 1: the same value whatever
     the order). Only contacts write results, so a seed in flight costs a read of its row.
+    ``records`` is the records' layout marker (:func:`~vibroseed.engine.neighbors.record_layout`).
     """
-    rolling = contact.shape[1] > C_COLUMNS  # the records carry rolling torques
     for i in prange(pos.shape[0]):
         _pair_row(
-            i, pos, vel_pred, omega_pred, radius, inv_mass, up_start, up_j, slot_on, flags, contact, p, dt_hist, err
+            i,
+            pos,
+            vel_pred,
+            omega_pred,
+            radius,
+            inv_mass,
+            up_start,
+            up_j,
+            slot_on,
+            flags,
+            contact,
+            p,
+            dt_hist,
+            err,
+            records,
         )
-        if rolling:
-            _rolling_row(i, pos, omega_pred, radius, inv_mass, up_start, up_j, slot_on, contact, p, dt_hist)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _own_sum(i, up_start, slot_on, contact):
+def _own_sum(i, up_start, slot_on, contact, r, records):
     """Seed i's force and ``-n x f`` summed over its own slots (partners j > i) in contact, in row
-    order, from the results stored there (as :func:`_pair_row` returns them)."""
+    order, from the results stored there (as :func:`_pair_row` returns them, with rolling records
+    the rolling torques ``+M`` of the slots added to the torque sums as ``M / r``, ``r`` [m] seed
+    i's radius)."""
     fx = 0.0
     fy = 0.0
     fz = 0.0
     tx = 0.0
     ty = 0.0
     tz = 0.0
+    mx = 0.0
+    my = 0.0
+    mz = 0.0
     for s0 in range(up_start[i], up_start[i + 1]):
         s = np.uint64(s0)
         if slot_on[s]:
@@ -400,43 +383,15 @@ def _own_sum(i, up_start, slot_on, contact):
             tx -= contact[s, C_CX]
             ty -= contact[s, C_CY]
             tz -= contact[s, C_CZ]
+            if rolls(records):
+                mx += contact[s, C_MX]
+                my += contact[s, C_MY]
+                mz += contact[s, C_MZ]
+    if rolls(records):
+        tx += mx / r
+        ty += my / r
+        tz += mz / r
     return fx, fy, fz, tx, ty, tz
-
-
-@njit(cache=True, error_model="numpy")
-def _with_own_rolling(own, i, up_start, slot_on, contact, r):
-    """``own`` (:func:`_own_sum`) with seed i's rolling torques from its own row (``+M`` of each
-    slot, in row order) added to its torque sums as ``M / r`` (the gather scales those sums by
-    the radius ``r``). Called, not inlined, and only for a bed with rolling resistance, so a bed
-    without keeps its code and its bits."""
-    fx, fy, fz, tx, ty, tz = own
-    mx = 0.0
-    my = 0.0
-    mz = 0.0
-    for s0 in range(up_start[i], up_start[i + 1]):
-        s = np.uint64(s0)
-        if slot_on[s]:
-            mx += contact[s, C_MX]
-            my += contact[s, C_MY]
-            mz += contact[s, C_MZ]
-    return fx, fy, fz, tx + mx / r, ty + my / r, tz + mz / r
-
-
-@njit(cache=True, error_model="numpy")
-def _lower_rolling(i, lo_start, lo_slot, slot_on, contact):
-    """Seed i's rolling torques [N m] from its lower row: ``-M`` of each slot of a partner j < i,
-    in increasing j (with :func:`_with_own_rolling`, a sum in a fixed order, the same for any
-    thread count). Called, not inlined, only when the records carry rolling columns."""
-    mx = 0.0
-    my = 0.0
-    mz = 0.0
-    for q0 in range(lo_start[i], lo_start[i + 1]):
-        s = np.uint64(lo_slot[np.uint64(q0)])
-        if slot_on[s]:
-            mx -= contact[s, C_MX]
-            my -= contact[s, C_MY]
-            mz -= contact[s, C_MZ]
-    return mx, my, mz
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -462,8 +417,7 @@ def _gather_kick(
     torque,
     floor_fz,
     p,
-    floor_z,
-    floor_vz,
+    floor,
     kick,
     dt_hist,
     drift,
@@ -471,13 +425,18 @@ def _gather_kick(
     err,
     ext_force,
     ext_torque,
+    records,
 ):
     """Seed i in pass 2 (:func:`walls_and_kick`): its total force and torque, walls, kick, drift.
 
     ``own`` is the sum over seed i's own row (:func:`_own_sum`: force and ``-n x f``, and with
-    rolling resistance its rolling torques, :func:`_with_own_rolling`). Returns the seed's
+    rolling records its rolling torques). ``floor`` is the floor's height [m] and velocity [m/s]
+    (one argument for the two: an inlined call takes at most 30). ``records`` is the records'
+    layout marker (:func:`~vibroseed.engine.neighbors.rolls`): with rolling records the lower
+    row's rolling torques ``-M`` and the walls' are added. Returns the seed's
     displacement [m] from where the list was built, after this drift (or, without ``drift``,
     after the next one), for :func:`_flag_rebuild`."""
+    floor_z, floor_vz = floor
     clamp = p[P.CLAMP] > 0.0
     g = p[P.GRAVITY]
     dt = p[P.DT]
@@ -486,6 +445,9 @@ def _gather_kick(
     half_skin2 = (0.5 * p[P.SKIN]) ** 2
     u = np.uint64(i)  # unsigned: see the module docstring
     fx, fy, fz, tx, ty, tz = own
+    mx = 0.0  # the lower row's rolling torques [N m] (rolling records only)
+    my = 0.0
+    mz = 0.0
     if flags[LOWER, u]:  # some partner j < i touches: their slots, the force negated
         flags[LOWER, u] = 0
         for q0 in range(lo_start[i], lo_start[i + 1]):
@@ -497,12 +459,15 @@ def _gather_kick(
                 tx -= contact[s, C_CX]
                 ty -= contact[s, C_CY]
                 tz -= contact[s, C_CZ]
+                if rolls(records):
+                    mx -= contact[s, C_MX]
+                    my -= contact[s, C_MY]
+                    mz -= contact[s, C_MZ]
     r = radius[u]
     tx *= r
     ty *= r
     tz *= r
-    if contact.shape[1] > C_COLUMNS:  # the records carry rolling torques (some law has rolling resistance)
-        mx, my, mz = _lower_rolling(i, lo_start, lo_slot, slot_on, contact)
+    if rolls(records):
         tx += mx
         ty += my
         tz += mz
@@ -523,7 +488,23 @@ def _gather_kick(
                 err[ERR_PARTNER] = wall_partner(0)
             law = np.int64(walls[0, WALL_LAW])
             wfx, wfy, wfz, wtx, wty, wtz = _wall(
-                u, 0, 0.0, 0.0, 1.0, delta, vel_pred, omega_pred, r, inv_mass, wall_vz, wall_xi, p, law, clamp, dt_hist
+                u,
+                0,
+                0.0,
+                0.0,
+                1.0,
+                delta,
+                vel_pred,
+                omega_pred,
+                r,
+                inv_mass,
+                wall_vz,
+                wall_xi,
+                p,
+                law,
+                clamp,
+                dt_hist,
+                records,
             )
             fx += wfx
             fy += wfy
@@ -535,7 +516,7 @@ def _gather_kick(
                 ffz += wfz
             now |= 1
         elif on & 1:  # the contact opened: its spring is forgotten
-            _forget_wall_spring(wall_xi, 0, u)
+            _forget_wall_spring(wall_xi, 0, u, records)
             now &= ~1
     for w in range(w0, walls.shape[0]):  # any other wall, by the table's plane
         ux, uy, uz, delta, wall_vz = wall_contact(walls, w, pos[u, 0], pos[u, 1], pos[u, 2], r, floor_z, floor_vz)
@@ -546,7 +527,23 @@ def _gather_kick(
                 err[ERR_PARTNER] = wall_partner(w)
             law = np.int64(walls[w, WALL_LAW])
             wfx, wfy, wfz, wtx, wty, wtz = _wall(
-                u, w, ux, uy, uz, delta, vel_pred, omega_pred, r, inv_mass, wall_vz, wall_xi, p, law, clamp, dt_hist
+                u,
+                w,
+                ux,
+                uy,
+                uz,
+                delta,
+                vel_pred,
+                omega_pred,
+                r,
+                inv_mass,
+                wall_vz,
+                wall_xi,
+                p,
+                law,
+                clamp,
+                dt_hist,
+                records,
             )
             fx += wfx
             fy += wfy
@@ -558,15 +555,8 @@ def _gather_kick(
                 ffz += wfz
             now |= 1 << w
         elif on & (1 << w):
-            _forget_wall_spring(wall_xi, w, u)
+            _forget_wall_spring(wall_xi, w, u, records)
             now &= ~(1 << w)
-    if contact.shape[1] > C_COLUMNS:  # rolling resistance: the walls' rolling torques
-        mx, my, mz = _walls_rolling(
-            u, pos, vel_pred, omega_pred, r, inv_mass, wall_xi, walls, p, floor_z, floor_vz, clamp, dt_hist
-        )
-        tx += mx
-        ty += my
-        tz += mz
     if now != on:
         flags[WALLS, u] = np.uint8(now)
     if not drift or tray_is_dynamic(p):  # read only after a call, or by a dynamic tray each step
@@ -680,6 +670,7 @@ def walls_and_kick(
     err,
     ext_force,
     ext_torque,
+    records,
 ):
     """Pass 2: each seed's total force and torque, the tray walls, gravity, the kick.
 
@@ -711,11 +702,8 @@ def walls_and_kick(
     so the list is rebuilt before the next force evaluation.
     """
     box = np.empty((pos.shape[0], BOX_SIZE))  # each seed's displacement, as a box of one point
-    rolling = contact.shape[1] > C_COLUMNS  # the records carry rolling torques
     for i in prange(pos.shape[0]):
-        own = _own_sum(i, up_start, slot_on, contact)
-        if rolling:
-            own = _with_own_rolling(own, i, up_start, slot_on, contact, radius[i])
+        own = _own_sum(i, up_start, slot_on, contact, radius[i], records)
         ex, ey, ez = _gather_kick(
             i,
             own,
@@ -738,8 +726,7 @@ def walls_and_kick(
             torque,
             floor_fz,
             p,
-            floor_z,
-            floor_vz,
+            (floor_z, floor_vz),
             kick,
             dt_hist,
             drift,
@@ -747,6 +734,7 @@ def walls_and_kick(
             err,
             ext_force,
             ext_torque,
+            records,
         )
         _store_box(box, i, ex, ex, ey, ey, ez, ez)
     _flag_rebuild_boxes(box, pos.shape[0], p, err)
@@ -787,6 +775,7 @@ def contacts_and_kick(
     deferred,
     boxes,
     nblock,
+    records,
 ):
     """Passes 1 and 2 in one sweep over the seeds: the same arithmetic, each seed's data touched once.
 
@@ -811,7 +800,6 @@ def contacts_and_kick(
     followed by :func:`walls_and_kick`, for any thread count.
     """
     n = pos.shape[0]
-    rolling = contact.shape[1] > C_COLUMNS  # the records carry rolling torques
     # (at most half as many blocks as ``boxes`` has rows: the number of blocks changes no bit)
     nblock = max(1, min(nblock, n, boxes.shape[0] // 2))
     for b in prange(nblock):
@@ -835,10 +823,8 @@ def contacts_and_kick(
                 p,
                 dt_hist,
                 err,
+                records,
             )
-            if rolling:
-                _rolling_row(i, pos, omega_pred, radius, inv_mass, up_start, up_j, slot_on, contact, p, dt_hist)
-                own = _with_own_rolling(own, i, up_start, slot_on, contact, radius[i])
             # the lower row lists partners in increasing order, and slots in seed order: its first
             # slot lies below row lo exactly when the lowest partner is below the block
             # (nothing lies below the first block: there the test is skipped, a branch always predicted)
@@ -869,8 +855,7 @@ def contacts_and_kick(
                     torque,
                     floor_fz,
                     p,
-                    floor_z,
-                    floor_vz,
+                    (floor_z, floor_vz),
                     kick,
                     dt_hist,
                     drift,
@@ -878,6 +863,7 @@ def contacts_and_kick(
                     err,
                     ext_force,
                     ext_torque,
+                    records,
                 )
                 bxlo, bxhi, bylo, byhi, bzlo, bzhi = _grow_box(bxlo, bxhi, bylo, byhi, bzlo, bzhi, ex, ey, ez)
         if lo + nd < hi:
@@ -894,9 +880,7 @@ def contacts_and_kick(
             if deferred[q] < 0:
                 break
             i = deferred[q]
-            own = _own_sum(i, up_start, slot_on, contact)
-            if rolling:
-                own = _with_own_rolling(own, i, up_start, slot_on, contact, radius[i])
+            own = _own_sum(i, up_start, slot_on, contact, radius[i], records)
             ex, ey, ez = _gather_kick(
                 i,
                 own,
@@ -919,8 +903,7 @@ def contacts_and_kick(
                 torque,
                 floor_fz,
                 p,
-                floor_z,
-                floor_vz,
+                (floor_z, floor_vz),
                 kick,
                 dt_hist,
                 drift,
@@ -928,6 +911,7 @@ def contacts_and_kick(
                 err,
                 ext_force,
                 ext_torque,
+                records,
             )
             dxlo, dxhi, dylo, dyhi, dzlo, dzhi = _grow_box(dxlo, dxhi, dylo, dyhi, dzlo, dzhi, ex, ey, ez)
         _store_box(boxes, nblock + b, dxlo, dxhi, dylo, dyhi, dzlo, dzhi)

@@ -177,6 +177,7 @@ def _forces(seeds, nl, p, walls, t, floor_z, floor_vz, kick, dt_hist, drift, ext
         nl.scratch,
         nl.boxes,
         nblock,
+        nl.records,
     )
 
 

@@ -30,8 +30,11 @@ scenario).
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
-from numba import njit, prange
+from numba import njit, prange, types
+from numba.extending import intrinsic
 
 from .space import minimum_image, minimum_image_array
 
@@ -63,6 +66,45 @@ C_COLUMNS_ROLLING = 15
 XI_COLUMNS = 3
 XI_ROLLING = 3
 XI_COLUMNS_ROLLING = 6
+
+
+class ShortRecords(NamedTuple):
+    """The records' layout, as a type the force kernels are compiled for: no law has rolling
+    resistance, so the contact records have ``C_COLUMNS`` columns and the wall springs
+    ``XI_COLUMNS``. The kernels compiled for it hold no rolling code at all (:func:`rolls`)."""
+
+    columns: int  # C_COLUMNS
+
+
+class RollingRecords(NamedTuple):
+    """The records' layout when some law has rolling resistance: ``C_COLUMNS_ROLLING`` columns in
+    the contact records, ``XI_COLUMNS_ROLLING`` in the wall springs."""
+
+    columns: int  # C_COLUMNS_ROLLING
+
+
+def record_layout(rolling: bool) -> ShortRecords | RollingRecords:
+    """The layout marker of an engine whose laws have (``rolling``) or have not rolling resistance."""
+    return RollingRecords(C_COLUMNS_ROLLING) if rolling else ShortRecords(C_COLUMNS)
+
+
+@intrinsic
+def rolls(typingctx, records):
+    """Whether the records carry rolling columns, as a constant of the compiled code: True for
+    :class:`RollingRecords`, False for :class:`ShortRecords`, decided by the marker's *type* when
+    a kernel is compiled (like an external provider's arrays, :mod:`vibroseed.engine.external`).
+    The compiler drops the branches it guards, so a bed without rolling resistance runs kernels
+    with no trace of it. Call it where the flag is used (inside a ``prange`` body, not before it:
+    a value computed outside reaches the loop's outlined body as a run-time argument)."""
+    if not (isinstance(records, types.BaseNamedTuple) and records.instance_class in (ShortRecords, RollingRecords)):
+        return None
+    on = records.instance_class is RollingRecords
+    sig = types.boolean(records)
+
+    def codegen(context, builder, signature, args):
+        return context.get_constant(types.boolean, on)
+
+    return sig, codegen
 
 
 @njit(cache=True, error_model="numpy")

@@ -32,7 +32,15 @@ from .codes import (
 from .external import ExternalProvider, NoExternal, provider_from_state
 from .forces import BOX_SIZE, WALLS
 from .integrate import STATUS_OK, STATUS_OVERFLOW, advance, evaluate_forces, rebuild
-from .neighbors import C_COLUMNS, C_COLUMNS_ROLLING, C_XI, XI_COLUMNS, XI_COLUMNS_ROLLING, fill_lower_rows
+from .neighbors import (
+    C_COLUMNS,
+    C_COLUMNS_ROLLING,
+    C_XI,
+    XI_COLUMNS,
+    XI_COLUMNS_ROLLING,
+    fill_lower_rows,
+    record_layout,
+)
 from .space import minimum_image_array, sphere_inertia
 from .tray import TRAY_A, TRAY_MOTIONS, TRAY_STATE_SIZE, TRAY_V, TRAY_Z
 from .walls import WALL_LAW, PlaneWall, tray_walls, wall_table
@@ -226,6 +234,7 @@ class Engine:
             self._scratch,
             self._boxes,
             self._flags,
+            record_layout(self.rolling),
         )
 
     # -- properties ---------------------------------------------------------

@@ -258,9 +258,16 @@ def _plate_surface(S, x, y, z, lx, periodic):
 
 @njit(cache=True, inline="always")
 def _forget_plate_spring(plate_xi, i):
-    """Seed i's springs on the plate (tangential, and rolling where kept) set to zero."""
-    for c in range(plate_xi.shape[1]):
-        plate_xi[i, c] = 0.0
+    """Seed i's springs on the plate (tangential, and rolling where kept) set to zero, column by
+    column (a loop over the columns would become a call to ``memset``, which makes the loop around
+    it keep its values on the stack: :func:`vibroseed.engine.forces._forget_wall_spring`)."""
+    plate_xi[i, 0] = 0.0
+    plate_xi[i, 1] = 0.0
+    plate_xi[i, 2] = 0.0
+    if plate_xi.shape[1] > XI_COLUMNS:
+        plate_xi[i, XI_ROLLING] = 0.0
+        plate_xi[i, XI_ROLLING + 1] = 0.0
+        plate_xi[i, XI_ROLLING + 2] = 0.0
 
 
 @njit(cache=True, parallel=True)

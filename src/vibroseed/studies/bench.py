@@ -66,6 +66,15 @@ CONTACTS = {
         'contact.seed_seed.rolling="sds"',
         'contact.seed_wall.rolling="sds"',
     ],
+    # the same without rolling resistance: what the Hertz-Mindlin law alone costs
+    "hertz_mindlin_no_rolling": [
+        'seed.preset="rapeseed"',
+        "seed.radius=1.4e-3",
+        "seed.mass=2e-5",
+        "seed.size_distribution.std=0",
+        "contact.seed_seed.rolling_friction=0",
+        "contact.seed_wall.rolling_friction=0",
+    ],
 }
 
 
