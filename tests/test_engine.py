@@ -409,6 +409,7 @@ def test_one_sweep_equals_the_two_passes(nblock, overrides):
             ref["_omega_pred"],
             e.radius,
             e.inv_mass,
+            e.inv_inertia,
             e.up_start,
             e.up_j,
             ref["slot_on"],

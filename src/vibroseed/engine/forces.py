@@ -75,7 +75,7 @@ from .neighbors import (
     XI_ROLLING,
     rolls,
 )
-from .space import SPHERE_INERTIA_FACTOR, minimum_image
+from .space import minimum_image
 from .tray import tray_is_dynamic
 from .walls import FLOOR, WALL_KIND, WALL_LAW, WALL_MOTION, WITH_TRAY, floor_contact, wall_contact
 
@@ -91,7 +91,9 @@ BOX_SIZE = 6
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _wall(i, w, ux, uy, uz, delta, vel, omega, r, inv_mass, wall_vz, wall_xi, p, law, clamp, dt_hist, records):
+def _wall(
+    i, w, ux, uy, uz, delta, vel, omega, r, inv_mass, inv_inertia, wall_vz, wall_xi, p, law, clamp, dt_hist, records
+):
     """One seed–wall contact (wall velocity (0, 0, wall_vz), the contact law starting at ``p[law]``);
     returns force and torque on i.
 
@@ -149,7 +151,7 @@ def _wall(i, w, ux, uy, uz, delta, vel, omega, r, inv_mass, wall_vz, wall_xi, p,
             wall_xi[w, i, XI_ROLLING + 1],
             wall_xi[w, i, XI_ROLLING + 2],
             dt_hist,
-            inv_mass[i] / (SPHERE_INERTIA_FACTOR * r * r),  # 1/I of the seed; the wall does not turn
+            inv_inertia[i],  # 1/I of the seed; the wall does not turn
             p[P.DT],
         )
         wall_xi[w, i, XI_ROLLING] = y0
@@ -178,7 +180,22 @@ def _forget_wall_spring(wall_xi, w, u, records):
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _pair_row(
-    i, pos, vel_pred, omega_pred, radius, inv_mass, up_start, up_j, slot_on, flags, contact, p, dt_hist, err, records
+    i,
+    pos,
+    vel_pred,
+    omega_pred,
+    radius,
+    inv_mass,
+    inv_inertia,
+    up_start,
+    up_j,
+    slot_on,
+    flags,
+    contact,
+    p,
+    dt_hist,
+    err,
+    records,
 ):
     """Row i of pass 1 (:func:`pair_forces`): seed i's contacts with its partners ``j > i``.
 
@@ -301,7 +318,7 @@ def _pair_row(
                 contact[s, C_XR + 1],
                 contact[s, C_XR + 2],
                 dt_hist,
-                inv_mass[u] / (SPHERE_INERTIA_FACTOR * ri * ri) + inv_mass[j] / (SPHERE_INERTIA_FACTOR * rj * rj),
+                inv_inertia[u] + inv_inertia[j],
                 dt,
             )
             contact[s, C_XR] = y0
@@ -322,7 +339,21 @@ def _pair_row(
 
 @njit(cache=True, error_model="numpy", parallel=True)
 def pair_forces(
-    pos, vel_pred, omega_pred, radius, inv_mass, up_start, up_j, slot_on, flags, contact, p, dt_hist, err, records
+    pos,
+    vel_pred,
+    omega_pred,
+    radius,
+    inv_mass,
+    inv_inertia,
+    up_start,
+    up_j,
+    slot_on,
+    flags,
+    contact,
+    p,
+    dt_hist,
+    err,
+    records,
 ):
     """Pass 1: evaluate each seed–seed contact once, in the row of its lower-numbered seed.
 
@@ -347,6 +378,7 @@ def pair_forces(
             omega_pred,
             radius,
             inv_mass,
+            inv_inertia,
             up_start,
             up_j,
             slot_on,
@@ -498,6 +530,7 @@ def _gather_kick(
                 omega_pred,
                 r,
                 inv_mass,
+                inv_inertia,
                 wall_vz,
                 wall_xi,
                 p,
@@ -537,6 +570,7 @@ def _gather_kick(
                 omega_pred,
                 r,
                 inv_mass,
+                inv_inertia,
                 wall_vz,
                 wall_xi,
                 p,
@@ -815,6 +849,7 @@ def contacts_and_kick(
                 omega_pred,
                 radius,
                 inv_mass,
+                inv_inertia,
                 up_start,
                 up_j,
                 slot_on,
