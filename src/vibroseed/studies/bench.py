@@ -56,22 +56,19 @@ def case_seeds(case: str) -> int:
 #: The bench beds' contact models: the paper's linear law, or Hertz–Mindlin of the rapeseed preset
 #: (its material and interactions, EPSD rolling resistance: LAMMPS has it) on the paper's seed size
 #: and mass, so that the bed's geometry is tray-N's and only the contact law differs.
+#: The rapeseed preset on the paper's seed size and mass (one size: no distribution).
+_RAPESEED_ON_PAPER_SEED = [
+    'seed.preset="rapeseed"',
+    "seed.radius=1.4e-3",
+    "seed.mass=2e-5",
+    "seed.size_distribution.std=0",
+]
 CONTACTS = {
     "linear": [],
-    "hertz_mindlin": [
-        'seed.preset="rapeseed"',
-        "seed.radius=1.4e-3",
-        "seed.mass=2e-5",
-        "seed.size_distribution.std=0",
-        'contact.seed_seed.rolling="sds"',
-        'contact.seed_wall.rolling="sds"',
-    ],
+    "hertz_mindlin": [*_RAPESEED_ON_PAPER_SEED, 'contact.seed_seed.rolling="sds"', 'contact.seed_wall.rolling="sds"'],
     # the same without rolling resistance: what the Hertz-Mindlin law alone costs
     "hertz_mindlin_no_rolling": [
-        'seed.preset="rapeseed"',
-        "seed.radius=1.4e-3",
-        "seed.mass=2e-5",
-        "seed.size_distribution.std=0",
+        *_RAPESEED_ON_PAPER_SEED,
         "contact.seed_seed.rolling_friction=0",
         "contact.seed_wall.rolling_friction=0",
     ],
