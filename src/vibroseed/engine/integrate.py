@@ -192,7 +192,11 @@ def evaluate_forces(seeds, nl, p, walls, t, tray_state, ext, err, nblock):
     seeds.omega_pred[:] = seeds.omega
     if not tray_is_dynamic(p):
         _prescribed(p, t, tray_state)
-    _forces(seeds, nl, p, walls, t, tray_state[TRAY_Z], tray_state[TRAY_V], 0.0, 0.0, False, ext, err, nblock)
+    # no kick, no spring growth, hence no drift; the flag is computed, not the literal False: numba
+    # compiles a call with a literal bool for its own type (Literal[bool]), which would compile the
+    # whole force sweep a second time (docs/decisions.md)
+    kick = 0.0
+    _forces(seeds, nl, p, walls, t, tray_state[TRAY_Z], tray_state[TRAY_V], kick, kick, kick > 0.0, ext, err, nblock)
     if tray_is_dynamic(p):
         tray_state[TRAY_A] = tray_acceleration(p, t, tray_state[TRAY_Z], tray_state[TRAY_V], _sum(seeds.floor_fz))
 
