@@ -25,6 +25,7 @@ ERR_NONE = 0
 ERR_OVERLAP = 1  # an overlap beyond run.max_overlap
 ERR_NAN = 2  # a non-finite position or velocity
 ERR_RUNAWAY = 3  # a seed would move more than half the skin in one step
+ERR_MESH = 4  # a seed touches more mesh features at once than the mesh kernel holds
 
 # -- wall identities: the rows of the wall table (:mod:`vibroseed.engine.walls`) ----------------
 # the tray's box, in this order; the slots of the per-seed wall springs are the rows
@@ -36,6 +37,7 @@ WALL_YL = 4  # the side wall y = width, normal -y
 N_WALLS = 5  # the tray's walls (a spring slot per seed each)
 MAX_WALLS = 8  # rows of the wall table at most (a seed's wall flags are one byte)
 WALL_PLATE = MAX_WALLS  # the suction plate, not a row (its springs are the plate's own)
+WALL_MESH = MAX_WALLS + 1  # a triangle-mesh wall (engine.mesh_walls; its springs are the meshes' own)
 
 #: What the messages call each wall.
 WALL_NAMES = {
@@ -45,6 +47,7 @@ WALL_NAMES = {
     WALL_Y0: "the wall y = 0",
     WALL_YL: "the wall y = width",
     WALL_PLATE: "the suction plate",
+    WALL_MESH: "a mesh wall",
 }
 
 

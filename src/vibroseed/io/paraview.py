@@ -1,4 +1,4 @@
-"""ParaView output: seeds, tray and suction plate as VTK XML files with ``.pvd`` indices.
+"""ParaView output: seeds, tray, mesh walls and suction plate as VTK XML files with ``.pvd`` indices.
 
 Written with pyevtk (a maintained VTK XML writer). Under ``OUT/vtk/``:
 
@@ -8,6 +8,8 @@ Written with pyevtk (a maintained VTK XML writer). Under ``OUT/vtk/``:
   Gaussian* representation, scale by ``radius``, to see spheres);
 * ``tray.pvd`` -> ``tray_NNNNNN.vtu``: the floor at its current height (and
   the four side walls of a walled tray) as quads;
+* ``meshes.pvd`` -> ``meshes_NNNNNN.vtu``: the scenario's mesh walls at their pose, as
+  triangles with cell data ``mesh_id``;
 * ``plate.vtu`` (static): the suction plate, a vertical disc (two faces and
   its rim) or a horizontal plate, as polygons; ``holes.pvd`` ->
   ``holes_NNNNNN.vtu``: the hole mouths as points with ``vacuum`` (1
@@ -52,6 +54,42 @@ class DrawnPlate(Protocol):
     def hole_positions(self, t: float) -> np.ndarray: ...  # (holes, 3) hole mouths
 
     def vacuum_on(self, t: float) -> np.ndarray: ...  # (holes,) 1 under vacuum, else 0
+
+
+class DrawnMeshes(Protocol):
+    """What files draw of triangle-mesh walls (:class:`vibroseed.engine.mesh_walls.MeshDescription`)."""
+
+    names: tuple[str, ...]
+
+    def posed(self, t: float, tray_z: float = 0.0) -> list[tuple[str, np.ndarray, np.ndarray]]: ...
+
+
+def is_meshes(description) -> bool:
+    """Whether an engine's external description is of meshes (else of a suction plate)."""
+    return hasattr(description, "posed")
+
+
+def meshes_to_vtk(path: str, posed: list[tuple[str, np.ndarray, np.ndarray]]) -> None:
+    """Meshes at their pose (``DrawnMeshes.posed``) as one unstructured grid of triangles, with
+    the cell data ``mesh_id`` (the meshes' order in the scenario)."""
+    from pyevtk.hl import unstructuredGridToVTK
+    from pyevtk.vtk import VtkTriangle
+
+    pts = np.concatenate([v for _, v, _ in posed])
+    base = np.cumsum([0] + [len(v) for _, v, _ in posed[:-1]])
+    conn = np.concatenate([f + b for (_, _, f), b in zip(posed, base)]).astype(np.int64)
+    ids = np.concatenate([np.full(len(f), k, dtype=np.int64) for k, (_, _, f) in enumerate(posed)])
+    n = len(conn)
+    unstructuredGridToVTK(
+        path,
+        np.ascontiguousarray(pts[:, 0]),
+        np.ascontiguousarray(pts[:, 1]),
+        np.ascontiguousarray(pts[:, 2]),
+        connectivity=np.ascontiguousarray(conn.ravel()),
+        offsets=3 * np.arange(1, n + 1, dtype=np.int64),
+        cell_types=np.full(n, VtkTriangle.tid, dtype=np.uint8),
+        cellData={"mesh_id": ids},
+    )
 
 
 #: segments of the polygons that draw the plate
@@ -176,7 +214,8 @@ class VtkSeries(FrameWriter):
         self.dir.mkdir(parents=True, exist_ok=True)
         self.lx, self.ly, self.walls = lx, ly, walls
         self.plate: DrawnPlate | None = None  # the engine's suction plate, read at the first frame written
-        self.frames: dict[str, list[tuple[str, float]]] = {"seeds": [], "tray": [], "holes": []}
+        self.meshes: DrawnMeshes | None = None  # or its mesh walls
+        self.frames: dict[str, list[tuple[str, float]]] = {"seeds": [], "tray": [], "holes": [], "meshes": []}
         for key in self.frames:  # a resumed run continues the series it finds
             self.frames[key] = _read_pvd(self.dir / f"{key}.pvd")
 
@@ -187,7 +226,9 @@ class VtkSeries(FrameWriter):
         for key in self.frames:  # frames from after a checkpoint we resumed from are superseded
             self.frames[key] = [e for e in self.frames[key] if e[1] < t]
         k = len(self.frames["seeds"])
-        if self.plate is None and eng.external_description is not None:
+        if self.meshes is None and is_meshes(eng.external_description):
+            self.meshes = eng.external_description
+        elif self.plate is None and eng.external_description is not None and self.meshes is None:
             self.plate = eng.external_description
             if k == 0 or not (self.dir / "plate.vtu").is_file():
                 _quads_to_vtk(str(self.dir / "plate"), plate_quads(self.plate))
@@ -215,6 +256,10 @@ class VtkSeries(FrameWriter):
         self.frames["tray"].append((name + ".vtu", t))
         if self.plate is not None:
             self._holes(k, t)
+        if self.meshes is not None:
+            name = f"meshes_{k:06d}"
+            meshes_to_vtk(str(self.dir / name), self.meshes.posed(t, eng.tray_z))
+            self.frames["meshes"].append((name + ".vtu", t))
         for key, entries in self.frames.items():
             if entries:
                 _pvd(self.dir / f"{key}.pvd", entries)

@@ -55,7 +55,7 @@ from vibroseed.physics.statistics import wilson_interval
 from vibroseed.runs import budget as B
 from vibroseed.runs.bed_setup import build_bed, settle, vibrating_tray
 from vibroseed.runs.driver import Progress, Run, RunResult, drive
-from vibroseed.scenario import GRAVITY, Scenario, n_seeds
+from vibroseed.scenario import GRAVITY, Scenario, ScenarioError, n_seeds
 
 #: plate rotation between checks [rad]
 CHECK_ANGLE = su.CHECK_ANGLE
@@ -240,6 +240,12 @@ class MeteringRun(Run):
 
     def prepare(self, progress):
         s, sc, S = self.s, self.sc, self.S
+        if s.meshes:
+            raise ScenarioError(
+                f"meshes ({', '.join(s.meshes)}): a metering run does not take mesh walls yet (the suction plate "
+                "and the meshes are both external force providers and the engine holds one); remove [meshes] "
+                "for vibroseed meter"
+            )
         eng = build_bed(s)
         settle(eng, s, (lambda fr, msg: progress(0.0, msg)) if progress else None)
         self.h_s = bed_height(eng.pos[:, 2], s.seed.radius)

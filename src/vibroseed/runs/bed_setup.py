@@ -17,6 +17,7 @@ import numpy as np
 
 from vibroseed.engine import DynamicTray, Engine, SimulationError, SineTray, StaticTray
 from vibroseed.engine import params as P
+from vibroseed.runs.mesh_setup import check_start_overlaps, mesh_walls
 from vibroseed.scenario import GRAVITY, Scenario, max_radius, min_radius, n_seeds
 
 SETTLE_CHECK = 5.0e-3  # s between kinetic-energy checks while settling
@@ -137,13 +138,18 @@ def check_timestep(s: Scenario) -> None:
 
 
 def build_bed(s: Scenario) -> Engine:
-    """Seeds inserted above the tray at rest, ready to settle."""
+    """Seeds inserted above the tray at rest, ready to settle; the scenario's meshes installed
+    (:mod:`vibroseed.runs.mesh_setup`)."""
     check_timestep(s)
     rng = np.random.default_rng(s.run.random_seed)
     radius, mass = seed_sizes(s, rng)
     pos, vel = insert_seeds(s, radius, rng)
     eng = Engine(pos, vel, radius, mass, engine_params(s))
     eng.set_tray(StaticTray())
+    walls = mesh_walls(s, eng.n)
+    if walls is not None:
+        check_start_overlaps(eng, walls)
+        eng.set_external(walls)
     return eng
 
 

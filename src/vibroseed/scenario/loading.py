@@ -90,8 +90,21 @@ def load_scenario(path: str | Path | None = None, overrides: list[str] | None = 
             data = tomllib.loads(p.read_text())
         except tomllib.TOMLDecodeError as err:
             raise ScenarioError(f"scenario file {str(p)!r} is not valid TOML: {err}") from None
+        _mesh_files_beside(data, p.parent)
     apply_overrides(data, overrides or [])
     return scenario_from_dict(data)
+
+
+def _mesh_files_beside(data: dict[str, Any], folder: Path) -> None:
+    """A mesh's relative ``file`` is relative to the scenario file's folder (made absolute here,
+    so the resolved scenario runs from anywhere; one given with ``--set`` is relative to the
+    working folder)."""
+    meshes = data.get("meshes")
+    if not isinstance(meshes, dict):
+        return
+    for mesh in meshes.values():
+        if isinstance(mesh, dict) and isinstance(mesh.get("file"), str) and not Path(mesh["file"]).is_absolute():
+            mesh["file"] = str((folder / mesh["file"]).resolve())
 
 
 def parse_override(text: str) -> tuple[list[str], Any]:

@@ -12,6 +12,7 @@ what is allowed.
 from __future__ import annotations
 
 import math
+from dataclasses import replace as _dc_replace
 from typing import Annotated, Any, Literal
 
 from pydantic import Field, model_validator
@@ -176,6 +177,57 @@ class Tray(Section):
     )
 
 
+Vector = Annotated[list[float], Field(min_length=3, max_length=3)]
+
+
+class MeshMotionSection(Section):
+    """A mesh's prescribed motion: a sine translation plus a rotation at constant speed.
+
+    Optionally the tray's vibration on top (``with_tray``)."""
+
+    direction: Vector = Field([0.0, 0.0, 1.0], description="translation direction (normalised)")
+    amplitude: float = Field(0.0, ge=0.0, description="translation amplitude A [m]: A sin(2 pi f t + phase)")
+    frequency: float = Field(0.0, ge=0.0, description="translation frequency f [Hz]")
+    phase: float = Field(0.0, description="translation phase [deg]")
+    axis: Vector = Field([0.0, 0.0, 1.0], description="rotation axis (normalised; right-hand rule)")
+    point: Vector = Field([0.0, 0.0, 0.0], description="a point on the rotation axis [m]")
+    speed: float = Field(0.0, description="rotation speed [r/min] (negative: the other way)")
+    with_tray: bool = Field(False, description="carried by the tray's vibration as well (a mesh tray)")
+
+    @model_validator(mode="after")
+    def _unit_vectors(self) -> MeshMotionSection:
+        for key in ("direction", "axis"):
+            v = getattr(self, key)
+            norm = math.sqrt(sum(x * x for x in v))
+            if not norm > 0.0:
+                raise ValueError(f"{key} = {v}: must not be the zero vector")
+        return self
+
+    def unit(self, key: str) -> tuple[float, float, float]:
+        v = getattr(self, key)
+        norm = math.sqrt(sum(x * x for x in v))
+        return (v[0] / norm, v[1] / norm, v[2] / norm)
+
+
+class MeshSection(Section):
+    """A CAD mesh wall (STL or OBJ): file, units, placement, contact and motion."""
+
+    file: str = Field(description="STL or OBJ file (a path relative to the scenario file)")
+    units: Literal["m", "cm", "mm", "um", "in"] = Field("mm", description="length unit the file is drawn in")
+    scale: float = Field(1.0, gt=0.0, description="scale factor applied after the units")
+    rotate_axis: Vector = Field([0.0, 0.0, 1.0], description="placement: rotation axis")
+    rotate_angle: float = Field(0.0, description="placement: rotation about rotate_axis [deg]")
+    translate: Vector = Field([0.0, 0.0, 0.0], description="placement: translation after the rotation [m]")
+    contact: Literal["seed_wall", "seed_side_wall", "seed_plate"] = Field(
+        "seed_wall", description="the pair type whose contact model and parameters the mesh takes"
+    )
+    material: str | None = Field(
+        None, description="the mesh's material (Hertz-Mindlin reads it); none: the pair type's partner material"
+    )
+    closed: bool = Field(False, description="refuse the mesh if it has open edges")
+    motion: MeshMotionSection = Field(default_factory=MeshMotionSection)
+
+
 class Bed(Section):
     """The seed layer: a number of seeds, or a number of close-packed layers."""
 
@@ -336,6 +388,9 @@ class Scenario(Section):
     interactions: dict[str, Interaction] = Field(
         default_factory=dict, description='interactions of two materials, keyed "a/b" (either order)'
     )
+    meshes: dict[str, MeshSection] = Field(
+        default_factory=dict, description="CAD mesh walls (STL/OBJ) with their placement and motion, by name"
+    )
 
     @model_validator(mode="before")
     @classmethod
@@ -395,6 +450,11 @@ class Scenario(Section):
                 given = section.model_dump(exclude_none=True)
                 keys = ", ".join(f"{k} = {v}" for k, v in given.items())
                 raise ValueError(f"contact.{self._section_name(pair)} ({keys}): {err}") from None
+        for name in self.meshes:
+            try:
+                self.mesh_law(name)
+            except (_contact.ContactError, ValueError) as err:
+                raise ValueError(f"meshes.{name}: {err}") from None
         self._check_sampling()
         return self
 
@@ -519,6 +579,26 @@ class Scenario(Section):
     def pair_law(self, pair: PairName) -> tuple[float, ...]:
         """A pair type's law block for the engine (:mod:`vibroseed.engine.contact_laws`)."""
         return self.pair_model(pair).pack(self.pair_parameters(pair))
+
+    def mesh_law(self, name: str) -> tuple[float, ...]:
+        """The law block of mesh ``name``: its pair type's model and parameters, against the
+        mesh's own material where it names one (Hertz-Mindlin)."""
+        mesh = self.meshes[name]
+        pair = mesh.contact
+        model = self.pair_model(pair)
+        ctx = self.pair_context(pair)
+        if mesh.material is not None and model.uses_materials:
+            key = f"meshes.{name}.material"
+            partner = self.material(mesh.material, key)
+            inter = self.interaction(self.seed.material, mesh.material) if self.seed.material is not None else None
+            ctx = _dc_replace(
+                ctx,
+                partner_material=partner,
+                interaction=inter,
+                material_keys=(ctx.material_keys[0], key),
+                interaction_key=interaction_key(str(self.seed.material), mesh.material),
+            )
+        return model.pack(model.resolve(self.pair_section(pair), ctx))
 
     def pair_report(self, pair: PairName) -> _contact.PairReport:
         """Effective restitution, contact time and step advice for one pair type (a seed against

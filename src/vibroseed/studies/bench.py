@@ -66,6 +66,8 @@ _RAPESEED_ON_PAPER_SEED = [
 CONTACTS = {
     "linear": [],
     "hertz_mindlin": [*_RAPESEED_ON_PAPER_SEED, 'contact.seed_seed.rolling="sds"', 'contact.seed_wall.rolling="sds"'],
+    # the preset as it comes: EDEM's standard rolling friction (constant directional torque)
+    "hertz_mindlin_constant": [*_RAPESEED_ON_PAPER_SEED],
     # the same without rolling resistance: what the Hertz-Mindlin law alone costs
     "hertz_mindlin_no_rolling": [
         *_RAPESEED_ON_PAPER_SEED,

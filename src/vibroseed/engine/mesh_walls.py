@@ -1,0 +1,816 @@
+"""Triangle-mesh walls with prescribed motion: an external force provider (issue 24).
+
+A :class:`MeshWall` is a rigid triangle mesh (a tray with sloped sides, a guide, a hopper, a
+drum) with its own contact law and its own motion: a translation along any direction as a sine
+(amplitude, frequency, phase), a rotation about any axis through any point at a constant speed,
+their superposition, and optionally the tray's vertical motion on top (a mesh tray vibrates
+with the tray, like the analytic floor). :class:`MeshWalls`, the provider, holds the meshes of a
+scenario and adds their contact forces to the seeds through the engine's external-force seam
+(:mod:`vibroseed.engine.external`); a bed without meshes never runs this code.
+
+Each step, for each mesh:
+
+1. its pose at ``t`` (:func:`mesh_poses`): rotation ``R``, translation ``T``, their rates;
+2. each seed's centre in the mesh's own frame, ``b = p0 + R^T (x - p0 - T)`` (a mesh that does
+   not turn: ``b = x - T``), which finds its cell of the mesh's grid
+   (:func:`~vibroseed.engine.triangles.triangle_grid`, built once: the mesh is rigid);
+3. the closest point of every triangle listed there (:mod:`vibroseed.engine.triangles`), the
+   touched features, and the rules that keep one contact per real contact;
+4. the contact law on each, with the wall's exact velocity at the contact point,
+   ``V_T + Omega x R (q - p0)``; force on the seed, torque ``-r u x f`` (and the rolling
+   resistance against ``omega - Omega``).
+
+A contact's tangential (and rolling) history is kept in one of :data:`MAX_MESH_CONTACTS` slots
+per seed, matched from step to step by its normal (the slot on the same mesh whose last normal is
+nearest, within 60 degrees): a seed sliding from one triangle onto the next, or over an edge,
+keeps its spring. Forces are summed per seed in the grid's fixed triangle order, so results are
+the same for any thread count.
+
+The overlap of a seed with a flat mesh is computed as the analytic plane's: for a horizontal
+mesh at rest on the tray, ``r - ((z - z_tray) - z_mesh)`` with the same tray height, so the
+mesh floor and the analytic floor give the same forces (``tests/test_mesh_walls.py``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import numba
+import numpy as np
+from numba import njit, prange
+from numba.extending import overload
+
+from . import params as P
+from .codes import ERR_CODE, ERR_MESH, ERR_OVERLAP, ERR_PARTNER, ERR_SEED, ERR_SIZE, WALL_MESH, wall_partner
+from .contact_laws import PAIR_SIZE, contact_force, dot3, has_rolling, pair_law, rolling_torque
+from .external import ExternalProvider, external_forces, is_arrays_of, register_provider
+from .forces import store_pair
+from .space import SPHERE_INERTIA_FACTOR
+from .tray import prescribed_motion, tray_is_dynamic
+from .triangles import (
+    KIND_EDGE,
+    KIND_FACE,
+    KIND_VERTEX,
+    MeshError,
+    closest_point_on_triangle,
+    feature_kind,
+    grid_cell,
+    mesh_topology,
+    triangle_grid,
+)
+
+# -- a mesh's motion: columns of the motion table (one row per mesh) --------------------------
+MO_DX, MO_DY, MO_DZ = 0, 1, 2  # translation direction (unit vector)
+MO_AMP = 3  # translation amplitude A [m]: T(t) = d A sin(w t + phase)
+MO_OMEGA = 4  # translation angular frequency w = 2 pi f [rad/s]
+MO_PHASE = 5  # translation phase [rad]
+MO_AX, MO_AY, MO_AZ = 6, 7, 8  # rotation axis (unit vector)
+MO_PX, MO_PY, MO_PZ = 9, 10, 11  # a point on the rotation axis [m]
+MO_SPIN = 12  # rotation speed [rad/s] about the axis (right-hand rule)
+MO_TRAY = 13  # 1: carried vertically by the tray's prescribed motion as well
+MOTION_COLUMNS = 14
+
+# -- a mesh's pose at time t (computed once per step): columns of the pose table --------------
+PO_R = 0  # rotation matrix R, 9 values row-major (R[a, b] at PO_R + 3 a + b)
+PO_TX, PO_TY, PO_TZ = 9, 10, 11  # translation T(t) [m]
+PO_VX, PO_VY, PO_VZ = 12, 13, 14  # its rate dT/dt [m/s]
+PO_WX, PO_WY, PO_WZ = 15, 16, 17  # angular velocity Omega [rad/s]
+PO_SPINS = 18  # 1 if the mesh turns
+POSE_COLUMNS = 19
+
+# -- grids: one row per mesh ------------------------------------------------------------------
+GR_X0, GR_Y0, GR_Z0, GR_H, GR_NX, GR_NY, GR_NZ = range(7)  # triangles.triangle_grid's geometry
+GR_CELL0 = 7  # the mesh's first cell in the shared cell_start
+GR_TRI0 = 8  # the mesh's first triangle in the shared triangle arrays
+GR_EDGE0 = 9  # its first edge
+GR_VERT0 = 10  # its first vertex
+GRID_COLUMNS = 11
+
+#: contact slots per seed (all meshes together): a seed in a box corner touches three faces
+MAX_MESH_CONTACTS = 6
+#: candidate features one seed may touch at once (after merging repeats), per mesh
+MAX_CANDIDATES = 32
+#: the slot of a new contact inherits the history of an old one whose normal is within 60 degrees
+MATCH_COS = 0.5
+#: a feature's normal cone, with this tolerance [-] for directions on its boundary (flat edges)
+CONE_TOL = 1e-9
+#: two contacts whose points are closer than this fraction of the seed radius are one
+SAME_POINT = 1e-9
+
+# candidate columns (a per-thread scratch)
+CA_TRI, CA_KIND, CA_ID, CA_QX, CA_QY, CA_QZ, CA_UX, CA_UY, CA_UZ, CA_DIST, CA_KEEP = range(11)
+CANDIDATE_COLUMNS = 11
+# old-slot columns (a per-thread scratch)
+OS_MESH, OS_NX, OS_NY, OS_NZ, OS_XI, OS_USED = 0, 1, 2, 3, 4, 10
+OLD_COLUMNS = 11
+#: history columns of a slot: tangential spring, then rolling spring [m]
+SLOT_XI_COLUMNS = 6
+
+
+@njit(cache=True, error_model="numpy")
+def mesh_poses(motion, p, t, pose):
+    """Each mesh's pose at time ``t`` [s] into ``pose`` (``POSE_*`` columns): ``R`` from
+    Rodrigues' formula for the angle ``spin t`` about the axis, ``T = d A sin(w t + phase)``
+    (plus the tray's height ``z(t)`` for a mesh carried by the tray), and their rates."""
+    tray_z, tray_v, _ = prescribed_motion(p, t)
+    for m in range(motion.shape[0]):
+        spin = motion[m, MO_SPIN]
+        kx = motion[m, MO_AX]
+        ky = motion[m, MO_AY]
+        kz = motion[m, MO_AZ]
+        th = spin * t
+        c = math.cos(th)
+        s = math.sin(th)
+        q = 1.0 - c
+        pose[m, PO_R + 0] = c + q * kx * kx
+        pose[m, PO_R + 1] = q * kx * ky - s * kz
+        pose[m, PO_R + 2] = q * kx * kz + s * ky
+        pose[m, PO_R + 3] = q * ky * kx + s * kz
+        pose[m, PO_R + 4] = c + q * ky * ky
+        pose[m, PO_R + 5] = q * ky * kz - s * kx
+        pose[m, PO_R + 6] = q * kz * kx - s * ky
+        pose[m, PO_R + 7] = q * kz * ky + s * kx
+        pose[m, PO_R + 8] = c + q * kz * kz
+        amp = motion[m, MO_AMP]
+        w = motion[m, MO_OMEGA]
+        ph = w * t + motion[m, MO_PHASE]
+        st = amp * math.sin(ph)
+        vt = amp * w * math.cos(ph)
+        pose[m, PO_TX] = motion[m, MO_DX] * st
+        pose[m, PO_TY] = motion[m, MO_DY] * st
+        pose[m, PO_TZ] = motion[m, MO_DZ] * st
+        pose[m, PO_VX] = motion[m, MO_DX] * vt
+        pose[m, PO_VY] = motion[m, MO_DY] * vt
+        pose[m, PO_VZ] = motion[m, MO_DZ] * vt
+        if motion[m, MO_TRAY] > 0.0:
+            pose[m, PO_TZ] += tray_z
+            pose[m, PO_VZ] += tray_v
+        pose[m, PO_WX] = spin * kx
+        pose[m, PO_WY] = spin * ky
+        pose[m, PO_WZ] = spin * kz
+        pose[m, PO_SPINS] = 1.0 if spin != 0.0 else 0.0
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _to_body(pose, motion, m, x, y, z):
+    """A world point [m] in mesh m's own frame: ``p0 + R^T (x - p0 - T)``, or ``x - T``."""
+    wx = x - pose[m, PO_TX]
+    wy = y - pose[m, PO_TY]
+    wz = z - pose[m, PO_TZ]
+    if pose[m, PO_SPINS] == 0.0:
+        return wx, wy, wz
+    px = motion[m, MO_PX]
+    py = motion[m, MO_PY]
+    pz = motion[m, MO_PZ]
+    wx -= px
+    wy -= py
+    wz -= pz
+    bx = px + pose[m, PO_R + 0] * wx + pose[m, PO_R + 3] * wy + pose[m, PO_R + 6] * wz
+    by = py + pose[m, PO_R + 1] * wx + pose[m, PO_R + 4] * wy + pose[m, PO_R + 7] * wz
+    bz = pz + pose[m, PO_R + 2] * wx + pose[m, PO_R + 5] * wy + pose[m, PO_R + 8] * wz
+    return bx, by, bz
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _rotate(pose, m, ux, uy, uz):
+    """A body-frame vector in the world frame: ``R u`` (unchanged for a mesh that does not turn)."""
+    if pose[m, PO_SPINS] == 0.0:
+        return ux, uy, uz
+    return (
+        pose[m, PO_R + 0] * ux + pose[m, PO_R + 1] * uy + pose[m, PO_R + 2] * uz,
+        pose[m, PO_R + 3] * ux + pose[m, PO_R + 4] * uy + pose[m, PO_R + 5] * uz,
+        pose[m, PO_R + 6] * ux + pose[m, PO_R + 7] * uy + pose[m, PO_R + 8] * uz,
+    )
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _add_candidate(cand, nc, t, kind, fid, qx, qy, qz, ux, uy, uz, dist):
+    """Candidate ``nc`` (unless the same edge or vertex is already one); returns the count."""
+    if kind != KIND_FACE:
+        for k in range(nc):
+            if cand[k, CA_KIND] == kind and cand[k, CA_ID] == fid:
+                return nc
+    if nc >= cand.shape[0]:
+        return nc + 1  # too many: the caller reports it
+    cand[nc, CA_TRI] = t
+    cand[nc, CA_KIND] = kind
+    cand[nc, CA_ID] = fid
+    cand[nc, CA_QX] = qx
+    cand[nc, CA_QY] = qy
+    cand[nc, CA_QZ] = qz
+    cand[nc, CA_UX] = ux
+    cand[nc, CA_UY] = uy
+    cand[nc, CA_UZ] = uz
+    cand[nc, CA_DIST] = dist
+    cand[nc, CA_KEEP] = 1.0
+    return nc + 1
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _same_point(cand, k, j, tol):
+    dx = cand[k, CA_QX] - cand[j, CA_QX]
+    dy = cand[k, CA_QY] - cand[j, CA_QY]
+    dz = cand[k, CA_QZ] - cand[j, CA_QZ]
+    return dx * dx + dy * dy + dz * dz <= tol * tol
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _filter(cand, nc, tris, edge_vert, edge_tri, edge_out, vert_start, vert_nbr, verts, r):
+    """Mark in ``CA_KEEP`` the candidates that are real contacts (module doc of
+    :mod:`vibroseed.engine.triangles`): faces first, then edges, then vertices, each dropped
+    when a kept contact lies at the same point, when a touched face owns it, or when its normal
+    is outside the feature's normal cone. Every id is global."""
+    tol = SAME_POINT * r
+    for kind in (KIND_FACE, KIND_EDGE, KIND_VERTEX):
+        for k in range(nc):
+            if cand[k, CA_KIND] != kind:
+                continue
+            ux = cand[k, CA_UX]
+            uy = cand[k, CA_UY]
+            uz = cand[k, CA_UZ]
+            keep = True
+            for j in range(nc):  # a kept contact at the same point, or a touched face owning it
+                if j == k or cand[j, CA_KEEP] == 0.0 or cand[j, CA_KIND] > kind:
+                    continue
+                if cand[j, CA_KIND] == kind and j > k:
+                    continue
+                if _same_point(cand, k, j, tol):
+                    keep = False
+                    break
+                if kind == KIND_EDGE and cand[j, CA_KIND] == KIND_FACE:
+                    e = int(cand[k, CA_ID])
+                    tj = int(cand[j, CA_TRI])
+                    if edge_tri[e, 0] == tj or edge_tri[e, 1] == tj:
+                        keep = False
+                        break
+                if kind == KIND_VERTEX:
+                    vid = int(cand[k, CA_ID])
+                    if cand[j, CA_KIND] == KIND_FACE:
+                        tj = int(cand[j, CA_TRI])
+                        if tris[tj, 0] == vid or tris[tj, 1] == vid or tris[tj, 2] == vid:
+                            keep = False
+                            break
+                    elif cand[j, CA_KIND] == KIND_EDGE:
+                        e = int(cand[j, CA_ID])
+                        if edge_vert[e, 0] == vid or edge_vert[e, 1] == vid:
+                            keep = False
+                            break
+            if keep and kind == KIND_EDGE:
+                e = int(cand[k, CA_ID])
+                for side in range(2):
+                    if edge_tri[e, side] >= 0:
+                        o = 3 * side
+                        if dot3(ux, uy, uz, edge_out[e, o], edge_out[e, o + 1], edge_out[e, o + 2]) < -CONE_TOL:
+                            keep = False
+            if keep and kind == KIND_VERTEX:
+                vid = int(cand[k, CA_ID])
+                for q in range(vert_start[vid], vert_start[vid + 1]):
+                    nb = vert_nbr[q]
+                    ex = verts[nb, 0] - verts[vid, 0]
+                    ey = verts[nb, 1] - verts[vid, 1]
+                    ez = verts[nb, 2] - verts[vid, 2]
+                    if dot3(ux, uy, uz, ex, ey, ez) > CONE_TOL * math.sqrt(ex * ex + ey * ey + ez * ez):
+                        keep = False
+                        break
+            cand[k, CA_KEEP] = 1.0 if keep else 0.0
+
+
+@njit(cache=True, error_model="numpy", parallel=True)
+def mesh_forces(
+    pos,
+    vel_pred,
+    omega_pred,
+    radius,
+    inv_mass,
+    p,
+    t,
+    dt_hist,
+    err,
+    motion,
+    pose,
+    grid,
+    cell_start,
+    cell_tri,
+    verts,
+    tris,
+    normal,
+    tri_edge,
+    edge_vert,
+    edge_tri,
+    edge_out,
+    vert_start,
+    vert_nbr,
+    laws,
+    slot_mesh,
+    slot_normal,
+    slot_xi,
+    cand_scratch,
+    old_scratch,
+    ext_force,
+    ext_torque,
+):
+    """Contact force and torque of every mesh on every seed at time ``t`` (module docstring).
+
+    Triangle, edge and vertex arrays of all meshes are concatenated; a mesh's grid row holds
+    its offsets; every triangle, edge and vertex id is global. ``laws``: one law block
+    (``PAIR_SIZE`` values) per mesh. ``slot_*``: each seed's contact slots (mesh or -1, last
+    world normal, springs). ``*_scratch``: one block per thread.
+    """
+    mesh_poses(motion, p, t, pose)
+    n = pos.shape[0]
+    n_mesh = motion.shape[0]
+    clamp = p[P.CLAMP] > 0.0
+    maxov = p[P.MAX_OVERLAP]
+    for i in prange(n):
+        tid = numba.get_thread_id()
+        cand = cand_scratch[tid]
+        old = old_scratch[tid]
+        r = radius[i]
+        # the seed's contacts of the last step, to match by their normals
+        n_old = 0
+        for k in range(MAX_MESH_CONTACTS):
+            if slot_mesh[i, k] >= 0:
+                old[n_old, OS_MESH] = slot_mesh[i, k]
+                old[n_old, OS_NX] = slot_normal[i, k, 0]
+                old[n_old, OS_NY] = slot_normal[i, k, 1]
+                old[n_old, OS_NZ] = slot_normal[i, k, 2]
+                for c in range(SLOT_XI_COLUMNS):
+                    old[n_old, OS_XI + c] = slot_xi[i, k, c]
+                old[n_old, OS_USED] = 0.0
+                n_old += 1
+                slot_mesh[i, k] = -1
+        n_new = 0
+        fx = 0.0
+        fy = 0.0
+        fz = 0.0
+        tx = 0.0
+        ty = 0.0
+        tz = 0.0
+        for m in range(n_mesh):
+            g = grid[m]
+            bx, by, bz = _to_body(pose, motion, m, pos[i, 0], pos[i, 1], pos[i, 2])
+            cell = grid_cell(g, bx, by, bz)
+            if cell < 0:
+                continue
+            c0 = int(g[GR_CELL0]) + cell
+            nc = 0
+            for q in range(cell_start[c0], cell_start[c0 + 1]):
+                tri = cell_tri[q]
+                a = tris[tri, 0]
+                b = tris[tri, 1]
+                c = tris[tri, 2]
+                # a quick rejection by the triangle's plane
+                nx = normal[tri, 0]
+                ny = normal[tri, 1]
+                nz = normal[tri, 2]
+                sd = dot3(nx, ny, nz, bx - verts[a, 0], by - verts[a, 1], bz - verts[a, 2])
+                if abs(sd) >= r:
+                    continue
+                qx, qy, qz, feat = closest_point_on_triangle(
+                    bx,
+                    by,
+                    bz,
+                    verts[a, 0],
+                    verts[a, 1],
+                    verts[a, 2],
+                    verts[b, 0],
+                    verts[b, 1],
+                    verts[b, 2],
+                    verts[c, 0],
+                    verts[c, 1],
+                    verts[c, 2],
+                )
+                kind = feature_kind(feat)
+                if kind == KIND_FACE:
+                    s = 1.0 if sd >= 0.0 else -1.0
+                    nc = _add_candidate(cand, nc, tri, kind, tri, qx, qy, qz, s * nx, s * ny, s * nz, abs(sd))
+                    continue
+                dx = bx - qx
+                dy = by - qy
+                dz = bz - qz
+                d2 = dx * dx + dy * dy + dz * dz
+                if d2 >= r * r or d2 == 0.0:
+                    continue
+                dist = math.sqrt(d2)
+                if kind == KIND_EDGE:
+                    fid = tri_edge[tri, feat - 1]
+                else:
+                    fid = tris[tri, feat - 4]
+                nc = _add_candidate(cand, nc, tri, kind, fid, qx, qy, qz, dx / dist, dy / dist, dz / dist, dist)
+            if nc > cand.shape[0]:
+                err[ERR_CODE] = ERR_MESH
+                err[ERR_SEED] = i
+                err[ERR_PARTNER] = wall_partner(WALL_MESH)
+                nc = cand.shape[0]
+            _filter(cand, nc, tris, edge_vert, edge_tri, edge_out, vert_start, vert_nbr, verts, r)
+            law = pair_law(laws, m * PAIR_SIZE)
+            rolling = has_rolling(law)
+            for k in range(nc):
+                if cand[k, CA_KEEP] == 0.0:
+                    continue
+                delta = r - cand[k, CA_DIST]
+                if delta > maxov * r:
+                    err[ERR_CODE] = ERR_OVERLAP
+                    err[ERR_SEED] = i
+                    err[ERR_PARTNER] = wall_partner(WALL_MESH)
+                ux, uy, uz = _rotate(pose, m, cand[k, CA_UX], cand[k, CA_UY], cand[k, CA_UZ])
+                # the wall's velocity at the contact point: V_T + Omega x R (q - p0)
+                wvx = pose[m, PO_VX]
+                wvy = pose[m, PO_VY]
+                wvz = pose[m, PO_VZ]
+                if pose[m, PO_SPINS] != 0.0:
+                    lx, ly, lz = _rotate(
+                        pose,
+                        m,
+                        cand[k, CA_QX] - motion[m, MO_PX],
+                        cand[k, CA_QY] - motion[m, MO_PY],
+                        cand[k, CA_QZ] - motion[m, MO_PZ],
+                    )
+                    wvx += pose[m, PO_WY] * lz - pose[m, PO_WZ] * ly
+                    wvy += pose[m, PO_WZ] * lx - pose[m, PO_WX] * lz
+                    wvz += pose[m, PO_WX] * ly - pose[m, PO_WY] * lx
+                # the history: the old slot on this mesh with the nearest normal
+                best = -1
+                best_cos = MATCH_COS
+                for o in range(n_old):
+                    if old[o, OS_USED] != 0.0 or old[o, OS_MESH] != m:
+                        continue
+                    cs = dot3(ux, uy, uz, old[o, OS_NX], old[o, OS_NY], old[o, OS_NZ])
+                    if cs > best_cos:
+                        best_cos = cs
+                        best = o
+                x0 = 0.0
+                x1 = 0.0
+                x2 = 0.0
+                y0 = 0.0
+                y1 = 0.0
+                y2 = 0.0
+                if best >= 0:
+                    old[best, OS_USED] = 1.0
+                    x0 = old[best, OS_XI]
+                    x1 = old[best, OS_XI + 1]
+                    x2 = old[best, OS_XI + 2]
+                    y0 = old[best, OS_XI + 3]
+                    y1 = old[best, OS_XI + 4]
+                    y2 = old[best, OS_XI + 5]
+                wx = r * omega_pred[i, 0]
+                wy = r * omega_pred[i, 1]
+                wz = r * omega_pred[i, 2]
+                vx = vel_pred[i, 0] - wvx - (wy * uz - wz * uy)
+                vy = vel_pred[i, 1] - wvy - (wz * ux - wx * uz)
+                vz = vel_pred[i, 2] - wvz - (wx * uy - wy * ux)
+                cfx, cfy, cfz, x0, x1, x2, fn = contact_force(
+                    law, ux, uy, uz, delta, vx, vy, vz, x0, x1, x2, clamp, dt_hist, r, 0.0, inv_mass, i, i
+                )
+                fx += cfx
+                fy += cfy
+                fz += cfz
+                tx -= r * (uy * cfz - uz * cfy)
+                ty -= r * (uz * cfx - ux * cfz)
+                tz -= r * (ux * cfy - uy * cfx)
+                if rolling:
+                    mx, my, mz, y0, y1, y2 = rolling_torque(
+                        law,
+                        ux,
+                        uy,
+                        uz,
+                        omega_pred[i, 0] - pose[m, PO_WX],
+                        omega_pred[i, 1] - pose[m, PO_WY],
+                        omega_pred[i, 2] - pose[m, PO_WZ],
+                        fn,
+                        r,
+                        y0,
+                        y1,
+                        y2,
+                        dt_hist,
+                        inv_mass[i] / (SPHERE_INERTIA_FACTOR * r * r),
+                        p[P.DT],
+                    )
+                    tx += mx
+                    ty += my
+                    tz += mz
+                if n_new >= MAX_MESH_CONTACTS:
+                    err[ERR_CODE] = ERR_MESH
+                    err[ERR_SEED] = i
+                    err[ERR_PARTNER] = wall_partner(WALL_MESH)
+                    continue
+                slot_mesh[i, n_new] = m
+                slot_normal[i, n_new, 0] = ux
+                slot_normal[i, n_new, 1] = uy
+                slot_normal[i, n_new, 2] = uz
+                slot_xi[i, n_new, 0] = x0
+                slot_xi[i, n_new, 1] = x1
+                slot_xi[i, n_new, 2] = x2
+                slot_xi[i, n_new, 3] = y0
+                slot_xi[i, n_new, 4] = y1
+                slot_xi[i, n_new, 5] = y2
+                n_new += 1
+        store_pair(i, ext_force, ext_torque, fx, fy, fz, tx, ty, tz)
+
+
+class MeshWallArrays(NamedTuple):
+    """What the mesh kernel reads and writes each step (:func:`mesh_forces`)."""
+
+    motion: np.ndarray  # (M, MOTION_COLUMNS)
+    pose: np.ndarray  # (M, POSE_COLUMNS) scratch: the poses of this step
+    grid: np.ndarray  # (M, GRID_COLUMNS)
+    cell_start: np.ndarray  # (cells + 1,) all meshes' grid rows
+    cell_tri: np.ndarray  # triangle ids (global) of the rows
+    verts: np.ndarray  # (V, 3) [m] body frame
+    tris: np.ndarray  # (T, 3) global vertex ids
+    normal: np.ndarray  # (T, 3)
+    tri_edge: np.ndarray  # (T, 3) edge ids of ab, bc, ca
+    edge_vert: np.ndarray  # (E, 2) vertex ids
+    edge_tri: np.ndarray  # (E, 2) triangle ids, -1: an open edge
+    edge_out: np.ndarray  # (E, 6) the edge's normal cone (triangles.mesh_topology)
+    vert_start: np.ndarray  # (V + 1,) row starts of each vertex's neighbours
+    vert_nbr: np.ndarray  # vertex ids
+    laws: np.ndarray  # (M * PAIR_SIZE,) the law of each mesh
+    slot_mesh: np.ndarray  # (N, MAX_MESH_CONTACTS) int64, -1: free
+    slot_normal: np.ndarray  # (N, MAX_MESH_CONTACTS, 3)
+    slot_xi: np.ndarray  # (N, MAX_MESH_CONTACTS, SLOT_XI_COLUMNS) [m]
+    cand_scratch: np.ndarray  # (threads, MAX_CANDIDATES, CANDIDATE_COLUMNS)
+    old_scratch: np.ndarray  # (threads, MAX_MESH_CONTACTS, OLD_COLUMNS)
+    ext_force: np.ndarray  # (N, 3) [N]
+    ext_torque: np.ndarray  # (N, 3) [N m]
+
+
+@overload(external_forces, jit_options={"cache": True})
+def _mesh_wall_forces(ext, pos, vel_pred, omega_pred, radius, inv_mass, p, t, dt_hist, err):
+    if not is_arrays_of(ext, MeshWallArrays):
+        return None
+
+    def impl(ext, pos, vel_pred, omega_pred, radius, inv_mass, p, t, dt_hist, err):
+        mesh_forces(
+            pos,
+            vel_pred,
+            omega_pred,
+            radius,
+            inv_mass,
+            p,
+            t,
+            dt_hist,
+            err,
+            ext.motion,
+            ext.pose,
+            ext.grid,
+            ext.cell_start,
+            ext.cell_tri,
+            ext.verts,
+            ext.tris,
+            ext.normal,
+            ext.tri_edge,
+            ext.edge_vert,
+            ext.edge_tri,
+            ext.edge_out,
+            ext.vert_start,
+            ext.vert_nbr,
+            ext.laws,
+            ext.slot_mesh,
+            ext.slot_normal,
+            ext.slot_xi,
+            ext.cand_scratch,
+            ext.old_scratch,
+            ext.ext_force,
+            ext.ext_torque,
+        )
+
+    return impl
+
+
+# -- the Python side --------------------------------------------------------------------------
+@dataclass(frozen=True)
+class MeshMotion:
+    """A mesh's prescribed motion: ``x(t) = p0 + R(spin t) (x0 - p0) + d A sin(2 pi f t + phase)``
+    (+ the tray's height when ``with_tray``). SI units: m, Hz, rad, rad/s."""
+
+    direction: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    amplitude: float = 0.0
+    frequency: float = 0.0
+    phase: float = 0.0
+    axis: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    point: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    spin: float = 0.0
+    with_tray: bool = False
+
+    def __post_init__(self):
+        for label, vec in (("direction", self.direction), ("axis", self.axis)):
+            if not np.isclose(np.linalg.norm(vec), 1.0, rtol=0.0, atol=1e-12):
+                raise ValueError(f"mesh motion: {label} {vec} must be a unit vector")
+        if self.amplitude < 0.0 or self.frequency < 0.0:
+            raise ValueError(f"mesh motion: amplitude {self.amplitude} and frequency {self.frequency} must be >= 0")
+
+    def row(self) -> np.ndarray:
+        r = np.zeros(MOTION_COLUMNS)
+        r[[MO_DX, MO_DY, MO_DZ]] = self.direction
+        r[MO_AMP] = self.amplitude
+        r[MO_OMEGA] = 2.0 * math.pi * self.frequency
+        r[MO_PHASE] = self.phase
+        r[[MO_AX, MO_AY, MO_AZ]] = self.axis
+        r[[MO_PX, MO_PY, MO_PZ]] = self.point
+        r[MO_SPIN] = self.spin
+        r[MO_TRAY] = 1.0 if self.with_tray else 0.0
+        return r
+
+    def peak_speed(self, extent: float, tray_speed: float = 0.0) -> float:
+        """The fastest a point of the mesh moves [m/s], the farthest point ``extent`` [m] from the axis."""
+        return (
+            self.amplitude * 2.0 * math.pi * self.frequency
+            + abs(self.spin) * extent
+            + (tray_speed if self.with_tray else 0.0)
+        )
+
+
+@dataclass(frozen=True)
+class MeshWall:
+    """One rigid mesh: vertices ``(V, 3)`` [m] where it is at ``t = 0``, triangles ``(T, 3)``,
+    its contact ``law`` (a law block of ``PAIR_SIZE`` values, :mod:`vibroseed.engine.params`),
+    its motion and a name for messages."""
+
+    name: str
+    vertices: np.ndarray
+    faces: np.ndarray
+    law: tuple[float, ...]
+    motion: MeshMotion = field(default_factory=MeshMotion)
+
+    def __post_init__(self):
+        if len(self.law) != PAIR_SIZE:
+            raise ValueError(f"mesh {self.name!r}: a law block has {PAIR_SIZE} values, not {len(self.law)}")
+
+    @property
+    def topology(self) -> dict[str, np.ndarray]:
+        return mesh_topology(self.vertices, self.faces, self.name)
+
+
+@dataclass(frozen=True)
+class MeshDescription:
+    """What files and figures draw of the meshes: each mesh's name, vertices where it is at
+    ``t = 0`` [m], triangles and motion row (``MO_*``)."""
+
+    names: tuple[str, ...]
+    vertices: tuple[np.ndarray, ...]
+    faces: tuple[np.ndarray, ...]
+    motion: np.ndarray
+
+    def posed(self, t: float, tray_z: float = 0.0) -> list[tuple[str, np.ndarray, np.ndarray]]:
+        """Each mesh as ``(name, vertices (V, 3) [m], triangles)`` at time ``t`` [s], the tray at
+        height ``tray_z`` [m]: the motion of :func:`mesh_poses` (numpy)."""
+        out = []
+        for name, v, f, mo in zip(self.names, self.vertices, self.faces, self.motion):
+            k = mo[[MO_AX, MO_AY, MO_AZ]]
+            th = mo[MO_SPIN] * t
+            kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+            rot = np.eye(3) + math.sin(th) * kx + (1.0 - math.cos(th)) * (kx @ kx)
+            p0 = mo[[MO_PX, MO_PY, MO_PZ]]
+            shift = mo[[MO_DX, MO_DY, MO_DZ]] * mo[MO_AMP] * math.sin(mo[MO_OMEGA] * t + mo[MO_PHASE])
+            if mo[MO_TRAY] > 0.0:
+                shift = shift + np.array([0.0, 0.0, tray_z])
+            out.append((name, p0 + (v - p0) @ rot.T + shift, f))
+        return out
+
+
+@register_provider
+class MeshWalls(ExternalProvider):
+    """The meshes of a scenario installed in an engine of ``n`` seeds; ``reach`` [m]: the largest
+    seed radius (the grids list every triangle within it of a cell)."""
+
+    name = "mesh_walls"
+
+    def __init__(self, n: int, meshes: list[MeshWall], reach: float):
+        if not meshes:
+            raise ValueError("MeshWalls: no meshes")
+        self.meshes = list(meshes)
+        self.names = [m.name for m in meshes]
+        verts, tris, normal, tri_edge, edge_vert, edge_tri, edge_out = [], [], [], [], [], [], []
+        vert_start, vert_nbr, cell_start, cell_tri, grid = [], [], [], [], []
+        v0 = t0 = e0 = c0 = 0
+        for mesh in meshes:
+            topo = mesh.topology
+            geom, cs, ct = triangle_grid(mesh.vertices, mesh.faces, 1.001 * reach)
+            grid.append([*geom, c0, t0, e0, v0])
+            verts.append(np.asarray(mesh.vertices, dtype=np.float64))
+            tris.append(np.asarray(mesh.faces, dtype=np.int64) + v0)
+            normal.append(topo["normal"])
+            tri_edge.append(topo["tri_edge"] + e0)
+            edge_vert.append(topo["edge_vert"] + v0)
+            edge_tri.append(np.where(topo["edge_tri"] >= 0, topo["edge_tri"] + t0, -1))
+            edge_out.append(topo["edge_out"])
+            vs = topo["vert_start"] + (vert_start[-1][-1] if vert_start else 0)
+            vert_start.append(vs if not vert_start else vs[1:])
+            vert_nbr.append(topo["vert_nbr"] + v0)
+            base = cell_start[-1][-1] if cell_start else 0
+            cell_start.append(cs + base if not cell_start else (cs + base)[1:])
+            cell_tri.append(ct + t0)
+            c0 += len(cs) - 1
+            t0 += len(mesh.faces)
+            e0 += len(topo["edge_vert"])
+            v0 += len(mesh.vertices)
+        threads = numba.config.NUMBA_NUM_THREADS
+        cat = np.concatenate
+        self._arrays = MeshWallArrays(
+            np.array([m.motion.row() for m in meshes]),
+            np.zeros((len(meshes), POSE_COLUMNS)),
+            np.array(grid, dtype=np.float64),
+            cat(cell_start).astype(np.int64),
+            cat(cell_tri).astype(np.int64),
+            np.ascontiguousarray(cat(verts)),
+            np.ascontiguousarray(cat(tris)),
+            np.ascontiguousarray(cat(normal)),
+            np.ascontiguousarray(cat(tri_edge)),
+            np.ascontiguousarray(cat(edge_vert)),
+            np.ascontiguousarray(cat(edge_tri)),
+            np.ascontiguousarray(cat(edge_out)),
+            cat(vert_start).astype(np.int64),
+            cat(vert_nbr).astype(np.int64),
+            np.concatenate([np.asarray(m.law, dtype=np.float64) for m in meshes]),
+            -np.ones((n, MAX_MESH_CONTACTS), dtype=np.int64),
+            np.zeros((n, MAX_MESH_CONTACTS, 3)),
+            np.zeros((n, MAX_MESH_CONTACTS, SLOT_XI_COLUMNS)),
+            np.zeros((threads, MAX_CANDIDATES, CANDIDATE_COLUMNS)),
+            np.zeros((threads, MAX_MESH_CONTACTS, OLD_COLUMNS)),
+            np.zeros((n, 3)),
+            np.zeros((n, 3)),
+        )
+
+    @property
+    def arrays(self) -> MeshWallArrays:
+        return self._arrays
+
+    def check_engine(self, eng) -> None:
+        if any(m.motion.with_tray for m in self.meshes) and tray_is_dynamic(eng.params):
+            raise ValueError(
+                "a mesh carried by the tray (motion with_tray) needs a prescribed tray motion; "
+                "the dynamic tray (tray.mass > 0) does not carry meshes yet"
+            )
+
+    def state(self) -> dict[str, np.ndarray]:
+        a = self._arrays
+        st = {f"mesh_{k}": np.asarray(getattr(a, k)).copy() for k in MeshWallArrays._fields}
+        st["mesh_names"] = np.array([n.encode() for n in self.names], dtype="S")
+        return st
+
+    @classmethod
+    def from_state(cls, st: dict) -> MeshWalls:
+        walls = cls.__new__(cls)
+        walls.meshes = []
+        walls.names = [bytes(x).decode() for x in np.asarray(st["mesh_names"])]
+        walls._arrays = MeshWallArrays(*(np.ascontiguousarray(st[f"mesh_{k}"]).copy() for k in MeshWallArrays._fields))
+        return walls
+
+    @property
+    def description(self) -> MeshDescription:
+        a = self._arrays
+        g = a.grid
+        v_ends = [*g[1:, GR_VERT0].astype(int), len(a.verts)]
+        t_ends = [*g[1:, GR_TRI0].astype(int), len(a.tris)]
+        verts, faces = [], []
+        for m in range(len(g)):
+            v0, t0 = int(g[m, GR_VERT0]), int(g[m, GR_TRI0])
+            verts.append(a.verts[v0 : v_ends[m]].copy())
+            faces.append(a.tris[t0 : t_ends[m]] - v0)
+        return MeshDescription(tuple(self.names), tuple(verts), tuple(faces), a.motion.copy())
+
+    def forget(self, seeds: np.ndarray) -> None:
+        a = self._arrays
+        a.slot_mesh[seeds] = -1
+        a.slot_xi[seeds] = 0.0
+        a.ext_force[seeds] = 0.0
+        a.ext_torque[seeds] = 0.0
+
+    def evaluate(self, pos, vel, omega, radius, mass, p, t: float, dt_hist: float = 0.0) -> tuple[np.ndarray, ...]:
+        """The meshes' forces [N] and torques [N m] on seeds at ``pos`` [m] moving at ``vel``
+        [m/s], ``omega`` [rad/s] at time ``t`` [s], outside an engine (``dt_hist`` > 0 grows the
+        springs as a step would); returns copies of both and the error slots."""
+        err = np.zeros(ERR_SIZE, dtype=np.int64)
+        f64 = lambda x: np.ascontiguousarray(x, dtype=np.float64)  # noqa: E731
+        seeds = (f64(pos), f64(vel), f64(omega), f64(radius), 1.0 / f64(mass))
+        mesh_forces(*seeds, f64(p), t, dt_hist, err, *self._arrays)
+        return self._arrays.ext_force.copy(), self._arrays.ext_torque.copy(), err
+
+    def contacts(self, i: int) -> list[tuple[str, np.ndarray]]:
+        """Seed i's mesh contacts at the last step: ``(mesh name, world normal)`` each."""
+        a = self._arrays
+        return [(self.names[int(m)], a.slot_normal[i, k].copy()) for k, m in enumerate(a.slot_mesh[i]) if m >= 0]
+
+    def explain_overlap(self, eng, seeds: tuple[int, ...]) -> str | None:
+        touching = sorted({name for i in seeds for name, _ in self.contacts(i)})
+        if not touching:
+            return None
+        return (
+            f"seed {seeds[0]} overlaps the mesh {', '.join(touching)} too deeply: the mesh moves too fast for the "
+            "step or its contact is too soft; reduce run.timestep or the mesh's speed, or stiffen its material"
+        )
+
+
+__all__ = [
+    "MeshDescription",
+    "MeshError",
+    "MeshMotion",
+    "MeshWall",
+    "MeshWallArrays",
+    "MeshWalls",
+    "mesh_forces",
+    "mesh_poses",
+]

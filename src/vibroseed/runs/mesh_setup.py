@@ -1,0 +1,106 @@
+"""A scenario's CAD meshes as the engine's mesh walls, and the checks made before anything runs.
+
+:func:`mesh_walls` reads each ``[meshes.NAME]`` file (:func:`vibroseed.io.meshes.load_mesh`),
+gives it the law of its pair type against its material and its motion, and refuses a mesh that
+moves faster than the step allows (:func:`check_mesh_speeds`). :func:`check_start_overlaps`
+refuses a bed whose seeds start inside a mesh.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from vibroseed.engine import Engine, SimulationError
+from vibroseed.engine.mesh_walls import MeshMotion, MeshWall, MeshWalls
+from vibroseed.io.meshes import load_mesh
+from vibroseed.scenario import Scenario, max_radius, min_radius
+
+#: a mesh may move at most this fraction of run.max_overlap x the smallest radius in one step,
+#: so that no seed passes into it further than the overlap the run allows before its contact acts
+TUNNEL_FRACTION = 0.5
+
+
+def mesh_motion(s: Scenario, name: str) -> MeshMotion:
+    """The engine's motion of mesh ``name`` (SI: the phase in rad, the speed in rad/s)."""
+    mo = s.meshes[name].motion
+    return MeshMotion(
+        direction=mo.unit("direction"),
+        amplitude=mo.amplitude,
+        frequency=mo.frequency,
+        phase=math.radians(mo.phase),
+        axis=mo.unit("axis"),
+        point=tuple(mo.point),
+        spin=mo.speed * 2.0 * math.pi / 60.0,
+        with_tray=mo.with_tray,
+    )
+
+
+def load_meshes(s: Scenario) -> list[MeshWall]:
+    """Every mesh of the scenario, read and placed, with its law and motion."""
+    out = []
+    for name, m in s.meshes.items():
+        verts, faces = load_mesh(
+            m.file,
+            name,
+            units=m.units,
+            scale=m.scale,
+            rotate_axis=m.rotate_axis,
+            rotate_angle=m.rotate_angle,
+            translate=m.translate,
+            closed=m.closed,
+            min_extent=2.0 * min_radius(s),
+        )
+        out.append(MeshWall(name, verts, faces, s.mesh_law(name), mesh_motion(s, name)))
+    return out
+
+
+def peak_mesh_speed(s: Scenario, mesh: MeshWall) -> float:
+    """The fastest any point of ``mesh`` moves [m/s]: its sine's peak speed, its rotation's speed
+    at the vertex farthest from the axis, and the tray's peak speed if it rides on the tray."""
+    mo = mesh.motion
+    rel = mesh.vertices - np.asarray(mo.point)
+    axial = rel @ np.asarray(mo.axis)
+    extent = float(np.sqrt(np.max(np.sum(rel * rel, axis=1) - axial * axial, initial=0.0)))
+    tray_speed = 2.0 * math.pi * s.vibration.frequency * s.vibration.amplitude
+    return mo.peak_speed(extent, tray_speed)
+
+
+def check_mesh_speeds(s: Scenario, meshes: list[MeshWall]) -> None:
+    """Refuse a mesh whose surface moves more than :data:`TUNNEL_FRACTION` of the allowed overlap
+    in one step: a thin mesh could then pass through a seed before its contact pushes it out."""
+    allowed = TUNNEL_FRACTION * s.run.max_overlap * min_radius(s)
+    for mesh in meshes:
+        v = peak_mesh_speed(s, mesh)
+        if v * s.run.timestep > allowed:
+            raise SimulationError(
+                f"meshes.{mesh.name}: its surface moves at up to {v:.3g} m/s, {v * s.run.timestep:.3g} m per step "
+                f"of run.timestep = {s.run.timestep:g} s; a seed could pass into it by more than the overlap the run "
+                f"allows. Allowed: at most {allowed:.3g} m per step (half of run.max_overlap x the smallest "
+                f"radius): use run.timestep <= {allowed / v:.3g} s, or slow the mesh (meshes.{mesh.name}.motion)"
+            )
+
+
+def mesh_walls(s: Scenario, n: int) -> MeshWalls | None:
+    """The provider holding every mesh of the scenario for an engine of ``n`` seeds (None without meshes)."""
+    if not s.meshes:
+        return None
+    meshes = load_meshes(s)
+    check_mesh_speeds(s, meshes)
+    return MeshWalls(n, meshes, reach=max_radius(s))
+
+
+def check_start_overlaps(eng: Engine, walls: MeshWalls) -> None:
+    """Refuse seeds that start inside a mesh (a mesh placed through the bed's insertion region)."""
+    walls.evaluate(eng.pos, eng.vel, eng.omega, eng.radius, eng.mass, eng.params, eng.time)
+    touching = np.flatnonzero(np.any(walls.arrays.slot_mesh >= 0, axis=1))
+    names = sorted({name for i in touching[:50] for name, _ in walls.contacts(int(i))})
+    walls.forget(np.arange(eng.n))
+    if len(touching):
+        raise SimulationError(
+            f"{len(touching)} seeds start inside or touching the mesh {', '.join(names)} (the first: seed "
+            f"{int(touching[0])} at {np.round(eng.pos[touching[0]], 6).tolist()} m); seeds are inserted on a "
+            "lattice over the tray (tray.length x tray.width, from the floor up): move the mesh "
+            "(meshes.NAME.translate) or make room (fewer bed.seeds)"
+        )

@@ -1,0 +1,191 @@
+"""CAD meshes in a scenario (issue 24): files read with trimesh in their units and placement,
+every bad input refused by name before anything runs, and a bed held by a mesh lid."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from vibroseed.engine import SimulationError
+from vibroseed.engine.triangles import mesh_topology, open_edges
+from vibroseed.io.meshes import MeshFileError, load_mesh, write_stl
+from vibroseed.runs.bed_setup import build_bed
+from vibroseed.scenario import ScenarioError, load_scenario
+
+
+def _square(side: float, z: float = 0.0, cells: int = 2):
+    xs = np.linspace(0.0, side, cells + 1)
+    gx, gy = np.meshgrid(xs, xs, indexing="ij")
+    verts = np.column_stack([gx.ravel(), gy.ravel(), np.full(gx.size, z)])
+    faces = []
+    for i in range(cells):
+        for j in range(cells):
+            a, b, c, d = (
+                i * (cells + 1) + j,
+                (i + 1) * (cells + 1) + j,
+                (i + 1) * (cells + 1) + j + 1,
+                i * (cells + 1) + j + 1,
+            )
+            faces += [(a, b, c), (a, c, d)]
+    return verts, np.array(faces)
+
+
+def _cube(side: float):
+    v = np.array([[x, y, z] for x in (0, side) for y in (0, side) for z in (0, side)], dtype=float)
+    quads = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)]
+    return v, np.array([f for a, b, c, d in quads for f in ((a, b, c), (a, c, d))])
+
+
+def test_an_stl_in_mm_is_read_in_metres_placed_and_merged(tmp_path):
+    v, f = _cube(0.01)
+    path = write_stl(tmp_path / "cube.stl", v, f, units="mm")
+    verts, faces = load_mesh(path, "cube", units="mm", rotate_axis=(0, 0, 1), rotate_angle=90.0, translate=(0.1, 0, 0))
+    assert len(verts) == 8 and len(faces) == 12  # the STL's repeated vertices merged: edges shared
+    assert open_edges(mesh_topology(verts, faces)) == 0
+    np.testing.assert_allclose(verts.min(axis=0), [0.09, 0.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(verts.max(axis=0), [0.1, 0.01, 0.01], atol=1e-12)
+
+
+def test_obj_files_read_too(tmp_path):
+    v, f = _square(20.0)
+    lines = [f"v {x} {y} {z}" for x, y, z in v] + [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in f]
+    (tmp_path / "sq.obj").write_text("\n".join(lines) + "\n")
+    verts, faces = load_mesh(tmp_path / "sq.obj", "sq", units="mm")
+    assert len(faces) == 8
+    np.testing.assert_allclose(np.ptp(verts, axis=0), [0.02, 0.02, 0.0], atol=1e-12)
+
+
+def test_bad_mesh_files_are_refused_by_name(tmp_path):
+    with pytest.raises(MeshFileError, match=r"meshes\.tray\.file = .*no such file"):
+        load_mesh(tmp_path / "missing.stl", "tray")
+    (tmp_path / "junk.stl").write_bytes(b"\x00\x01garbage")
+    with pytest.raises(MeshFileError, match=r"meshes\.tray\.file"):
+        load_mesh(tmp_path / "junk.stl", "tray")
+    (tmp_path / "tray.step").write_text("ISO-10303-21;")
+    with pytest.raises(MeshFileError, match=r"allowed STL \(\.stl\) or OBJ"):
+        load_mesh(tmp_path / "tray.step", "tray")
+    v, f = _square(56.0)  # a 56 mm tray drawn in mm, read as metres
+    path = write_stl(tmp_path / "tray.stl", v, f, units="m")
+    with pytest.raises(MeshFileError, match=r"56 m across in units = 'm'.*units = 'mm'"):
+        load_mesh(path, "tray", units="m")
+    with pytest.raises(MeshFileError, match=r"8 open edges, but closed = true"):
+        load_mesh(write_stl(tmp_path / "sq.stl", *_square(0.02)), "sq", units="mm", closed=True)
+    with pytest.raises(MeshFileError, match=r"across .* allowed 0.0028 to"):
+        load_mesh(write_stl(tmp_path / "tiny.stl", *_square(0.001), units="m"), "tiny", units="mm", min_extent=2.8e-3)
+
+
+def _scenario(tmp_path, mesh_toml: str, extra: str = ""):
+    text = "[tray]\nsides = 'walls'\nlength = 0.03\nwidth = 0.03\n[bed]\nseeds = 60\n" + extra + "\n" + mesh_toml
+    (tmp_path / "s.toml").write_text(text)
+    return load_scenario(tmp_path / "s.toml")
+
+
+def test_a_mesh_file_is_found_beside_the_scenario_and_keys_are_checked(tmp_path):
+    write_stl(tmp_path / "lid.stl", *_square(0.03, 0.012), units="mm")
+    s = _scenario(tmp_path, "[meshes.lid]\nfile = 'lid.stl'\n")
+    assert s.meshes["lid"].file == str((tmp_path / "lid.stl").resolve())
+    with pytest.raises(ScenarioError, match=r"meshes.*lid.*colour"):
+        _scenario(tmp_path, "[meshes.lid]\nfile = 'lid.stl'\ncolour = 'red'\n")
+    with pytest.raises(ScenarioError, match=r"direction.*zero vector"):
+        _scenario(tmp_path, "[meshes.lid]\nfile = 'lid.stl'\n[meshes.lid.motion]\ndirection = [0, 0, 0]\n")
+    with pytest.raises(ScenarioError, match=r"meshes\.lid\.material = 'unobtainium': no such material"):
+        _scenario(
+            tmp_path,
+            "[meshes.lid]\nfile = 'lid.stl'\nmaterial = 'unobtainium'\n",
+            "[seed]\npreset = 'rapeseed'\n",
+        )
+
+
+def test_seeds_inserted_into_a_mesh_and_a_mesh_too_fast_for_the_step_are_refused(tmp_path):
+    write_stl(tmp_path / "low.stl", *_square(0.03, 0.002), units="mm")  # through the lattice's first layer
+    s = _scenario(tmp_path, "[meshes.low]\nfile = 'low.stl'\n")
+    with pytest.raises(SimulationError, match=r"seeds start inside or touching the mesh low"):
+        build_bed(s)
+    write_stl(tmp_path / "lid.stl", *_square(0.03, 0.012), units="mm")
+    s = _scenario(tmp_path, "[meshes.lid]\nfile = 'lid.stl'\n[meshes.lid.motion]\naxis = [0, 1, 0]\nspeed = 3000\n")
+    with pytest.raises(SimulationError, match=r"meshes\.lid: its surface moves at up to .* use run\.timestep <="):
+        build_bed(s)
+
+
+def test_meter_refuses_meshes_until_it_takes_them(tmp_path):
+    from vibroseed.metering.metering_run import MeteringRun
+
+    write_stl(tmp_path / "lid.stl", *_square(0.03, 0.012), units="mm")
+    s = _scenario(tmp_path, "[meshes.lid]\nfile = 'lid.stl'\n")
+    with pytest.raises(ScenarioError, match=r"meshes \(lid\): a metering run does not take mesh walls yet"):
+        MeteringRun(s).prepare(None)
+
+
+def test_a_mesh_lid_holds_the_bed_down(tmp_path):
+    """A bed shaken hard under a fixed mesh lid 8 mm above the floor: seeds hit the lid and none
+    ever gets through it."""
+    write_stl(tmp_path / "lid.stl", *_square(0.03, 0.008, cells=6), units="mm")
+    s = _scenario(
+        tmp_path,
+        "[meshes.lid]\nfile = 'lid.stl'\n",
+        "[vibration]\nfrequency = 20.0\namplitude = 3e-3\n[run]\nsettle = 0.5\nsettle_energy_ratio = 1e-2\n",
+    )
+    eng = build_bed(s)
+    from vibroseed.runs.bed_setup import settle, vibrating_tray
+
+    settle(eng, s)
+    eng.set_tray(vibrating_tray(s))
+    touched = 0
+    top = 0.0
+    for _ in range(40):
+        eng.run(250)
+        touched += int(np.count_nonzero(np.any(eng.external.arrays.slot_mesh >= 0, axis=1)))
+        top = max(top, float(np.max(eng.pos[:, 2])))
+    assert touched > 0
+    assert top < 0.008 - 0.8 * 1.4e-3  # the centres stay a radius (less the overlap) below the lid (17.9 mm without it)
+
+
+def _lid_bed(tmp_path):
+    from vibroseed.runs.bed_setup import settle, vibrating_tray
+
+    write_stl(tmp_path / "lid.stl", *_square(0.03, 0.008, cells=6), units="mm")
+    s = _scenario(
+        tmp_path,
+        "[meshes.lid]\nfile = 'lid.stl'\n"
+        "[meshes.lid.motion]\naxis = [0, 0, 1]\npoint = [0.015, 0.015, 0]\nspeed = 30\n",
+        "[vibration]\nfrequency = 20.0\namplitude = 3e-3\n[run]\nsettle = 0.5\nsettle_energy_ratio = 1e-2\n",
+    )
+    eng = build_bed(s)
+    settle(eng, s)
+    eng.set_tray(vibrating_tray(s))
+    return eng
+
+
+def test_a_mesh_bed_resumes_from_its_state_bit_for_bit(tmp_path):
+    from vibroseed.engine import Engine
+
+    eng = _lid_bed(tmp_path)
+    eng.run(500)
+    copy = Engine.from_state(eng.state())
+    for e in (eng, copy):
+        e.run(1500)
+    assert np.array_equal(copy.pos, eng.pos) and np.array_equal(copy.vel, eng.vel)
+    assert np.array_equal(copy.external.arrays.slot_xi, eng.external.arrays.slot_xi)
+
+
+def test_paraview_frames_draw_the_meshes_at_their_pose(tmp_path):
+    import meshio
+
+    from vibroseed.io.paraview import VtkSeries
+
+    eng = _lid_bed(tmp_path)
+    series = VtkSeries(tmp_path / "out", 1, 0.03, 0.03, walls=True)
+    series.write(eng)
+    eng.run(1000)
+    series.write(eng)
+    assert (tmp_path / "out" / "vtk" / "meshes.pvd").is_file()
+    grid = meshio.read(tmp_path / "out" / "vtk" / "meshes_000001.vtu")
+    assert len(grid.cells_dict["triangle"]) == 72
+    np.testing.assert_allclose(grid.points[:, 2], 0.008, atol=1e-12)
+    # turned about the vertical through the centre by 30 r/min for the time elapsed
+    angle = 30 * 2 * np.pi / 60 * eng.time
+    corner = np.array([0.0, 0.0]) - 0.015
+    turned = 0.015 + np.array(
+        [np.cos(angle) * corner[0] - np.sin(angle) * corner[1], np.sin(angle) * corner[0] + np.cos(angle) * corner[1]]
+    )
+    assert np.min(np.linalg.norm(grid.points[:, :2] - turned, axis=1)) < 1e-12
