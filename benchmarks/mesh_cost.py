@@ -17,8 +17,7 @@ a skin between rebuilds). Three mesh trays:
   worst case, every floor seed over many small triangles.
 
 Each mesh bed is timed against the analytic one with ``interleaved_ratio``. Printed: ns per
-particle-step of both, the ratio, and the largest difference in seed height after the timed
-stretch between the analytic bed and the two-triangle mesh bed (the same physics).
+particle-step of both and the ratio (``--trays`` picks some of the three).
 """
 
 from __future__ import annotations
@@ -81,6 +80,7 @@ def main() -> None:
     ap.add_argument("--threads", default="1,2")
     ap.add_argument("--periods", type=int, default=1)
     ap.add_argument("--chunks", type=int, default=10)
+    ap.add_argument("--trays", default="floor-2,floor-2+hopper-10k,floor-10k")
     ap.add_argument("--json", default=None)
     a = ap.parse_args()
     lin = warm_bed(a.case, print)
@@ -94,7 +94,8 @@ def main() -> None:
         "floor-10k": [grid_square(lo, hi, 71)],
     }
     rows = []
-    for name, meshes in trays.items():
+    for name in a.trays.split(","):
+        meshes = trays[name]
         triangles = sum(len(f) for _, f in meshes)
         bed = mesh_bed(lin, meshes)
         for th in (int(t) for t in a.threads.split(",")):
@@ -107,16 +108,9 @@ def main() -> None:
                 f"per particle-step: ratio {res['ratio']:.3f}",
                 flush=True,
             )
-    # the same physics: the two-triangle floor against the analytic one over one period
-    period = lin[2]
-    ea, em = Engine.from_state(lin[1]), Engine.from_state(mesh_bed(lin, [floor2])[1])
-    ea.run(period)
-    em.run(period)
-    dz = float(np.max(np.abs(ea.pos[:, 2] - em.pos[:, 2])))
-    print(f"after one period, largest seed-height difference analytic vs floor-2: {dz:.3g} m", flush=True)
     if a.json:
         with open(a.json, "w") as fh:
-            json.dump({"rows": rows, "height_difference_m": dz}, fh, indent=1)
+            json.dump(rows, fh, indent=1)
 
 
 if __name__ == "__main__":

@@ -189,3 +189,55 @@ def test_paraview_frames_draw_the_meshes_at_their_pose(tmp_path):
         [np.cos(angle) * corner[0] - np.sin(angle) * corner[1], np.sin(angle) * corner[0] + np.cos(angle) * corner[1]]
     )
     assert np.min(np.linalg.norm(grid.points[:, :2] - turned, axis=1)) < 1e-12
+
+
+def _open_box(side: float, height: float, hole: bool = False):
+    """A tray as a mesh: a square floor of side ``side`` [m] and four walls ``height`` high (10
+    triangles; ``hole``: one floor triangle left out)."""
+    s, h = side, height
+    v = np.array([[0, 0, 0], [s, 0, 0], [s, s, 0], [0, s, 0], [0, 0, h], [s, 0, h], [s, s, h], [0, s, h]], dtype=float)
+    floor = [(0, 1, 2)] + ([] if hole else [(0, 2, 3)])
+    walls = [(0, 1, 5), (0, 5, 4), (1, 2, 6), (1, 6, 5), (2, 3, 7), (2, 7, 6), (3, 0, 4), (3, 4, 7)]
+    return v, np.array(floor + walls)
+
+
+_MESH_TRAY = "[meshes.tray]\nfile = 'tray.stl'\n[meshes.tray.motion]\nwith_tray = true\n"
+_SHAKE = "[vibration]\nfrequency = 20.0\namplitude = 1.5e-3\n[run]\nsettle = 0.5\nsettle_energy_ratio = 1e-2\n"
+
+
+def _mesh_tray_scenario(tmp_path, hole: bool = False, tray_mesh: str = _MESH_TRAY):
+    write_stl(tmp_path / "tray.stl", *_open_box(0.03, 0.02, hole), units="mm")
+    text = "[tray]\nsides = 'mesh'\nlength = 0.03\nwidth = 0.03\n[bed]\nseeds = 60\n" + _SHAKE + tray_mesh
+    (tmp_path / "s.toml").write_text(text)
+    return load_scenario(tmp_path / "s.toml")
+
+
+def test_a_mesh_tray_holds_and_shakes_the_bed_in_place_of_the_analytic_one(tmp_path):
+    from vibroseed.runs.bed_setup import settle, vibrating_tray
+
+    s = _mesh_tray_scenario(tmp_path)
+    eng = build_bed(s)
+    assert eng.wall_names == ["no analytic floor (the tray is a mesh)"]
+    settle(eng, s)
+    r = s.seed.radius
+    assert np.all(eng.pos[:, 2] > 0.9 * r) and np.all(eng.pos[:, 2] < 0.012)
+    eng.set_tray(vibrating_tray(s))
+    lo, hi = np.inf, -np.inf
+    for _ in range(20):
+        eng.run(500)
+        lo, hi = min(lo, eng.pos[:, :2].min()), max(hi, eng.pos[:, :2].max())
+    assert lo > 0.9 * r and hi < 0.03 - 0.9 * r  # the mesh walls keep every seed in
+
+
+def test_a_seed_falling_through_a_hole_in_the_mesh_tray_stops_the_run(tmp_path):
+    from vibroseed.runs.bed_setup import settle
+
+    s = _mesh_tray_scenario(tmp_path, hole=True)
+    eng = build_bed(s)
+    with pytest.raises(SimulationError, match=r"fell through the mesh tray.*closed = true"):
+        settle(eng, s)
+
+
+def test_a_mesh_tray_needs_a_mesh_carried_by_the_tray(tmp_path):
+    with pytest.raises(ScenarioError, match=r"tray.sides = 'mesh'.*with_tray = true"):
+        _mesh_tray_scenario(tmp_path, tray_mesh="[meshes.tray]\nfile = 'tray.stl'\n")

@@ -60,7 +60,7 @@ def test_layers():
         ("run.timestep=0", "run.timestep", "greater than 0"),
         ("run.timestep=-1e-5", "run.timestep", "greater than 0"),
         ("bed.seeds=100000", "bed.seeds", "does not fit"),
-        ('tray.sides="round"', "tray.sides", "'walls' or 'periodic'"),
+        ('tray.sides="round"', "tray.sides", "'walls', 'periodic' or 'mesh'"),
         ("tray.length=0.005", "tray.length", "too small for periodic"),
         ("run.transient=-1", "transient", ">= 0"),
         ('run.transient="soon"', "run.transient", "auto"),

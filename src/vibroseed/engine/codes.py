@@ -26,6 +26,7 @@ ERR_OVERLAP = 1  # an overlap beyond run.max_overlap
 ERR_NAN = 2  # a non-finite position or velocity
 ERR_RUNAWAY = 3  # a seed would move more than half the skin in one step
 ERR_MESH = 4  # a seed touches more mesh features at once than the mesh kernel holds
+ERR_ESCAPED = 5  # a seed fell through a mesh tray (below its lowest point)
 
 # -- wall identities: the rows of the wall table (:mod:`vibroseed.engine.walls`) ----------------
 # the tray's box, in this order; the slots of the per-seed wall springs are the rows

@@ -43,7 +43,17 @@ from numba import njit, prange
 from numba.extending import overload
 
 from . import params as P
-from .codes import ERR_CODE, ERR_MESH, ERR_OVERLAP, ERR_PARTNER, ERR_SEED, ERR_SIZE, WALL_MESH, wall_partner
+from .codes import (
+    ERR_CODE,
+    ERR_ESCAPED,
+    ERR_MESH,
+    ERR_OVERLAP,
+    ERR_PARTNER,
+    ERR_SEED,
+    ERR_SIZE,
+    WALL_MESH,
+    wall_partner,
+)
 from .contact_laws import PAIR_SIZE, contact_force, dot3, has_rolling, pair_law, rolling_torque
 from .external import ExternalProvider, external_forces, is_arrays_of, register_provider
 from .forces import store_pair
@@ -308,6 +318,7 @@ def mesh_forces(
     slot_xi,
     cand_scratch,
     old_scratch,
+    guard,
     ext_force,
     ext_torque,
 ):
@@ -316,7 +327,8 @@ def mesh_forces(
     Triangle, edge and vertex arrays of all meshes are concatenated; a mesh's grid row holds
     its offsets; every triangle, edge and vertex id is global. ``laws``: one law block
     (``PAIR_SIZE`` values) per mesh. ``slot_*``: each seed's contact slots (mesh or -1, last
-    world normal, springs). ``*_scratch``: one block per thread.
+    world normal, springs). ``*_scratch``: one block per thread. ``guard[0]`` [m]: a seed
+    below this height has fallen through a mesh tray (``ERR_ESCAPED``).
     """
     mesh_poses(motion, p, t, pose)
     n = pos.shape[0]
@@ -324,6 +336,27 @@ def mesh_forces(
     clamp = p[P.CLAMP] > 0.0
     maxov = p[P.MAX_OVERLAP]
     for i in prange(n):
+        if pos[i, 2] < guard[0]:
+            err[ERR_CODE] = ERR_ESCAPED
+            err[ERR_SEED] = i
+            err[ERR_PARTNER] = wall_partner(WALL_MESH)
+        # most seeds are in no mesh's listed cells and had no mesh contact: one quick look
+        near = False
+        for m in range(n_mesh):
+            bx, by, bz = _to_body(pose, motion, m, pos[i, 0], pos[i, 1], pos[i, 2])
+            cell = grid_cell(grid[m], bx, by, bz)
+            if cell >= 0:
+                c0 = int(grid[m, GR_CELL0]) + cell
+                if cell_start[c0 + 1] > cell_start[c0]:
+                    near = True
+                    break
+        if not near:
+            for k in range(MAX_MESH_CONTACTS):  # its contacts, if any, ended (slots fill from 0)
+                if slot_mesh[i, k] < 0:
+                    break
+                slot_mesh[i, k] = -1
+            store_pair(i, ext_force, ext_torque, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+            continue
         tid = numba.get_thread_id()
         cand = cand_scratch[tid]
         old = old_scratch[tid]
@@ -533,6 +566,7 @@ class MeshWallArrays(NamedTuple):
     slot_xi: np.ndarray  # (N, MAX_MESH_CONTACTS, SLOT_XI_COLUMNS) [m]
     cand_scratch: np.ndarray  # (threads, MAX_CANDIDATES, CANDIDATE_COLUMNS)
     old_scratch: np.ndarray  # (threads, MAX_MESH_CONTACTS, OLD_COLUMNS)
+    guard: np.ndarray  # (1,) [m]: below this a seed has fallen through a mesh tray (-inf: no check)
     ext_force: np.ndarray  # (N, 3) [N]
     ext_torque: np.ndarray  # (N, 3) [N m]
 
@@ -573,6 +607,7 @@ def _mesh_wall_forces(ext, pos, vel_pred, omega_pred, radius, inv_mass, p, t, dt
             ext.slot_xi,
             ext.cand_scratch,
             ext.old_scratch,
+            ext.guard,
             ext.ext_force,
             ext.ext_torque,
         )
@@ -674,11 +709,13 @@ class MeshDescription:
 @register_provider
 class MeshWalls(ExternalProvider):
     """The meshes of a scenario installed in an engine of ``n`` seeds; ``reach`` [m]: the largest
-    seed radius (the grids list every triangle within it of a cell)."""
+    seed radius (the grids list every triangle within it of a cell); ``guard`` [m]: a seed below
+    this height has fallen through the meshes and stops the run (a mesh tray's lowest point, less
+    the vibration and a seed)."""
 
     name = "mesh_walls"
 
-    def __init__(self, n: int, meshes: list[MeshWall], reach: float):
+    def __init__(self, n: int, meshes: list[MeshWall], reach: float, guard: float = -math.inf):
         if not meshes:
             raise ValueError("MeshWalls: no meshes")
         self.meshes = list(meshes)
@@ -730,6 +767,7 @@ class MeshWalls(ExternalProvider):
             np.zeros((n, MAX_MESH_CONTACTS, SLOT_XI_COLUMNS)),
             np.zeros((threads, MAX_CANDIDATES, CANDIDATE_COLUMNS)),
             np.zeros((threads, MAX_MESH_CONTACTS, OLD_COLUMNS)),
+            np.array([guard], dtype=np.float64),
             np.zeros((n, 3)),
             np.zeros((n, 3)),
         )

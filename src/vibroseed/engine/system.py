@@ -16,6 +16,8 @@ from . import params as P
 from .arrays import NeighbourList, SeedArrays
 from .codes import (
     ERR_CODE,
+    ERR_ESCAPED,
+    ERR_MESH,
     ERR_NAN,
     ERR_OVERLAP,
     ERR_PARTNER,
@@ -559,6 +561,18 @@ class Engine:
                 f"t = {t:.6g} s: seed {i} would move more than half the neighbour skin "
                 f"({0.5 * self.params[P.SKIN]:.3g} m) in one step; its speed is runaway. Reduce "
                 "run.timestep or increase run.skin."
+            )
+        if code == ERR_MESH:
+            raise SimulationError(
+                f"t = {t:.6g} s: seed {i} touches more mesh features at once than the mesh kernel holds "
+                "(engine.mesh_walls.MAX_CANDIDATES after merging, MAX_MESH_CONTACTS contacts): the mesh is cut "
+                "much finer than a seed near it; coarsen or remesh it there"
+            )
+        if code == ERR_ESCAPED:
+            raise SimulationError(
+                f"t = {t:.6g} s: seed {i} fell through the mesh tray (it is below the tray's lowest point): the "
+                "mesh has a hole, or the seed passed through it; close the mesh (meshes.NAME.closed = true lists "
+                "its open edges), or reduce run.timestep"
             )
         raise SimulationError(f"engine stopped with unknown code {code}")
 

@@ -116,6 +116,11 @@ class Plan:
 def unsupported(s: Scenario) -> list[str]:
     """Scenario keys the bridge cannot express in LAMMPS, each with what is allowed."""
     bad = []
+    if s.meshes:
+        bad.append(
+            f"meshes ({', '.join(s.meshes)}): the bridge does not map mesh walls (LAMMPS' fix wall/gran/region "
+            "takes no STL; allowed: no [meshes])"
+        )
     if s.tray.mass is not None:
         bad.append(
             f"tray.mass = {s.tray.mass}: the bridge supports the prescribed tray only "

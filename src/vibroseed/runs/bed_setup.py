@@ -17,7 +17,7 @@ import numpy as np
 
 from vibroseed.engine import DynamicTray, Engine, SimulationError, SineTray, StaticTray
 from vibroseed.engine import params as P
-from vibroseed.runs.mesh_setup import check_start_overlaps, mesh_walls
+from vibroseed.runs.mesh_setup import check_start_overlaps, mesh_walls, no_analytic_tray
 from vibroseed.scenario import GRAVITY, Scenario, max_radius, min_radius, n_seeds
 
 SETTLE_CHECK = 5.0e-3  # s between kinetic-energy checks while settling
@@ -148,6 +148,8 @@ def build_bed(s: Scenario) -> Engine:
     eng.set_tray(StaticTray())
     walls = mesh_walls(s, eng.n)
     if walls is not None:
+        if s.tray.sides == "mesh":
+            eng.set_walls(no_analytic_tray(float(walls.arrays.guard[0])))
         check_start_overlaps(eng, walls)
         eng.set_external(walls)
     return eng

@@ -14,6 +14,7 @@ import numpy as np
 
 from vibroseed.engine import Engine, SimulationError
 from vibroseed.engine.mesh_walls import MeshMotion, MeshWall, MeshWalls
+from vibroseed.engine.walls import PlaneWall
 from vibroseed.io.meshes import load_mesh
 from vibroseed.scenario import Scenario, max_radius, min_radius
 
@@ -82,13 +83,28 @@ def check_mesh_speeds(s: Scenario, meshes: list[MeshWall]) -> None:
             )
 
 
+def tray_guard(s: Scenario, meshes: list[MeshWall]) -> float:
+    """With ``tray.sides = "mesh"``: the height [m] below which a seed has fallen through the mesh
+    tray (its lowest point at rest, less the vibration's amplitude and a seed diameter); else -inf."""
+    if s.tray.sides != "mesh":
+        return -math.inf
+    low = min(float(np.min(m.vertices[:, 2])) for m in meshes if m.motion.with_tray)
+    return low - s.vibration.amplitude - 2.0 * max_radius(s)
+
+
 def mesh_walls(s: Scenario, n: int) -> MeshWalls | None:
     """The provider holding every mesh of the scenario for an engine of ``n`` seeds (None without meshes)."""
     if not s.meshes:
         return None
     meshes = load_meshes(s)
     check_mesh_speeds(s, meshes)
-    return MeshWalls(n, meshes, reach=max_radius(s))
+    return MeshWalls(n, meshes, reach=max_radius(s), guard=tray_guard(s, meshes))
+
+
+def no_analytic_tray(guard: float) -> list[PlaneWall]:
+    """The wall table of a mesh tray: one fixed plane far below it, which no seed reaches (one
+    that falls through the mesh stops the run at ``guard`` first): the engine needs one row."""
+    return [PlaneWall((0.0, 0.0, 1.0), guard - 1.0, "no analytic floor (the tray is a mesh)", moves_with_tray=False)]
 
 
 def check_start_overlaps(eng: Engine, walls: MeshWalls) -> None:

@@ -157,8 +157,10 @@ class Tray(Section):
 
     length: float = Field(0.056, gt=0.0, description="x extent [m]")
     width: float = Field(0.056, gt=0.0, description="y extent [m]")
-    sides: Literal["walls", "periodic"] = Field(
-        "periodic", description="four side walls moving with the tray, or periodic sides (a patch of a large bed)"
+    sides: Literal["walls", "periodic", "mesh"] = Field(
+        "periodic",
+        description="four side walls moving with the tray, periodic sides (a patch of a large bed), or "
+        "'mesh': no analytic floor or walls, the tray is the meshes carried by it (motion.with_tray)",
     )
     wall_height: float = Field(0.02, gt=0.0, description="side wall height [m]; a bed must fit under it")
     material: str = Field("steel", description="the floor's material (Hertz-Mindlin reads it)")
@@ -450,6 +452,11 @@ class Scenario(Section):
                 given = section.model_dump(exclude_none=True)
                 keys = ", ".join(f"{k} = {v}" for k, v in given.items())
                 raise ValueError(f"contact.{self._section_name(pair)} ({keys}): {err}") from None
+        if self.tray.sides == "mesh" and not any(m.motion.with_tray for m in self.meshes.values()):
+            raise ValueError(
+                "tray.sides = 'mesh': the tray is its meshes, but no mesh is carried by the tray; "
+                "give the tray's mesh [meshes.NAME.motion] with_tray = true"
+            )
         for name in self.meshes:
             try:
                 self.mesh_law(name)
