@@ -107,13 +107,41 @@ def test_seeds_inserted_into_a_mesh_and_a_mesh_too_fast_for_the_step_are_refused
         build_bed(s)
 
 
-def test_meter_refuses_meshes_until_it_takes_them(tmp_path):
+def test_meter_with_a_mesh_no_seed_touches_scores_the_same_holes(tmp_path):
+    """The suction plate and a mesh wall together (``CombinedProviders``): a small mesh below the
+    floor, which no seed reaches, changes no bit of a metering run; and the combined state
+    resumes."""
+    from vibroseed.engine import Engine
+    from vibroseed.engine.external import CombinedProviders
+    from vibroseed.metering.metering_run import run_metering
+
+    small = [
+        "bed.seeds=150",
+        "tray.length=0.02",
+        "tray.width=0.02",
+        "run.transient=0.1",
+        "run.settle_energy_ratio=1e-3",
+        "suction.plate_speed=30",
+        "suction.holes_scored=4",
+        "suction.clearance=0.0102",
+    ]
+    write_stl(tmp_path / "below.stl", *_square(0.004, -0.01), units="mm")
+    plain = run_metering(load_scenario(None, small))
+    meshed_s = load_scenario(None, [*small, f"meshes.below.file='{tmp_path / 'below.stl'}'"])
+    meshed = run_metering(meshed_s)
+    assert meshed.holes == plain.holes
+    assert meshed.summary["pass_index"] == plain.summary["pass_index"]
+    # the combined providers' state carries both
     from vibroseed.metering.metering_run import MeteringRun
 
-    write_stl(tmp_path / "lid.stl", *_square(0.03, 0.012), units="mm")
-    s = _scenario(tmp_path, "[meshes.lid]\nfile = 'lid.stl'\n")
-    with pytest.raises(ScenarioError, match=r"meshes \(lid\): a metering run does not take mesh walls yet"):
-        MeteringRun(s).prepare(None)
+    eng = MeteringRun(meshed_s).prepare(None)
+    assert isinstance(eng.external, CombinedProviders)
+    eng.run(200)
+    copy = Engine.from_state(eng.state())
+    assert isinstance(copy.external, CombinedProviders)
+    for e in (eng, copy):
+        e.run(300)
+    assert np.array_equal(copy.pos, eng.pos)
 
 
 def test_a_mesh_lid_holds_the_bed_down(tmp_path):

@@ -26,7 +26,8 @@ that index imports the module the type comes from.
 :mod:`vibroseed.engine.body_force`, a uniform body force, is the smallest provider.
 
 Without a provider the engine passes :class:`NoExternal`, whose implementation does nothing
-and whose arrays are empty: the sweep then never reads them.
+and whose arrays are empty: the sweep then never reads them. Two providers at once (a mesh tray
+under the suction plate) are :class:`CombinedProviders`, whose arrays hold both of theirs.
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ from __future__ import annotations
 from typing import ClassVar, NamedTuple
 
 import numpy as np
-from numba import types
+from numba import njit, prange, types
 from numba.extending import overload
 
 
@@ -73,6 +74,45 @@ def _no_external(ext, pos, vel_pred, omega_pred, radius, inv_mass, p, t, dt_hist
 
         return impl
     return None
+
+
+class CombinedArrays(NamedTuple):
+    """Two providers at once (a mesh tray under the suction plate): each provider's own arrays,
+    and the sums of their forces and torques, which the sweep adds."""
+
+    first: tuple  # the first provider's named tuple
+    second: tuple  # the second's
+    ext_force: np.ndarray  # (N, 3) [N]: first.ext_force + second.ext_force
+    ext_torque: np.ndarray  # (N, 3) [N m]
+
+
+@njit(cache=True, parallel=True)
+def _add_forces(af, at, bf, bt, out_f, out_t):
+    """``out = a + b`` for the force and torque arrays of two providers, seed by seed."""
+    for i in prange(out_f.shape[0]):
+        for c in range(3):
+            out_f[i, c] = af[i, c] + bf[i, c]
+            out_t[i, c] = at[i, c] + bt[i, c]
+
+
+@overload(external_forces, jit_options={"cache": True})
+def _combined_forces(ext, pos, vel_pred, omega_pred, radius, inv_mass, p, t, dt_hist, err):
+    if not is_arrays_of(ext, CombinedArrays):
+        return None
+
+    def impl(ext, pos, vel_pred, omega_pred, radius, inv_mass, p, t, dt_hist, err):
+        external_forces(ext.first, pos, vel_pred, omega_pred, radius, inv_mass, p, t, dt_hist, err)
+        external_forces(ext.second, pos, vel_pred, omega_pred, radius, inv_mass, p, t, dt_hist, err)
+        _add_forces(
+            ext.first.ext_force,
+            ext.first.ext_torque,
+            ext.second.ext_force,
+            ext.second.ext_torque,
+            ext.ext_force,
+            ext.ext_torque,
+        )
+
+    return impl
 
 
 class ExternalProvider:
@@ -130,6 +170,65 @@ def register_provider(cls: type[ExternalProvider]) -> type[ExternalProvider]:
         raise ValueError(f"{cls.__name__}: an external force provider needs a name")
     PROVIDERS[cls.name] = cls
     return cls
+
+
+@register_provider
+class CombinedProviders(ExternalProvider):
+    """Two providers installed together (``Engine.set_external(CombinedProviders(a, b))``): each
+    evaluates its own forces, the sweep adds their sum. Their state keys must differ (each
+    provider names its own); the description is both of theirs, as a tuple."""
+
+    name = "combined"
+
+    def __init__(self, first: ExternalProvider, second: ExternalProvider):
+        shared = set(first.state()) & set(second.state())
+        if shared:
+            raise ValueError(f"{first.name} and {second.name} share state keys {sorted(shared)}: they cannot combine")
+        self.first, self.second = first, second
+        n = first.arrays.ext_force.shape[0]
+        self._arrays = CombinedArrays(first.arrays, second.arrays, np.zeros((n, 3)), np.zeros((n, 3)))
+
+    @property
+    def arrays(self) -> CombinedArrays:
+        return self._arrays
+
+    def state(self) -> dict[str, np.ndarray]:
+        st = {**self.first.state(), **self.second.state()}
+        st["combined"] = np.array([self.first.name.encode(), self.second.name.encode()], dtype="S")
+        st["combined_force"] = self._arrays.ext_force.copy()
+        st["combined_torque"] = self._arrays.ext_torque.copy()
+        return st
+
+    @classmethod
+    def from_state(cls, st: dict) -> CombinedProviders:
+        a, b = (bytes(x).decode() for x in np.asarray(st["combined"]))
+        for name in (a, b):
+            if name not in PROVIDERS:
+                raise UnknownProviderError(
+                    f"the state holds the external force provider {name!r}, which is not registered; import the "
+                    "module that defines it before loading the state"
+                )
+        out = cls(PROVIDERS[a].from_state(st), PROVIDERS[b].from_state(st))
+        out._arrays.ext_force[:] = st["combined_force"]
+        out._arrays.ext_torque[:] = st["combined_torque"]
+        return out
+
+    def forget(self, seeds: np.ndarray) -> None:
+        self.first.forget(seeds)
+        self.second.forget(seeds)
+        self._arrays.ext_force[seeds] = 0.0
+        self._arrays.ext_torque[seeds] = 0.0
+
+    @property
+    def description(self):
+        return tuple(d for d in (self.first.description, self.second.description) if d is not None) or None
+
+    def check_engine(self, eng) -> None:
+        self.first.check_engine(eng)
+        self.second.check_engine(eng)
+
+    def explain_overlap(self, eng, seeds: tuple[int, ...]) -> str | None:
+        return self.first.explain_overlap(eng, seeds) or self.second.explain_overlap(eng, seeds)
 
 
 class UnknownProviderError(KeyError):

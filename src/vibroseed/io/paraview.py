@@ -69,6 +69,13 @@ def is_meshes(description) -> bool:
     return hasattr(description, "posed")
 
 
+def descriptions(description) -> tuple:
+    """An engine's external description as a tuple of descriptions (two providers give two)."""
+    if description is None:
+        return ()
+    return description if isinstance(description, tuple) else (description,)
+
+
 def meshes_to_vtk(path: str, posed: list[tuple[str, np.ndarray, np.ndarray]]) -> None:
     """Meshes at their pose (``DrawnMeshes.posed``) as one unstructured grid of triangles, with
     the cell data ``mesh_id`` (the meshes' order in the scenario)."""
@@ -226,10 +233,13 @@ class VtkSeries(FrameWriter):
         for key in self.frames:  # frames from after a checkpoint we resumed from are superseded
             self.frames[key] = [e for e in self.frames[key] if e[1] < t]
         k = len(self.frames["seeds"])
-        if self.meshes is None and is_meshes(eng.external_description):
-            self.meshes = eng.external_description
-        elif self.plate is None and eng.external_description is not None and self.meshes is None:
-            self.plate = eng.external_description
+        for desc in descriptions(eng.external_description):
+            if is_meshes(desc):
+                self.meshes = self.meshes or desc
+                continue
+            if self.plate is not None:
+                continue
+            self.plate = desc
             if k == 0 or not (self.dir / "plate.vtu").is_file():
                 _quads_to_vtk(str(self.dir / "plate"), plate_quads(self.plate))
         pos, vel, om = eng.pos, eng.vel, eng.omega

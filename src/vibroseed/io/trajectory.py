@@ -26,7 +26,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from vibroseed.io.paraview import DrawnPlate, FrameWriter, is_meshes
+from vibroseed.io.paraview import DrawnPlate, FrameWriter, descriptions, is_meshes
 
 TRAJECTORY_NAME = "trajectory.h5"
 #: the plate's outline, as attributes of the file (``plate_<name>``)
@@ -48,9 +48,9 @@ class TrajectoryWriter(FrameWriter):
         import h5py
 
         n = eng.n
-        plate: DrawnPlate | None = eng.external_description
-        if is_meshes(plate):  # mesh walls are not in the trajectory file yet (the ParaView series has them)
-            plate = None
+        # the suction plate, if any (mesh walls are not in the trajectory file yet; the ParaView series has them)
+        plates = [d for d in descriptions(eng.external_description) if not is_meshes(d)]
+        plate: DrawnPlate | None = plates[0] if plates else None
         with h5py.File(self.path, "a") as fh:
             if "t" not in fh:
                 fh.create_dataset("t", shape=(0,), maxshape=(None,), dtype="f8")

@@ -47,6 +47,7 @@ import numpy as np
 from vibroseed import __version__
 from vibroseed.engine import SimulationError
 from vibroseed.engine import params as P
+from vibroseed.engine.external import CombinedProviders
 from vibroseed.engine.space import minimum_image_array
 from vibroseed.metering import airflow as su
 from vibroseed.metering import suction_plate as K
@@ -55,7 +56,7 @@ from vibroseed.physics.statistics import wilson_interval
 from vibroseed.runs import budget as B
 from vibroseed.runs.bed_setup import build_bed, settle, vibrating_tray
 from vibroseed.runs.driver import Progress, Run, RunResult, drive
-from vibroseed.scenario import GRAVITY, Scenario, ScenarioError, n_seeds
+from vibroseed.scenario import GRAVITY, Scenario, n_seeds
 
 #: plate rotation between checks [rad]
 CHECK_ANGLE = su.CHECK_ANGLE
@@ -240,12 +241,6 @@ class MeteringRun(Run):
 
     def prepare(self, progress):
         s, sc, S = self.s, self.sc, self.S
-        if s.meshes:
-            raise ScenarioError(
-                f"meshes ({', '.join(s.meshes)}): a metering run does not take mesh walls yet (the suction plate "
-                "and the meshes are both external force providers and the engine holds one); remove [meshes] "
-                "for vibroseed meter"
-            )
         eng = build_bed(s)
         settle(eng, s, (lambda fr, msg: progress(0.0, msg)) if progress else None)
         self.h_s = bed_height(eng.pos[:, 2], s.seed.radius)
@@ -258,7 +253,9 @@ class MeteringRun(Run):
                 "bed.seeds"
             )
         eng.set_tray(vibrating_tray(s))
-        eng.set_external(K.SuctionPlate(eng.n, S, self.grid, rolling=P.has_rolling(eng.params, P.SEED_PLATE_LAW)))
+        plate = K.SuctionPlate(eng.n, S, self.grid, rolling=P.has_rolling(eng.params, P.SEED_PLATE_LAW))
+        # the scenario's mesh walls, if any, stay: both providers act
+        eng.set_external(plate if eng.external is None else CombinedProviders(eng.external, plate))
         return eng
 
     def restore(self, eng, record: dict) -> None:
