@@ -269,3 +269,27 @@ def test_a_seed_falling_through_a_hole_in_the_mesh_tray_stops_the_run(tmp_path):
 def test_a_mesh_tray_needs_a_mesh_carried_by_the_tray(tmp_path):
     with pytest.raises(ScenarioError, match=r"tray.sides = 'mesh'.*with_tray = true"):
         _mesh_tray_scenario(tmp_path, tray_mesh="[meshes.tray]\nfile = 'tray.stl'\n")
+
+
+def test_a_motion_table_file_drives_a_mesh_and_bad_ones_are_refused(tmp_path):
+    from vibroseed.io.meshes import load_motion_table
+
+    write_stl(tmp_path / "lid.stl", *_square(0.03, 0.012), units="mm")
+    t = np.linspace(0.0, 1.0, 11)
+    rows = np.column_stack([t, 0 * t, 0 * t, 1e-3 * t, 0 * t, 0 * t, 36.0 * t])  # 36 deg/s about z
+    header = "t,x,y,z,rx,ry,rz"
+    np.savetxt(tmp_path / "lid.csv", rows, delimiter=",", header=header, comments="")
+    mesh = "[meshes.lid]\nfile = 'lid.stl'\n[meshes.lid.motion]\ntable = 'lid.csv'\npoint = [0.015, 0.015, 0]\n"
+    s = _scenario(tmp_path, mesh)
+    assert s.meshes["lid"].motion.table == str((tmp_path / "lid.csv").resolve())
+    eng = build_bed(s)
+    eng.run(2000)
+    ((_, verts, _),) = eng.external_description.posed(eng.time)
+    np.testing.assert_allclose(verts[:, 2], 0.012 + 1e-3 * eng.time, atol=1e-12)  # lifted by the table
+    loaded = load_motion_table(tmp_path / "lid.csv", "k")
+    np.testing.assert_allclose(loaded[:, 6], np.radians(rows[:, 6]))
+    np.savetxt(tmp_path / "bad.csv", rows[:, :4], delimiter=",", header="t,x,y,z", comments="")
+    with pytest.raises(MeshFileError, match=r"k = .*expected the columns t,x,y,z,rx,ry,rz"):
+        load_motion_table(tmp_path / "bad.csv", "k")
+    with pytest.raises(ScenarioError, match=r"motion table and a rotation speed do not combine"):
+        _scenario(tmp_path, mesh + "speed = 10\n")

@@ -12,7 +12,7 @@ import pytest
 from vibroseed.engine import Engine
 from vibroseed.engine import params as P
 from vibroseed.engine.contact_laws import linear_law
-from vibroseed.engine.mesh_walls import MAX_MESH_CONTACTS, MeshMotion, MeshWall, MeshWalls
+from vibroseed.engine.mesh_walls import MAX_MESH_CONTACTS, MeshMotion, MeshWall, MeshWalls, motion_table, table_pose
 from vibroseed.engine.tray import SineTray
 from vibroseed.engine.triangles import (
     EDGE_AB,
@@ -300,3 +300,81 @@ def test_a_mesh_floor_on_the_tray_bounces_a_seed_as_the_analytic_floor():
     zs_a, zs_b = np.array(zs_a), np.array(zs_b)
     assert zs_a.max() > R + 1e-3  # it flies
     np.testing.assert_allclose(zs_b, zs_a, rtol=0.0, atol=1e-9)
+
+
+# -- motion tables -------------------------------------------------------------------------------
+def _analytic_rows(n=401, span=1.0, spin=3.0, amp=2e-3, w=2 * math.pi * 2.0):
+    t = np.linspace(0.0, span, n)
+    return np.column_stack(
+        [t, amp * np.sin(w * t), np.zeros(n), 1e-3 * t, np.zeros(n), np.zeros(n), spin * t]
+    )  # fmt: skip
+
+
+def test_a_motion_table_reproduces_the_motion_it_samples():
+    """A table sampled from a sine translation and a turn about z at constant speed gives, between
+    its knots, the motion itself: position, velocity, orientation and angular velocity."""
+    spin, amp, w = 3.0, 2e-3, 2 * math.pi * 2.0
+    tab = motion_table(_analytic_rows(spin=spin, amp=amp, w=w))
+    for t in np.linspace(0.013, 0.987, 37):
+        x, y, z, vx, vy, vz, qw, qx, qy, qz, wx, wy, wz = table_pose(tab, 0, len(tab), False, float(t))
+        np.testing.assert_allclose([x, y, z], [amp * math.sin(w * t), 0.0, 1e-3 * t], atol=2e-9)
+        np.testing.assert_allclose([vx, vy, vz], [amp * w * math.cos(w * t), 0.0, 1e-3], atol=2e-5)
+        np.testing.assert_allclose([qw, qz], [math.cos(spin * t / 2), math.sin(spin * t / 2)], atol=1e-7)
+        np.testing.assert_allclose([wx, wy, wz], [0.0, 0.0, spin], rtol=1e-4, atol=1e-9)
+
+
+def test_a_motion_table_is_smooth_at_its_knots_and_holds_or_repeats_at_its_ends():
+    tab = motion_table(_analytic_rows(n=9))
+    eps = 1e-9
+    for t in tab[1:-1, 0]:
+        a = np.array(table_pose(tab, 0, len(tab), False, float(t - eps)))
+        b = np.array(table_pose(tab, 0, len(tab), False, float(t + eps)))
+        np.testing.assert_allclose(a, b, atol=1e-6)  # C1: position and rate continuous
+    before = table_pose(tab, 0, len(tab), False, -0.5)
+    np.testing.assert_allclose(before[:3], tab[0, 1:4], atol=1e-15)
+    assert before[3:6] == (0.0, 0.0, 0.0) and before[10:] == (0.0, 0.0, 0.0)
+    # a closed loop: a full turn and back to the start
+    t = np.linspace(0.0, 1.0, 41)
+    rows = np.column_stack([t, 1e-3 * np.sin(2 * math.pi * t), 0 * t, 0 * t, 0 * t, 0 * t, 2 * math.pi * t])
+    loop = motion_table(rows, repeat=True)
+    for s in (0.1, 0.37, 0.9):
+        np.testing.assert_allclose(
+            np.abs(table_pose(loop, 0, len(loop), True, s)),
+            np.abs(table_pose(loop, 0, len(loop), True, s + 2.0)),
+            atol=1e-12,
+        )
+
+
+def test_bad_motion_tables_are_refused():
+    rows = _analytic_rows(n=5)
+    with pytest.raises(ValueError, match="increase strictly"):
+        motion_table(rows[::-1])
+    with pytest.raises(ValueError, match="at least two"):
+        motion_table(rows[:1])
+    with pytest.raises(ValueError, match="must end in the pose it starts in"):
+        motion_table(rows, repeat=True)
+    with pytest.raises(ValueError, match="do not combine"):
+        MeshMotion(spin=1.0, table=rows)
+
+
+def test_a_mesh_on_a_motion_table_touches_as_the_mesh_it_samples():
+    """The turning disc of the test above, once with its spin and once on a table of that
+    spin: the same drag on a seed at rest on it."""
+    ct = 0.3
+    law = linear_law(KN, 0.0, 0.0, ct, 1e6)
+    p = _params(law)
+    spin = 5.0
+    verts, faces = _grid_square(0.04, 8)
+    verts = verts - np.array([0.02, 0.02, 0.0])
+    n = 201
+    t = np.linspace(0.0, 0.4, n)
+    rows = np.column_stack([t, 0 * t, 0 * t, 0 * t, 0 * t, 0 * t, spin * t])
+    turning = _walls(verts, faces, law, MeshMotion(axis=(0.0, 0.0, 1.0), spin=spin))
+    tabled = _walls(verts, faces, law, MeshMotion(table=rows))
+    x = np.array([0.01 * math.cos(0.4), 0.01 * math.sin(0.4), R - 1e-5])
+    for tt in (0.05, 0.137, 0.3):
+        f1, _, c1 = _one(turning, x, p, t=tt)
+        f2, _, c2 = _one(tabled, x, p, t=tt)
+        assert c1 == c2 == 1
+        # the table's rate is second order in its knots: (spin dt)^2 / 6 = 1.7e-5 here
+        np.testing.assert_allclose(f2, f1, rtol=3e-5, atol=1e-12)

@@ -80,7 +80,18 @@ MO_AX, MO_AY, MO_AZ = 6, 7, 8  # rotation axis (unit vector)
 MO_PX, MO_PY, MO_PZ = 9, 10, 11  # a point on the rotation axis [m]
 MO_SPIN = 12  # rotation speed [rad/s] about the axis (right-hand rule)
 MO_TRAY = 13  # 1: carried vertically by the tray's prescribed motion as well
-MOTION_COLUMNS = 14
+MO_TABLE0 = 14  # first row of the mesh's motion table in the shared table (as many as MO_TABLE1: none)
+MO_TABLE1 = 15  # one past its last row
+MO_REPEAT = 16  # 1: the table repeats with its duration as the period; 0: it holds its end poses
+MOTION_COLUMNS = 17
+
+# -- a motion table's rows: a pose at a time, with the tangents of its cubic Hermite pieces ---
+TB_T = 0  # time [s]
+TB_X, TB_Y, TB_Z = 1, 2, 3  # translation [m]
+TB_VX, TB_VY, TB_VZ = 4, 5, 6  # its tangent (the rate at the knot) [m/s]
+TB_QW, TB_QX, TB_QY, TB_QZ = 7, 8, 9, 10  # orientation, a unit quaternion (about the motion's point)
+TB_DQW, TB_DQX, TB_DQY, TB_DQZ = 11, 12, 13, 14  # its tangent [1/s]
+TABLE_COLUMNS = 15
 
 # -- a mesh's pose at time t (computed once per step): columns of the pose table --------------
 PO_R = 0  # rotation matrix R, 9 values row-major (R[a, b] at PO_R + 3 a + b)
@@ -119,8 +130,86 @@ OLD_COLUMNS = 11
 SLOT_XI_COLUMNS = 6
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _hermite(table, j, col, h, s):
+    """Column ``col`` of the cubic Hermite piece from row j to j + 1 (its tangent in ``col + d``,
+    d = 3 for the translation, 4 for the quaternion) at ``s`` in [0, 1]: value and rate."""
+    d = 3 if col < TB_QW else 4
+    s2 = s * s
+    s3 = s2 * s
+    a0 = table[j, col]
+    a1 = table[j + 1, col]
+    m0 = table[j, col + d]
+    m1 = table[j + 1, col + d]
+    value = (2.0 * s3 - 3.0 * s2 + 1.0) * a0 + (s3 - 2.0 * s2 + s) * h * m0 + (3.0 * s2 - 2.0 * s3) * a1
+    value += (s3 - s2) * h * m1
+    rate = (6.0 * s2 - 6.0 * s) / h * a0 + (3.0 * s2 - 4.0 * s + 1.0) * m0 + (6.0 * s - 6.0 * s2) / h * a1
+    rate += (3.0 * s2 - 2.0 * s) * m1
+    return value, rate
+
+
 @njit(cache=True, error_model="numpy")
-def mesh_poses(motion, p, t, pose):
+def table_pose(table, k0, k1, repeat, t):
+    """The pose of a motion table (rows ``k0 .. k1 - 1``) at time ``t`` [s]: its translation [m]
+    and rate [m/s], the unit quaternion of its orientation and its angular velocity [rad/s],
+    ``(x, y, z, vx, vy, vz, qw, qx, qy, qz, wx, wy, wz)``.
+
+    Cubic Hermite pieces between the rows (C1: position and velocity continuous); the quaternion's
+    four components are interpolated so and normalised, and the angular velocity is
+    ``2 (dq/dt q*)``'s vector part of the normalised quaternion. Before the first row and after
+    the last the table holds its end poses at rest, unless ``repeat``: then it repeats with its
+    duration as the period.
+    """
+    t0 = table[k0, TB_T]
+    t1 = table[k1 - 1, TB_T]
+    moving = 1.0
+    if repeat:
+        span = t1 - t0
+        t = t0 + (t - t0) - span * math.floor((t - t0) / span)
+    elif t <= t0:
+        t = t0
+        moving = 0.0
+    elif t >= t1:
+        t = t1
+        moving = 0.0
+    lo = k0
+    hi = k1 - 1
+    while hi - lo > 1:  # the piece [lo, lo + 1] holding t
+        mid = (lo + hi) // 2
+        if table[mid, TB_T] <= t:
+            lo = mid
+        else:
+            hi = mid
+    h = table[lo + 1, TB_T] - table[lo, TB_T]
+    s = (t - table[lo, TB_T]) / h
+    x, vx = _hermite(table, lo, TB_X, h, s)
+    y, vy = _hermite(table, lo, TB_Y, h, s)
+    z, vz = _hermite(table, lo, TB_Z, h, s)
+    qw, dw = _hermite(table, lo, TB_QW, h, s)
+    qx, dx = _hermite(table, lo, TB_QX, h, s)
+    qy, dy = _hermite(table, lo, TB_QY, h, s)
+    qz, dz = _hermite(table, lo, TB_QZ, h, s)
+    nq = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+    qw /= nq
+    qx /= nq
+    qy /= nq
+    qz /= nq
+    dot = qw * dw + qx * dx + qy * dy + qz * dz
+    dw = (dw - qw * dot) / nq
+    dx = (dx - qx * dot) / nq
+    dy = (dy - qy * dot) / nq
+    dz = (dz - qz * dot) / nq
+    # omega = 2 vec(dq q*) = 2 (w dq_v - dw q_v - dq_v x q_v)
+    wx = 2.0 * (qw * dx - dw * qx - (dy * qz - dz * qy))
+    wy = 2.0 * (qw * dy - dw * qy - (dz * qx - dx * qz))
+    wz = 2.0 * (qw * dz - dw * qz - (dx * qy - dy * qx))
+    return (
+        x, y, z, moving * vx, moving * vy, moving * vz, qw, qx, qy, qz, moving * wx, moving * wy, moving * wz
+    )  # fmt: skip
+
+
+@njit(cache=True, error_model="numpy")
+def mesh_poses(motion, p, t, pose, table):
     """Each mesh's pose at time ``t`` [s] into ``pose`` (``POSE_*`` columns): ``R`` from
     Rodrigues' formula for the angle ``spin t`` about the axis, ``T = d A sin(w t + phase)``
     (plus the tray's height ``z(t)`` for a mesh carried by the tray), and their rates."""
@@ -161,6 +250,29 @@ def mesh_poses(motion, p, t, pose):
         pose[m, PO_WY] = spin * ky
         pose[m, PO_WZ] = spin * kz
         pose[m, PO_SPINS] = 1.0 if spin != 0.0 else 0.0
+        k0 = int(motion[m, MO_TABLE0])
+        k1 = int(motion[m, MO_TABLE1])
+        if k1 > k0:  # a motion table: its orientation (no spin with it) and its translation on top
+            x, y, z, vx, vy, vz, qw, qx, qy, qz, wx, wy, wz = table_pose(table, k0, k1, motion[m, MO_REPEAT] > 0.0, t)
+            pose[m, PO_R + 0] = 1.0 - 2.0 * (qy * qy + qz * qz)
+            pose[m, PO_R + 1] = 2.0 * (qx * qy - qz * qw)
+            pose[m, PO_R + 2] = 2.0 * (qx * qz + qy * qw)
+            pose[m, PO_R + 3] = 2.0 * (qx * qy + qz * qw)
+            pose[m, PO_R + 4] = 1.0 - 2.0 * (qx * qx + qz * qz)
+            pose[m, PO_R + 5] = 2.0 * (qy * qz - qx * qw)
+            pose[m, PO_R + 6] = 2.0 * (qx * qz - qy * qw)
+            pose[m, PO_R + 7] = 2.0 * (qy * qz + qx * qw)
+            pose[m, PO_R + 8] = 1.0 - 2.0 * (qx * qx + qy * qy)
+            pose[m, PO_TX] += x
+            pose[m, PO_TY] += y
+            pose[m, PO_TZ] += z
+            pose[m, PO_VX] += vx
+            pose[m, PO_VY] += vy
+            pose[m, PO_VZ] += vz
+            pose[m, PO_WX] = wx
+            pose[m, PO_WY] = wy
+            pose[m, PO_WZ] = wz
+            pose[m, PO_SPINS] = 1.0
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -300,6 +412,7 @@ def mesh_forces(
     err,
     motion,
     pose,
+    table,
     grid,
     cell_start,
     cell_tri,
@@ -330,7 +443,7 @@ def mesh_forces(
     world normal, springs). ``*_scratch``: one block per thread. ``guard[0]`` [m]: a seed
     below this height has fallen through a mesh tray (``ERR_ESCAPED``).
     """
-    mesh_poses(motion, p, t, pose)
+    mesh_poses(motion, p, t, pose, table)
     n = pos.shape[0]
     n_mesh = motion.shape[0]
     clamp = p[P.CLAMP] > 0.0
@@ -548,6 +661,7 @@ class MeshWallArrays(NamedTuple):
 
     motion: np.ndarray  # (M, MOTION_COLUMNS)
     pose: np.ndarray  # (M, POSE_COLUMNS) scratch: the poses of this step
+    table: np.ndarray  # (rows, TABLE_COLUMNS) the motion tables of all meshes (one dummy row if none)
     grid: np.ndarray  # (M, GRID_COLUMNS)
     cell_start: np.ndarray  # (cells + 1,) all meshes' grid rows
     cell_tri: np.ndarray  # triangle ids (global) of the rows
@@ -589,6 +703,7 @@ def _mesh_wall_forces(ext, pos, vel_pred, omega_pred, radius, inv_mass, p, t, dt
             err,
             ext.motion,
             ext.pose,
+            ext.table,
             ext.grid,
             ext.cell_start,
             ext.cell_tri,
@@ -616,6 +731,52 @@ def _mesh_wall_forces(ext, pos, vel_pred, omega_pred, radius, inv_mass, p, t, dt
 
 
 # -- the Python side --------------------------------------------------------------------------
+def motion_table(rows: np.ndarray, repeat: bool = False, name: str = "mesh") -> np.ndarray:
+    """A motion table for the kernel from its rows ``(t [s], x, y, z [m], rx, ry, rz [rad])``: the
+    translation and the orientation (a rotation vector, axis times angle, about the motion's
+    point) at each time. Adds the unit quaternions (signs kept continuous) and the tangents of
+    the cubic Hermite pieces (Catmull-Rom: the chord through the two neighbours; at the ends the
+    one-sided chord, or with ``repeat`` the wrapped neighbours, the table then having to end in
+    the pose it starts in)."""
+    from scipy.spatial.transform import Rotation
+
+    rows = np.asarray(rows, dtype=np.float64)
+    if rows.ndim != 2 or rows.shape[1] != 7 or len(rows) < 2:
+        raise ValueError(f"{name}: a motion table has rows (t, x, y, z, rx, ry, rz), at least two; got {rows.shape}")
+    t = rows[:, 0]
+    if not np.all(np.diff(t) > 0.0):
+        raise ValueError(f"{name}: the motion table's times must increase strictly")
+    q = Rotation.from_rotvec(rows[:, 4:7]).as_quat()[:, [3, 0, 1, 2]]  # scalar first
+    for k in range(1, len(q)):
+        if np.dot(q[k], q[k - 1]) < 0.0:
+            q[k] = -q[k]
+    if repeat:
+        same = np.allclose(rows[0, 1:4], rows[-1, 1:4], atol=1e-9) and abs(abs(np.dot(q[0], q[-1])) - 1.0) < 1e-9
+        if not same:
+            raise ValueError(f"{name}: a repeating motion table must end in the pose it starts in")
+    x = np.column_stack([rows[:, 1:4], q])  # the interpolated values: translation and quaternion
+    m = np.zeros_like(x)
+    m[1:-1] = (x[2:] - x[:-2]) / (t[2:] - t[:-2])[:, None]
+    if repeat and len(t) > 2:
+        span = t[-1] - t[0]
+        prev, nxt = x[-2].copy(), x[1].copy()
+        if np.dot(prev[3:], x[0, 3:]) < 0.0:
+            prev[3:] = -prev[3:]
+        m[0] = (nxt - prev) / (t[1] - (t[-2] - span))
+        m[-1] = m[0] * (1.0 if np.dot(x[-1, 3:], x[0, 3:]) > 0.0 else -1.0)
+        m[-1, :3] = m[0, :3]
+    else:
+        m[0] = (x[1] - x[0]) / (t[1] - t[0])
+        m[-1] = (x[-1] - x[-2]) / (t[-1] - t[-2])
+    out = np.zeros((len(t), TABLE_COLUMNS))
+    out[:, TB_T] = t
+    out[:, [TB_X, TB_Y, TB_Z]] = x[:, :3]
+    out[:, [TB_VX, TB_VY, TB_VZ]] = m[:, :3]
+    out[:, [TB_QW, TB_QX, TB_QY, TB_QZ]] = x[:, 3:]
+    out[:, [TB_DQW, TB_DQX, TB_DQY, TB_DQZ]] = m[:, 3:]
+    return out
+
+
 @dataclass(frozen=True)
 class MeshMotion:
     """A mesh's prescribed motion: ``x(t) = p0 + R(spin t) (x0 - p0) + d A sin(2 pi f t + phase)``
@@ -629,8 +790,16 @@ class MeshMotion:
     point: tuple[float, float, float] = (0.0, 0.0, 0.0)
     spin: float = 0.0
     with_tray: bool = False
+    #: a motion table (:func:`motion_table`'s rows), its orientation about ``point`` and its
+    #: translation added to the sine's; ``repeat``: it repeats with its duration as the period
+    table: np.ndarray | None = field(default=None, compare=False)
+    repeat: bool = False
 
     def __post_init__(self):
+        if self.table is not None and self.spin != 0.0:
+            raise ValueError(
+                "mesh motion: a motion table and a rotation speed do not combine; put the rotation in the table"
+            )
         for label, vec in (("direction", self.direction), ("axis", self.axis)):
             if not np.isclose(np.linalg.norm(vec), 1.0, rtol=0.0, atol=1e-12):
                 raise ValueError(f"mesh motion: {label} {vec} must be a unit vector")
@@ -647,15 +816,25 @@ class MeshMotion:
         r[[MO_PX, MO_PY, MO_PZ]] = self.point
         r[MO_SPIN] = self.spin
         r[MO_TRAY] = 1.0 if self.with_tray else 0.0
-        return r
+        r[MO_REPEAT] = 1.0 if self.repeat else 0.0
+        return r  # MO_TABLE0, MO_TABLE1: set where the tables are joined (MeshWalls)
+
+    def kernel_table(self) -> np.ndarray:
+        """The table's rows for the kernel (none: no rows)."""
+        if self.table is None:
+            return np.zeros((0, TABLE_COLUMNS))
+        return motion_table(self.table, self.repeat)
 
     def peak_speed(self, extent: float, tray_speed: float = 0.0) -> float:
-        """The fastest a point of the mesh moves [m/s], the farthest point ``extent`` [m] from the axis."""
-        return (
-            self.amplitude * 2.0 * math.pi * self.frequency
-            + abs(self.spin) * extent
-            + (tray_speed if self.with_tray else 0.0)
-        )
+        """The fastest a point of the mesh moves [m/s], the farthest point ``extent`` [m] from the
+        axis (for a table: from its point), a table sampled 50 times per piece."""
+        v = self.amplitude * 2.0 * math.pi * self.frequency + abs(self.spin) * extent
+        if self.table is not None:
+            tab = self.kernel_table()
+            ts = np.linspace(tab[0, TB_T], tab[-1, TB_T], 50 * len(tab) + 1)
+            poses = np.array([table_pose(tab, 0, len(tab), False, float(x)) for x in ts])
+            v += float(np.max(np.linalg.norm(poses[:, 3:6], axis=1) + np.linalg.norm(poses[:, 10:13], axis=1) * extent))
+        return v + (tray_speed if self.with_tray else 0.0)
 
 
 @dataclass(frozen=True)
@@ -689,19 +868,22 @@ class MeshDescription:
     faces: tuple[np.ndarray, ...]
     motion: np.ndarray
 
+    table: np.ndarray = field(default_factory=lambda: np.zeros((1, TABLE_COLUMNS)))
+
     def posed(self, t: float, tray_z: float = 0.0) -> list[tuple[str, np.ndarray, np.ndarray]]:
         """Each mesh as ``(name, vertices (V, 3) [m], triangles)`` at time ``t`` [s], the tray at
-        height ``tray_z`` [m]: the motion of :func:`mesh_poses` (numpy)."""
+        height ``tray_z`` [m] (a prescribed tray's height at t): the kernel's own pose
+        (:func:`mesh_poses`)."""
+        pose = np.zeros((len(self.motion), POSE_COLUMNS))
+        p = np.zeros(P.SIZE)  # a tray at rest: its height is added below
+        mesh_poses(np.ascontiguousarray(self.motion), p, float(t), pose, self.table)
         out = []
-        for name, v, f, mo in zip(self.names, self.vertices, self.faces, self.motion):
-            k = mo[[MO_AX, MO_AY, MO_AZ]]
-            th = mo[MO_SPIN] * t
-            kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-            rot = np.eye(3) + math.sin(th) * kx + (1.0 - math.cos(th)) * (kx @ kx)
-            p0 = mo[[MO_PX, MO_PY, MO_PZ]]
-            shift = mo[[MO_DX, MO_DY, MO_DZ]] * mo[MO_AMP] * math.sin(mo[MO_OMEGA] * t + mo[MO_PHASE])
+        for m, (name, v, f, mo) in enumerate(zip(self.names, self.vertices, self.faces, self.motion)):
+            rot = pose[m, PO_R : PO_R + 9].reshape(3, 3)
+            p0 = mo[[MO_PX, MO_PY, MO_PZ]] if pose[m, PO_SPINS] else np.zeros(3)
+            shift = pose[m, [PO_TX, PO_TY, PO_TZ]].copy()
             if mo[MO_TRAY] > 0.0:
-                shift = shift + np.array([0.0, 0.0, tray_z])
+                shift[2] += tray_z
             out.append((name, p0 + (v - p0) @ rot.T + shift, f))
         return out
 
@@ -746,9 +928,18 @@ class MeshWalls(ExternalProvider):
             v0 += len(mesh.vertices)
         threads = numba.config.NUMBA_NUM_THREADS
         cat = np.concatenate
+        motion = np.array([m.motion.row() for m in meshes])
+        tables, k = [], 0
+        for row, mesh in zip(motion, meshes):
+            tab = mesh.motion.kernel_table()
+            row[MO_TABLE0], row[MO_TABLE1] = k, k + len(tab)
+            tables.append(tab)
+            k += len(tab)
+        tables.append(np.zeros((1, TABLE_COLUMNS)))  # a row, so the array is never empty
         self._arrays = MeshWallArrays(
-            np.array([m.motion.row() for m in meshes]),
+            motion,
             np.zeros((len(meshes), POSE_COLUMNS)),
+            np.ascontiguousarray(cat(tables)),
             np.array(grid, dtype=np.float64),
             cat(cell_start).astype(np.int64),
             cat(cell_tri).astype(np.int64),
@@ -808,7 +999,7 @@ class MeshWalls(ExternalProvider):
             v0, t0 = int(g[m, GR_VERT0]), int(g[m, GR_TRI0])
             verts.append(a.verts[v0 : v_ends[m]].copy())
             faces.append(a.tris[t0 : t_ends[m]] - v0)
-        return MeshDescription(tuple(self.names), tuple(verts), tuple(faces), a.motion.copy())
+        return MeshDescription(tuple(self.names), tuple(verts), tuple(faces), a.motion.copy(), a.table.copy())
 
     def forget(self, seeds: np.ndarray) -> None:
         a = self._arrays
@@ -851,4 +1042,6 @@ __all__ = [
     "MeshWalls",
     "mesh_forces",
     "mesh_poses",
+    "motion_table",
+    "table_pose",
 ]

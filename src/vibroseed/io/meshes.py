@@ -102,3 +102,27 @@ def write_stl(path: str | Path, vertices: np.ndarray, faces: np.ndarray, units: 
     p.parent.mkdir(parents=True, exist_ok=True)
     trimesh.Trimesh(np.asarray(vertices) / UNITS[units], np.asarray(faces), process=False).export(p)
     return p
+
+
+#: the columns of a motion table file: time [s], translation [m], rotation vector [deg]
+MOTION_COLUMNS = ("t", "x", "y", "z", "rx", "ry", "rz")
+
+
+def load_motion_table(path: str | Path, key: str) -> np.ndarray:
+    """A motion table file (CSV with the header ``t,x,y,z,rx,ry,rz``: s, m, degrees) as rows
+    ``(t, x, y, z, rx, ry, rz)`` in s, m and radians; ``key`` names the scenario key for errors."""
+    p = Path(path)
+    if not p.is_file():
+        raise MeshFileError(f"{key} = {str(path)!r}: no such file (a path relative to the scenario file)")
+    try:
+        data = np.genfromtxt(p, delimiter=",", names=True, dtype=np.float64)
+    except ValueError as exc:
+        raise MeshFileError(f"{key} = {str(path)!r} cannot be read as CSV: {exc}") from None
+    names = tuple(data.dtype.names or ())
+    if names != MOTION_COLUMNS:
+        raise MeshFileError(f"{key} = {str(path)!r}: expected the columns {','.join(MOTION_COLUMNS)}, found {names}")
+    rows = np.column_stack([np.atleast_1d(data[c]) for c in MOTION_COLUMNS])
+    if not np.all(np.isfinite(rows)):
+        raise MeshFileError(f"{key} = {str(path)!r}: every value must be a finite number")
+    rows[:, 4:7] = np.radians(rows[:, 4:7])
+    return rows

@@ -13,9 +13,9 @@ import math
 import numpy as np
 
 from vibroseed.engine import Engine, SimulationError
-from vibroseed.engine.mesh_walls import MeshMotion, MeshWall, MeshWalls
+from vibroseed.engine.mesh_walls import MeshMotion, MeshWall, MeshWalls, motion_table
 from vibroseed.engine.walls import PlaneWall
-from vibroseed.io.meshes import load_mesh
+from vibroseed.io.meshes import MeshFileError, load_mesh, load_motion_table
 from vibroseed.scenario import Scenario, max_radius, min_radius
 
 #: a mesh may move at most this fraction of run.max_overlap x the smallest radius in one step,
@@ -26,6 +26,13 @@ TUNNEL_FRACTION = 0.5
 def mesh_motion(s: Scenario, name: str) -> MeshMotion:
     """The engine's motion of mesh ``name`` (SI: the phase in rad, the speed in rad/s)."""
     mo = s.meshes[name].motion
+    table = None
+    if mo.table is not None:
+        table = load_motion_table(mo.table, f"meshes.{name}.motion.table")
+        try:
+            motion_table(table, mo.repeat, f"meshes.{name}.motion.table")
+        except ValueError as err:
+            raise MeshFileError(str(err)) from None
     return MeshMotion(
         direction=mo.unit("direction"),
         amplitude=mo.amplitude,
@@ -35,6 +42,8 @@ def mesh_motion(s: Scenario, name: str) -> MeshMotion:
         point=tuple(mo.point),
         spin=mo.speed * 2.0 * math.pi / 60.0,
         with_tray=mo.with_tray,
+        table=table,
+        repeat=mo.repeat,
     )
 
 
@@ -63,6 +72,8 @@ def peak_mesh_speed(s: Scenario, mesh: MeshWall) -> float:
     mo = mesh.motion
     rel = mesh.vertices - np.asarray(mo.point)
     axial = rel @ np.asarray(mo.axis)
+    if mo.table is not None:  # a table turns about the point in any direction
+        axial = np.zeros(len(rel))
     extent = float(np.sqrt(np.max(np.sum(rel * rel, axis=1) - axial * axial, initial=0.0)))
     tray_speed = 2.0 * math.pi * s.vibration.frequency * s.vibration.amplitude
     return mo.peak_speed(extent, tray_speed)

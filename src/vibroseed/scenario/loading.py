@@ -96,15 +96,24 @@ def load_scenario(path: str | Path | None = None, overrides: list[str] | None = 
 
 
 def _mesh_files_beside(data: dict[str, Any], folder: Path) -> None:
-    """A mesh's relative ``file`` is relative to the scenario file's folder (made absolute here,
+    """A mesh's relative ``file`` (and motion ``table``) is relative to the scenario file's folder (made absolute here,
     so the resolved scenario runs from anywhere; one given with ``--set`` is relative to the
     working folder)."""
     meshes = data.get("meshes")
     if not isinstance(meshes, dict):
         return
     for mesh in meshes.values():
-        if isinstance(mesh, dict) and isinstance(mesh.get("file"), str) and not Path(mesh["file"]).is_absolute():
+        if not isinstance(mesh, dict):
+            continue
+        if isinstance(mesh.get("file"), str) and not Path(mesh["file"]).is_absolute():
             mesh["file"] = str((folder / mesh["file"]).resolve())
+        motion = mesh.get("motion")
+        if (
+            isinstance(motion, dict)
+            and isinstance(motion.get("table"), str)
+            and not Path(motion["table"]).is_absolute()
+        ):
+            motion["table"] = str((folder / motion["table"]).resolve())
 
 
 def parse_override(text: str) -> tuple[list[str], Any]:

@@ -195,6 +195,12 @@ class MeshMotionSection(Section):
     point: Vector = Field([0.0, 0.0, 0.0], description="a point on the rotation axis [m]")
     speed: float = Field(0.0, description="rotation speed [r/min] (negative: the other way)")
     with_tray: bool = Field(False, description="carried by the tray's vibration as well (a mesh tray)")
+    table: str | None = Field(
+        None,
+        description="motion table, a CSV of t [s], x, y, z [m], rx, ry, rz [deg] (a rotation vector about "
+        "point), interpolated C1; added to the sine, instead of speed (a path relative to the scenario file)",
+    )
+    repeat: bool = Field(False, description="the motion table repeats with its duration as the period")
 
     @model_validator(mode="after")
     def _unit_vectors(self) -> MeshMotionSection:
@@ -203,6 +209,11 @@ class MeshMotionSection(Section):
             norm = math.sqrt(sum(x * x for x in v))
             if not norm > 0.0:
                 raise ValueError(f"{key} = {v}: must not be the zero vector")
+        if self.table is not None and self.speed != 0.0:
+            raise ValueError(
+                f"table = {self.table!r} with speed = {self.speed}: a motion table and a rotation speed do not "
+                "combine; put the rotation in the table (or drop the table)"
+            )
         return self
 
     def unit(self, key: str) -> tuple[float, float, float]:
