@@ -3,6 +3,8 @@ every bad input refused by name before anything runs, and a bed held by a mesh l
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -293,3 +295,27 @@ def test_a_motion_table_file_drives_a_mesh_and_bad_ones_are_refused(tmp_path):
         load_motion_table(tmp_path / "bad.csv", "k")
     with pytest.raises(ScenarioError, match=r"motion table and a rotation speed do not combine"):
         _scenario(tmp_path, mesh + "speed = 10\n")
+
+
+@pytest.mark.validation
+def test_a_closed_box_mesh_tray_gives_the_walled_trays_bed(tmp_path):
+    """300 seeds on a 30 mm tray at the paper's 10.5 Hz and 4 mm, random seeds 1-3: the open box
+    drawn as a mesh (floor and four walls, 10 triangles, carried by the tray) against the analytic
+    walled tray. G0 and H0 agree within 2 spreads (both sets' standard deviations over the seeds
+    combined; the LAMMPS comparison's criterion). Measured when written: G0 4.677 +- 0.024 mm
+    (walls) against 4.686 +- 0.011 (mesh), H0 0.972 +- 0.018 against 0.976 +- 0.013."""
+    from vibroseed.runs.simulate import run_simulation
+
+    write_stl(tmp_path / "box.stl", *_open_box(0.03, 0.02), units="mm")
+    common = ["tray.length=0.03", "tray.width=0.03", "bed.seeds=300", "run.transient=0.5", "run.sample=0.5"]
+    mesh = ["tray.sides='mesh'", f"meshes.box.file='{tmp_path / 'box.stl'}'", "meshes.box.motion.with_tray=true"]
+    results = {"walls": [], "mesh": []}
+    for k in (1, 2, 3):
+        for name, extra in (("walls", ["tray.sides='walls'"]), ("mesh", mesh)):
+            summary = run_simulation(load_scenario(None, [*common, *extra, f"run.random_seed={k}"])).summary
+            results[name].append((summary["G0"], summary["H0"]))
+    walls, meshed = np.array(results["walls"]), np.array(results["mesh"])
+    for col, key in enumerate(("G0", "H0")):
+        spread = math.hypot(walls[:, col].std(ddof=1), meshed[:, col].std(ddof=1))
+        spread = max(spread, 1e-3 * abs(walls[:, col].mean()))
+        assert abs(meshed[:, col].mean() - walls[:, col].mean()) < 2.0 * spread, (key, walls[:, col], meshed[:, col])
