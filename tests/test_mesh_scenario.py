@@ -319,3 +319,21 @@ def test_a_closed_box_mesh_tray_gives_the_walled_trays_bed(tmp_path):
         spread = math.hypot(walls[:, col].std(ddof=1), meshed[:, col].std(ddof=1))
         spread = max(spread, 1e-3 * abs(walls[:, col].mean()))
         assert abs(meshed[:, col].mean() - walls[:, col].mean()) < 2.0 * spread, (key, walls[:, col], meshed[:, col])
+
+
+def test_the_trajectory_keeps_the_meshes_at_their_pose_and_the_animation_draws_them(tmp_path):
+    from vibroseed.io.trajectory import TrajectoryWriter, animate, read_trajectory
+
+    eng = _lid_bed(tmp_path)
+    writer = TrajectoryWriter(tmp_path / "run", 1)
+    (tmp_path / "run").mkdir()
+    for _ in range(3):
+        writer.write(eng)
+        eng.run(400)
+    tr = read_trajectory(tmp_path / "run" / "trajectory.h5")
+    assert tr["mesh_verts"].shape == (3, 49, 3) and tr["mesh_faces"].shape == (72, 3)
+    ((_, verts, _),) = eng.external_description.posed(tr["t"][-1], 0.0)
+    np.testing.assert_allclose(tr["mesh_verts"][-1], verts, atol=1e-6)  # float32 positions
+    assert not np.allclose(tr["mesh_verts"][0], tr["mesh_verts"][-1])  # the lid turned
+    gif = animate(tmp_path / "run", fps=5, lx=0.03, ly=0.03)
+    assert gif.is_file() and gif.stat().st_size > 0

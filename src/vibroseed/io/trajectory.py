@@ -8,13 +8,15 @@ for pictures), once ``radius`` [m]; with a suction plate, its outline as the fil
 attributes ``plate_kind``, ``plate_radius``, ``plate_width``, ``plate_xc``, ``plate_yc``,
 ``plate_z_low`` [m] and, per frame, its holes' mouths ``plate_hole_pos`` [m] (frames x
 holes x 3) and ``plate_hole_near`` (1 on the plate's near half), all from the plate's public
-description (:class:`vibroseed.io.paraview.DrawnPlate`). Frames come at the same points as
+description (:class:`vibroseed.io.paraview.DrawnPlate`); with mesh walls, their triangles
+``mesh_faces`` once and their vertices at each frame's pose ``mesh_verts`` [m] (frames x
+vertices x 3). Frames come at the same points as
 the ParaView frames: every ``every``-th sample of ``simulate`` or check of ``meter``.
 Files written by vibroseed 0.2 hold the plate's parameter vector ``suction`` instead; the
 command that animates them draws their plate from it.
 
 :func:`animate` renders a side view (x-z) and a top view (x-y) with seeds
-coloured by speed, the tray floor, the suction plate and its holes, and the
+coloured by speed, the tray floor, the mesh walls' edges, the suction plate and its holes, and the
 time and vibration phase, as GIF (Pillow, always available with matplotlib)
 or MP4 (needs ffmpeg).
 """
@@ -32,7 +34,7 @@ TRAJECTORY_NAME = "trajectory.h5"
 #: the plate's outline, as attributes of the file (``plate_<name>``)
 PLATE_ATTRS = ("kind", "radius", "width", "xc", "yc", "z_low")
 #: the datasets with one entry per frame
-FRAME_DATA = ("t", "tray_z", "pos", "vel", "plate_hole_pos", "plate_hole_near")
+FRAME_DATA = ("t", "tray_z", "pos", "vel", "plate_hole_pos", "plate_hole_near", "mesh_verts")
 
 
 class TrajectoryWriter(FrameWriter):
@@ -48,9 +50,11 @@ class TrajectoryWriter(FrameWriter):
         import h5py
 
         n = eng.n
-        # the suction plate, if any (mesh walls are not in the trajectory file yet; the ParaView series has them)
-        plates = [d for d in descriptions(eng.external_description) if not is_meshes(d)]
-        plate: DrawnPlate | None = plates[0] if plates else None
+        descs = descriptions(eng.external_description)
+        plates = [d for d in descs if not is_meshes(d)]
+        plate: DrawnPlate | None = plates[0] if plates else None  # the suction plate, if any
+        meshes = [d for d in descs if is_meshes(d)]
+        posed = meshes[0].posed(eng.time, eng.tray_z) if meshes else None  # the mesh walls at their pose
         with h5py.File(self.path, "a") as fh:
             if "t" not in fh:
                 fh.create_dataset("t", shape=(0,), maxshape=(None,), dtype="f8")
@@ -64,6 +68,14 @@ class TrajectoryWriter(FrameWriter):
                     h = plate.holes
                     fh.create_dataset("plate_hole_pos", shape=(0, h, 3), maxshape=(None, h, 3), dtype="f4")
                     fh.create_dataset("plate_hole_near", shape=(0, h), maxshape=(None, h), dtype="u1")
+                if posed is not None:
+                    base = np.cumsum([0] + [len(v) for _, v, _ in posed[:-1]])
+                    faces = np.concatenate([f + b for (_, _, f), b in zip(posed, base)])
+                    fh.create_dataset("mesh_faces", data=faces.astype(np.int64))
+                    nv = int(sum(len(v) for _, v, _ in posed))
+                    fh.create_dataset(
+                        "mesh_verts", shape=(0, nv, 3), maxshape=(None, nv, 3), dtype="f4", chunks=(1, nv, 3)
+                    )
             frame_data = [k for k in FRAME_DATA if k in fh]
             t = fh["t"]
             if len(t) and t[-1] >= eng.time:  # resumed: frames after the checkpoint are replaced
@@ -77,6 +89,8 @@ class TrajectoryWriter(FrameWriter):
             fh["tray_z"][k] = eng.tray_z
             fh["pos"][k] = eng.pos
             fh["vel"][k] = eng.vel
+            if posed is not None and "mesh_verts" in fh:
+                fh["mesh_verts"][k] = np.concatenate([v for _, v, _ in posed])
             if plate is not None and "plate_hole_pos" in fh:
                 fh["plate_hole_pos"][k] = plate.hole_positions(eng.time)
                 fh["plate_hole_near"][k] = np.cos(plate.hole_angles(eng.time)) > 0.0
@@ -160,6 +174,19 @@ def animate(
     top.set_xlabel("x [mm]")
     top.set_ylabel("y [mm]")
     (floor,) = side.plot([0, lx * 1e3], [tz[0] * 1e3] * 2, "k-", lw=2)
+    mesh_lines = None
+    if "mesh_verts" in tr:  # the mesh walls' edges, seen from the side and from above
+        from matplotlib.collections import LineCollection
+
+        faces = tr["mesh_faces"]
+        edges = np.unique(
+            np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1), axis=0
+        )
+        mesh_lines = []
+        for ax, (a, b) in ((side, (0, 2)), (top, (0, 1))):
+            lines = LineCollection(tr["mesh_verts"][0][edges][:, :, [a, b]] * 1e3, colors="0.4", linewidths=0.5)
+            ax.add_collection(lines)
+            mesh_lines.append((lines, a, b, edges))
     holes_side = holes_top = None
     if plate is not None and plate.kind == "vertical":
         R = plate.radius
@@ -181,6 +208,8 @@ def animate(
             coll.set_offsets(pos[k][:, [a, b]] * 1e3)
             coll.set_array(speed[k])
         floor.set_ydata([tz[k] * 1e3] * 2)
+        for lines, a, b, edges in mesh_lines or ():
+            lines.set_segments(tr["mesh_verts"][k][edges][:, :, [a, b]] * 1e3)
         phase = f", phase {360.0 * ((frequency * t[k]) % 1.0):5.1f} deg" if frequency else ""
         title.set_text(f"t = {t[k]:.4f} s{phase}")
         if holes_side is not None:
