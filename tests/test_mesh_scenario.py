@@ -337,3 +337,22 @@ def test_the_trajectory_keeps_the_meshes_at_their_pose_and_the_animation_draws_t
     assert not np.allclose(tr["mesh_verts"][0], tr["mesh_verts"][-1])  # the lid turned
     gif = animate(tmp_path / "run", fps=5, lx=0.03, ly=0.03)
     assert gif.is_file() and gif.stat().st_size > 0
+
+
+def test_vibroseed_contact_gives_the_step_a_moving_mesh_allows(tmp_path):
+    import json
+
+    from typer.testing import CliRunner
+
+    from vibroseed.cli import app
+
+    write_stl(tmp_path / "lid.stl", *_square(0.03, 0.012), units="mm")
+    s = _scenario(tmp_path, "[meshes.lid]\nfile = 'lid.stl'\n[meshes.lid.motion]\naxis = [0, 0, 1]\nspeed = 600\n")
+    res = CliRunner().invoke(app, ["contact", str(tmp_path / "s.toml"), "--out", str(tmp_path / "c")])
+    assert res.exit_code == 0, res.output
+    assert "mesh lid (8 triangles): its surface moves at up to" in res.output
+    (m,) = json.loads((tmp_path / "c" / "contact.json").read_text())["meshes"]
+    # 600 r/min about the lid's corner: the far corner, 30 sqrt(2) mm out, at 2.67 m/s
+    assert m["peak_speed"] == pytest.approx(600 * 2 * math.pi / 60 * 0.03 * math.sqrt(2), rel=1e-12)
+    assert m["max_timestep"] == pytest.approx(0.5 * 0.1 * s.seed.radius / m["peak_speed"], rel=1e-12)
+    assert m["timestep_ok"] == (s.run.timestep <= m["max_timestep"])

@@ -111,6 +111,17 @@ def contact(
             f"{m['contact_time_mean'] * 1e6:.2f} us vs {rep['contact_time'] * 1e6:.2f} us",
             highlight=False,
         )
+    for m in study.get("meshes", []):
+        verdict = "ok" if m["timestep_ok"] else "too large: the run refuses it"
+        if m["max_timestep"] is None:
+            advice = "it is at rest: any step"
+        else:
+            advice = f"steps up to {m['max_timestep']:.3g} s keep a seed from passing into it"
+        console.print(
+            f"mesh {m['mesh']} ({m['triangles']} triangles): its surface moves at up to {m['peak_speed']:.3g} m/s; "
+            f"{advice} (run.timestep = {s.run.timestep:g} s: {verdict})",
+            highlight=False,
+        )
     write_json(out_dir / "contact.json", study)
     print(f"wrote {out_dir / 'contact.json'}")
 

@@ -162,9 +162,14 @@ def contact_study(s, measure: bool = False, phases: int = 16) -> dict:
                 s.contact.clamp_normal_force,
                 phases,
             )
-    return {
+    out = {
         "clamp_normal_force": s.contact.clamp_normal_force,
         "damping_mass": s.contact.damping_mass,
         "pairs": reports,
         "input_warnings": s.input_warnings(),
     }
+    if s.meshes:  # the step a moving mesh allows (no seed passes into it between two steps)
+        from vibroseed.runs.mesh_setup import mesh_step_advice
+
+        out["meshes"] = mesh_step_advice(s)
+    return out

@@ -79,6 +79,27 @@ def peak_mesh_speed(s: Scenario, mesh: MeshWall) -> float:
     return mo.peak_speed(extent, tray_speed)
 
 
+def mesh_step_advice(s: Scenario, meshes: list[MeshWall] | None = None) -> list[dict]:
+    """Per mesh: its surface's peak speed [m/s] and the largest step [s] at which it moves at
+    most :data:`TUNNEL_FRACTION` of ``run.max_overlap`` x the smallest radius per step (what
+    ``vibroseed contact`` reports and a run checks); ``timestep_ok`` for ``run.timestep``."""
+    allowed = TUNNEL_FRACTION * s.run.max_overlap * min_radius(s)
+    out = []
+    for mesh in load_meshes(s) if meshes is None else meshes:
+        v = peak_mesh_speed(s, mesh)
+        dt_max = allowed / v if v > 0.0 else None  # None: a mesh at rest allows any step
+        out.append(
+            {
+                "mesh": mesh.name,
+                "triangles": int(len(mesh.faces)),
+                "peak_speed": v,
+                "max_timestep": dt_max,
+                "timestep_ok": dt_max is None or s.run.timestep <= dt_max,
+            }
+        )
+    return out
+
+
 def check_mesh_speeds(s: Scenario, meshes: list[MeshWall]) -> None:
     """Refuse a mesh whose surface moves more than :data:`TUNNEL_FRACTION` of the allowed overlap
     in one step: a thin mesh could then pass through a seed before its contact pushes it out."""
