@@ -60,6 +60,7 @@ from .forces import store_pair
 from .space import SPHERE_INERTIA_FACTOR
 from .tray import prescribed_motion, tray_is_dynamic
 from .triangles import (
+    GEOMETRY_SIZE,
     KIND_EDGE,
     KIND_FACE,
     KIND_VERTEX,
@@ -102,12 +103,12 @@ PO_SPINS = 18  # 1 if the mesh turns
 POSE_COLUMNS = 19
 
 # -- grids: one row per mesh ------------------------------------------------------------------
-GR_X0, GR_Y0, GR_Z0, GR_H, GR_NX, GR_NY, GR_NZ = range(7)  # triangles.triangle_grid's geometry
-GR_CELL0 = 7  # the mesh's first cell in the shared cell_start
-GR_TRI0 = 8  # the mesh's first triangle in the shared triangle arrays
-GR_EDGE0 = 9  # its first edge
-GR_VERT0 = 10  # its first vertex
-GRID_COLUMNS = 11
+# columns 0 .. GEOMETRY_SIZE - 1: triangles.triangle_grid's geometry (triangles.G_*)
+GR_CELL0 = GEOMETRY_SIZE  # the mesh's first cell in the shared cell_start
+GR_TRI0 = GEOMETRY_SIZE + 1  # the mesh's first triangle in the shared triangle arrays
+GR_EDGE0 = GEOMETRY_SIZE + 2  # its first edge
+GR_VERT0 = GEOMETRY_SIZE + 3  # its first vertex
+GRID_COLUMNS = GEOMETRY_SIZE + 4
 
 #: contact slots per seed (all meshes together): a seed in a box corner touches three faces
 MAX_MESH_CONTACTS = 6
@@ -120,10 +121,10 @@ CONE_TOL = 1e-9
 #: two contacts whose points are closer than this fraction of the seed radius are one
 SAME_POINT = 1e-9
 
-# candidate columns (a per-thread scratch)
+# candidate columns (a scratch row per block of seeds)
 CA_TRI, CA_KIND, CA_ID, CA_QX, CA_QY, CA_QZ, CA_UX, CA_UY, CA_UZ, CA_DIST, CA_KEEP = range(11)
 CANDIDATE_COLUMNS = 11
-# old-slot columns (a per-thread scratch)
+# old-slot columns (a scratch row per block of seeds)
 OS_MESH, OS_NX, OS_NY, OS_NZ, OS_XI, OS_USED = 0, 1, 2, 3, 4, 10
 OLD_COLUMNS = 11
 #: history columns of a slot: tangential spring, then rolling spring [m]
@@ -432,6 +433,7 @@ def mesh_forces(
     cand_scratch,
     old_scratch,
     guard,
+    ext_set,
     ext_force,
     ext_torque,
 ):
@@ -440,220 +442,227 @@ def mesh_forces(
     Triangle, edge and vertex arrays of all meshes are concatenated; a mesh's grid row holds
     its offsets; every triangle, edge and vertex id is global. ``laws``: one law block
     (``PAIR_SIZE`` values) per mesh. ``slot_*``: each seed's contact slots (mesh or -1, last
-    world normal, springs). ``*_scratch``: one block per thread. ``guard[0]`` [m]: a seed
-    below this height has fallen through a mesh tray (``ERR_ESCAPED``).
+    world normal, springs). ``*_scratch``: one row per block of seeds. ``guard[0]`` [m]: a seed
+    below this height has fallen through a mesh tray (``ERR_ESCAPED``). ``ext_set``: the seeds
+    whose force may be nonzero (a seed far from every mesh writes its zero force once).
     """
     mesh_poses(motion, p, t, pose, table)
     n = pos.shape[0]
     n_mesh = motion.shape[0]
     clamp = p[P.CLAMP] > 0.0
     maxov = p[P.MAX_OVERLAP]
-    for i in prange(n):
-        if pos[i, 2] < guard[0]:
-            err[ERR_CODE] = ERR_ESCAPED
-            err[ERR_SEED] = i
-            err[ERR_PARTNER] = wall_partner(WALL_MESH)
-        # most seeds are in no mesh's listed cells and had no mesh contact: one quick look
-        near = False
-        for m in range(n_mesh):
-            bx, by, bz = _to_body(pose, motion, m, pos[i, 0], pos[i, 1], pos[i, 2])
-            cell = grid_cell(grid[m], bx, by, bz)
-            if cell >= 0:
-                c0 = int(grid[m, GR_CELL0]) + cell
-                if cell_start[c0 + 1] > cell_start[c0]:
-                    near = True
-                    break
-        if not near:
-            for k in range(MAX_MESH_CONTACTS):  # its contacts, if any, ended (slots fill from 0)
-                if slot_mesh[i, k] < 0:
-                    break
-                slot_mesh[i, k] = -1
-            store_pair(i, ext_force, ext_torque, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-            continue
-        tid = numba.get_thread_id()
-        cand = cand_scratch[tid]
-        old = old_scratch[tid]
-        r = radius[i]
-        # the seed's contacts of the last step, to match by their normals
-        n_old = 0
-        for k in range(MAX_MESH_CONTACTS):
-            if slot_mesh[i, k] >= 0:
-                old[n_old, OS_MESH] = slot_mesh[i, k]
-                old[n_old, OS_NX] = slot_normal[i, k, 0]
-                old[n_old, OS_NY] = slot_normal[i, k, 1]
-                old[n_old, OS_NZ] = slot_normal[i, k, 2]
-                for c in range(SLOT_XI_COLUMNS):
-                    old[n_old, OS_XI + c] = slot_xi[i, k, c]
-                old[n_old, OS_USED] = 0.0
-                n_old += 1
-                slot_mesh[i, k] = -1
-        n_new = 0
-        fx = 0.0
-        fy = 0.0
-        fz = 0.0
-        tx = 0.0
-        ty = 0.0
-        tz = 0.0
-        for m in range(n_mesh):
-            g = grid[m]
-            bx, by, bz = _to_body(pose, motion, m, pos[i, 0], pos[i, 1], pos[i, 2])
-            cell = grid_cell(g, bx, by, bz)
-            if cell < 0:
-                continue
-            c0 = int(g[GR_CELL0]) + cell
-            nc = 0
-            for q in range(cell_start[c0], cell_start[c0 + 1]):
-                tri = cell_tri[q]
-                a = tris[tri, 0]
-                b = tris[tri, 1]
-                c = tris[tri, 2]
-                # a quick rejection by the triangle's plane
-                nx = normal[tri, 0]
-                ny = normal[tri, 1]
-                nz = normal[tri, 2]
-                sd = dot3(nx, ny, nz, bx - verts[a, 0], by - verts[a, 1], bz - verts[a, 2])
-                if abs(sd) >= r:
-                    continue
-                qx, qy, qz, feat = closest_point_on_triangle(
-                    bx,
-                    by,
-                    bz,
-                    verts[a, 0],
-                    verts[a, 1],
-                    verts[a, 2],
-                    verts[b, 0],
-                    verts[b, 1],
-                    verts[b, 2],
-                    verts[c, 0],
-                    verts[c, 1],
-                    verts[c, 2],
-                )
-                kind = feature_kind(feat)
-                if kind == KIND_FACE:
-                    s = 1.0 if sd >= 0.0 else -1.0
-                    nc = _add_candidate(cand, nc, tri, kind, tri, qx, qy, qz, s * nx, s * ny, s * nz, abs(sd))
-                    continue
-                dx = bx - qx
-                dy = by - qy
-                dz = bz - qz
-                d2 = dx * dx + dy * dy + dz * dz
-                if d2 >= r * r or d2 == 0.0:
-                    continue
-                dist = math.sqrt(d2)
-                if kind == KIND_EDGE:
-                    fid = tri_edge[tri, feat - 1]
-                else:
-                    fid = tris[tri, feat - 4]
-                nc = _add_candidate(cand, nc, tri, kind, fid, qx, qy, qz, dx / dist, dy / dist, dz / dist, dist)
-            if nc > cand.shape[0]:
-                err[ERR_CODE] = ERR_MESH
+    # blocks of consecutive seeds, one per scratch row (any number of threads gives the same bits)
+    nb = cand_scratch.shape[0]
+    for b in prange(nb):
+        cand = cand_scratch[b]
+        old = old_scratch[b]
+        for i in range(b * n // nb, (b + 1) * n // nb):
+            if pos[i, 2] < guard[0]:
+                err[ERR_CODE] = ERR_ESCAPED
                 err[ERR_SEED] = i
                 err[ERR_PARTNER] = wall_partner(WALL_MESH)
-                nc = cand.shape[0]
-            _filter(cand, nc, tris, edge_vert, edge_tri, edge_out, vert_start, vert_nbr, verts, r)
-            law = pair_law(laws, m * PAIR_SIZE)
-            rolling = has_rolling(law)
-            for k in range(nc):
-                if cand[k, CA_KEEP] == 0.0:
+            # most seeds are in no mesh's listed cells and had no mesh contact: one quick look
+            near = False
+            for m in range(n_mesh):
+                bx, by, bz = _to_body(pose, motion, m, pos[i, 0], pos[i, 1], pos[i, 2])
+                cell = grid_cell(grid[m], bx, by, bz)
+                if cell >= 0:
+                    c0 = int(grid[m, GR_CELL0]) + cell
+                    if cell_start[c0 + 1] > cell_start[c0]:
+                        near = True
+                        break
+            if not near:
+                for k in range(MAX_MESH_CONTACTS):  # its contacts, if any, ended (slots fill from 0)
+                    if slot_mesh[i, k] < 0:
+                        break
+                    slot_mesh[i, k] = -1
+                if ext_set[i] != 0:  # its force is not already zero
+                    store_pair(i, ext_force, ext_torque, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+                    ext_set[i] = 0
+                continue
+            r = radius[i]
+            # the seed's contacts of the last step, to match by their normals
+            n_old = 0
+            for k in range(MAX_MESH_CONTACTS):
+                if slot_mesh[i, k] >= 0:
+                    old[n_old, OS_MESH] = slot_mesh[i, k]
+                    old[n_old, OS_NX] = slot_normal[i, k, 0]
+                    old[n_old, OS_NY] = slot_normal[i, k, 1]
+                    old[n_old, OS_NZ] = slot_normal[i, k, 2]
+                    for c in range(SLOT_XI_COLUMNS):
+                        old[n_old, OS_XI + c] = slot_xi[i, k, c]
+                    old[n_old, OS_USED] = 0.0
+                    n_old += 1
+                    slot_mesh[i, k] = -1
+            n_new = 0
+            fx = 0.0
+            fy = 0.0
+            fz = 0.0
+            tx = 0.0
+            ty = 0.0
+            tz = 0.0
+            for m in range(n_mesh):
+                g = grid[m]
+                bx, by, bz = _to_body(pose, motion, m, pos[i, 0], pos[i, 1], pos[i, 2])
+                cell = grid_cell(g, bx, by, bz)
+                if cell < 0:
                     continue
-                delta = r - cand[k, CA_DIST]
-                if delta > maxov * r:
-                    err[ERR_CODE] = ERR_OVERLAP
-                    err[ERR_SEED] = i
-                    err[ERR_PARTNER] = wall_partner(WALL_MESH)
-                ux, uy, uz = _rotate(pose, m, cand[k, CA_UX], cand[k, CA_UY], cand[k, CA_UZ])
-                # the wall's velocity at the contact point: V_T + Omega x R (q - p0)
-                wvx = pose[m, PO_VX]
-                wvy = pose[m, PO_VY]
-                wvz = pose[m, PO_VZ]
-                if pose[m, PO_SPINS] != 0.0:
-                    lx, ly, lz = _rotate(
-                        pose,
-                        m,
-                        cand[k, CA_QX] - motion[m, MO_PX],
-                        cand[k, CA_QY] - motion[m, MO_PY],
-                        cand[k, CA_QZ] - motion[m, MO_PZ],
-                    )
-                    wvx += pose[m, PO_WY] * lz - pose[m, PO_WZ] * ly
-                    wvy += pose[m, PO_WZ] * lx - pose[m, PO_WX] * lz
-                    wvz += pose[m, PO_WX] * ly - pose[m, PO_WY] * lx
-                # the history: the old slot on this mesh with the nearest normal
-                best = -1
-                best_cos = MATCH_COS
-                for o in range(n_old):
-                    if old[o, OS_USED] != 0.0 or old[o, OS_MESH] != m:
+                c0 = int(g[GR_CELL0]) + cell
+                nc = 0
+                for q in range(cell_start[c0], cell_start[c0 + 1]):
+                    tri = cell_tri[q]
+                    a = tris[tri, 0]
+                    b = tris[tri, 1]
+                    c = tris[tri, 2]
+                    # a quick rejection by the triangle's plane
+                    nx = normal[tri, 0]
+                    ny = normal[tri, 1]
+                    nz = normal[tri, 2]
+                    sd = dot3(nx, ny, nz, bx - verts[a, 0], by - verts[a, 1], bz - verts[a, 2])
+                    if abs(sd) >= r:
                         continue
-                    cs = dot3(ux, uy, uz, old[o, OS_NX], old[o, OS_NY], old[o, OS_NZ])
-                    if cs > best_cos:
-                        best_cos = cs
-                        best = o
-                x0 = 0.0
-                x1 = 0.0
-                x2 = 0.0
-                y0 = 0.0
-                y1 = 0.0
-                y2 = 0.0
-                if best >= 0:
-                    old[best, OS_USED] = 1.0
-                    x0 = old[best, OS_XI]
-                    x1 = old[best, OS_XI + 1]
-                    x2 = old[best, OS_XI + 2]
-                    y0 = old[best, OS_XI + 3]
-                    y1 = old[best, OS_XI + 4]
-                    y2 = old[best, OS_XI + 5]
-                wx = r * omega_pred[i, 0]
-                wy = r * omega_pred[i, 1]
-                wz = r * omega_pred[i, 2]
-                vx = vel_pred[i, 0] - wvx - (wy * uz - wz * uy)
-                vy = vel_pred[i, 1] - wvy - (wz * ux - wx * uz)
-                vz = vel_pred[i, 2] - wvz - (wx * uy - wy * ux)
-                cfx, cfy, cfz, x0, x1, x2, fn = contact_force(
-                    law, ux, uy, uz, delta, vx, vy, vz, x0, x1, x2, clamp, dt_hist, r, 0.0, inv_mass, i, i
-                )
-                fx += cfx
-                fy += cfy
-                fz += cfz
-                tx -= r * (uy * cfz - uz * cfy)
-                ty -= r * (uz * cfx - ux * cfz)
-                tz -= r * (ux * cfy - uy * cfx)
-                if rolling:
-                    mx, my, mz, y0, y1, y2 = rolling_torque(
-                        law,
-                        ux,
-                        uy,
-                        uz,
-                        omega_pred[i, 0] - pose[m, PO_WX],
-                        omega_pred[i, 1] - pose[m, PO_WY],
-                        omega_pred[i, 2] - pose[m, PO_WZ],
-                        fn,
-                        r,
-                        y0,
-                        y1,
-                        y2,
-                        dt_hist,
-                        inv_mass[i] / (SPHERE_INERTIA_FACTOR * r * r),
-                        p[P.DT],
+                    qx, qy, qz, feat = closest_point_on_triangle(
+                        bx,
+                        by,
+                        bz,
+                        verts[a, 0],
+                        verts[a, 1],
+                        verts[a, 2],
+                        verts[b, 0],
+                        verts[b, 1],
+                        verts[b, 2],
+                        verts[c, 0],
+                        verts[c, 1],
+                        verts[c, 2],
                     )
-                    tx += mx
-                    ty += my
-                    tz += mz
-                if n_new >= MAX_MESH_CONTACTS:
+                    kind = feature_kind(feat)
+                    if kind == KIND_FACE:
+                        s = 1.0 if sd >= 0.0 else -1.0
+                        nc = _add_candidate(cand, nc, tri, kind, tri, qx, qy, qz, s * nx, s * ny, s * nz, abs(sd))
+                        continue
+                    dx = bx - qx
+                    dy = by - qy
+                    dz = bz - qz
+                    d2 = dx * dx + dy * dy + dz * dz
+                    if d2 >= r * r or d2 == 0.0:
+                        continue
+                    dist = math.sqrt(d2)
+                    if kind == KIND_EDGE:
+                        fid = tri_edge[tri, feat - 1]
+                    else:
+                        fid = tris[tri, feat - 4]
+                    nc = _add_candidate(cand, nc, tri, kind, fid, qx, qy, qz, dx / dist, dy / dist, dz / dist, dist)
+                if nc > cand.shape[0]:
                     err[ERR_CODE] = ERR_MESH
                     err[ERR_SEED] = i
                     err[ERR_PARTNER] = wall_partner(WALL_MESH)
-                    continue
-                slot_mesh[i, n_new] = m
-                slot_normal[i, n_new, 0] = ux
-                slot_normal[i, n_new, 1] = uy
-                slot_normal[i, n_new, 2] = uz
-                slot_xi[i, n_new, 0] = x0
-                slot_xi[i, n_new, 1] = x1
-                slot_xi[i, n_new, 2] = x2
-                slot_xi[i, n_new, 3] = y0
-                slot_xi[i, n_new, 4] = y1
-                slot_xi[i, n_new, 5] = y2
-                n_new += 1
-        store_pair(i, ext_force, ext_torque, fx, fy, fz, tx, ty, tz)
+                    nc = cand.shape[0]
+                if nc > 1 or (nc == 1 and cand[0, CA_KIND] != KIND_FACE):  # one face: nothing to filter
+                    _filter(cand, nc, tris, edge_vert, edge_tri, edge_out, vert_start, vert_nbr, verts, r)
+                law = pair_law(laws, m * PAIR_SIZE)
+                rolling = has_rolling(law)
+                for k in range(nc):
+                    if cand[k, CA_KEEP] == 0.0:
+                        continue
+                    delta = r - cand[k, CA_DIST]
+                    if delta > maxov * r:
+                        err[ERR_CODE] = ERR_OVERLAP
+                        err[ERR_SEED] = i
+                        err[ERR_PARTNER] = wall_partner(WALL_MESH)
+                    ux, uy, uz = _rotate(pose, m, cand[k, CA_UX], cand[k, CA_UY], cand[k, CA_UZ])
+                    # the wall's velocity at the contact point: V_T + Omega x R (q - p0)
+                    wvx = pose[m, PO_VX]
+                    wvy = pose[m, PO_VY]
+                    wvz = pose[m, PO_VZ]
+                    if pose[m, PO_SPINS] != 0.0:
+                        lx, ly, lz = _rotate(
+                            pose,
+                            m,
+                            cand[k, CA_QX] - motion[m, MO_PX],
+                            cand[k, CA_QY] - motion[m, MO_PY],
+                            cand[k, CA_QZ] - motion[m, MO_PZ],
+                        )
+                        wvx += pose[m, PO_WY] * lz - pose[m, PO_WZ] * ly
+                        wvy += pose[m, PO_WZ] * lx - pose[m, PO_WX] * lz
+                        wvz += pose[m, PO_WX] * ly - pose[m, PO_WY] * lx
+                    # the history: the old slot on this mesh with the nearest normal
+                    best = -1
+                    best_cos = MATCH_COS
+                    for o in range(n_old):
+                        if old[o, OS_USED] != 0.0 or old[o, OS_MESH] != m:
+                            continue
+                        cs = dot3(ux, uy, uz, old[o, OS_NX], old[o, OS_NY], old[o, OS_NZ])
+                        if cs > best_cos:
+                            best_cos = cs
+                            best = o
+                    x0 = 0.0
+                    x1 = 0.0
+                    x2 = 0.0
+                    y0 = 0.0
+                    y1 = 0.0
+                    y2 = 0.0
+                    if best >= 0:
+                        old[best, OS_USED] = 1.0
+                        x0 = old[best, OS_XI]
+                        x1 = old[best, OS_XI + 1]
+                        x2 = old[best, OS_XI + 2]
+                        y0 = old[best, OS_XI + 3]
+                        y1 = old[best, OS_XI + 4]
+                        y2 = old[best, OS_XI + 5]
+                    wx = r * omega_pred[i, 0]
+                    wy = r * omega_pred[i, 1]
+                    wz = r * omega_pred[i, 2]
+                    vx = vel_pred[i, 0] - wvx - (wy * uz - wz * uy)
+                    vy = vel_pred[i, 1] - wvy - (wz * ux - wx * uz)
+                    vz = vel_pred[i, 2] - wvz - (wx * uy - wy * ux)
+                    cfx, cfy, cfz, x0, x1, x2, fn = contact_force(
+                        law, ux, uy, uz, delta, vx, vy, vz, x0, x1, x2, clamp, dt_hist, r, 0.0, inv_mass, i, i
+                    )
+                    fx += cfx
+                    fy += cfy
+                    fz += cfz
+                    tx -= r * (uy * cfz - uz * cfy)
+                    ty -= r * (uz * cfx - ux * cfz)
+                    tz -= r * (ux * cfy - uy * cfx)
+                    if rolling:
+                        mx, my, mz, y0, y1, y2 = rolling_torque(
+                            law,
+                            ux,
+                            uy,
+                            uz,
+                            omega_pred[i, 0] - pose[m, PO_WX],
+                            omega_pred[i, 1] - pose[m, PO_WY],
+                            omega_pred[i, 2] - pose[m, PO_WZ],
+                            fn,
+                            r,
+                            y0,
+                            y1,
+                            y2,
+                            dt_hist,
+                            inv_mass[i] / (SPHERE_INERTIA_FACTOR * r * r),
+                            p[P.DT],
+                        )
+                        tx += mx
+                        ty += my
+                        tz += mz
+                    if n_new >= MAX_MESH_CONTACTS:
+                        err[ERR_CODE] = ERR_MESH
+                        err[ERR_SEED] = i
+                        err[ERR_PARTNER] = wall_partner(WALL_MESH)
+                        continue
+                    slot_mesh[i, n_new] = m
+                    slot_normal[i, n_new, 0] = ux
+                    slot_normal[i, n_new, 1] = uy
+                    slot_normal[i, n_new, 2] = uz
+                    slot_xi[i, n_new, 0] = x0
+                    slot_xi[i, n_new, 1] = x1
+                    slot_xi[i, n_new, 2] = x2
+                    slot_xi[i, n_new, 3] = y0
+                    slot_xi[i, n_new, 4] = y1
+                    slot_xi[i, n_new, 5] = y2
+                    n_new += 1
+            store_pair(i, ext_force, ext_torque, fx, fy, fz, tx, ty, tz)
+            ext_set[i] = 1
 
 
 class MeshWallArrays(NamedTuple):
@@ -678,9 +687,10 @@ class MeshWallArrays(NamedTuple):
     slot_mesh: np.ndarray  # (N, MAX_MESH_CONTACTS) int64, -1: free
     slot_normal: np.ndarray  # (N, MAX_MESH_CONTACTS, 3)
     slot_xi: np.ndarray  # (N, MAX_MESH_CONTACTS, SLOT_XI_COLUMNS) [m]
-    cand_scratch: np.ndarray  # (threads, MAX_CANDIDATES, CANDIDATE_COLUMNS)
-    old_scratch: np.ndarray  # (threads, MAX_MESH_CONTACTS, OLD_COLUMNS)
+    cand_scratch: np.ndarray  # (blocks, MAX_CANDIDATES, CANDIDATE_COLUMNS): a block of seeds each
+    old_scratch: np.ndarray  # (blocks, MAX_MESH_CONTACTS, OLD_COLUMNS)
     guard: np.ndarray  # (1,) [m]: below this a seed has fallen through a mesh tray (-inf: no check)
+    ext_set: np.ndarray  # (N,) uint8: 1 where ext_force, ext_torque may be nonzero (0: zero, not rewritten)
     ext_force: np.ndarray  # (N, 3) [N]
     ext_torque: np.ndarray  # (N, 3) [N m]
 
@@ -723,6 +733,7 @@ def _mesh_wall_forces(ext, pos, vel_pred, omega_pred, radius, inv_mass, p, t, dt
             ext.cand_scratch,
             ext.old_scratch,
             ext.guard,
+            ext.ext_set,
             ext.ext_force,
             ext.ext_torque,
         )
@@ -959,6 +970,7 @@ class MeshWalls(ExternalProvider):
             np.zeros((threads, MAX_CANDIDATES, CANDIDATE_COLUMNS)),
             np.zeros((threads, MAX_MESH_CONTACTS, OLD_COLUMNS)),
             np.array([guard], dtype=np.float64),
+            np.zeros(n, dtype=np.uint8),
             np.zeros((n, 3)),
             np.zeros((n, 3)),
         )
@@ -1005,6 +1017,7 @@ class MeshWalls(ExternalProvider):
         a = self._arrays
         a.slot_mesh[seeds] = -1
         a.slot_xi[seeds] = 0.0
+        a.ext_set[seeds] = 0
         a.ext_force[seeds] = 0.0
         a.ext_torque[seeds] = 0.0
 

@@ -187,6 +187,11 @@ def open_edges(topology: dict[str, np.ndarray]) -> int:
 # -- the body-frame grid ----------------------------------------------------------------------
 #: at most this many cells per mesh grid (the cell grows to keep within it)
 MAX_GRID_CELLS = 2_000_000
+#: a grid's geometry: its corner [m], cell size h [m], cell counts, and 1/h [1/m] (a product
+#: where a quotient would be: a point within rounding of a cell's face may land in the next
+#: cell, whose list holds every triangle within the reach of it too, the reach having a margin)
+G_X0, G_Y0, G_Z0, G_H, G_NX, G_NY, G_NZ, G_INV_H = range(8)
+GEOMETRY_SIZE = 8
 
 
 def triangle_grid(vertices: np.ndarray, faces: np.ndarray, reach: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -195,9 +200,9 @@ def triangle_grid(vertices: np.ndarray, faces: np.ndarray, reach: float) -> tupl
     centre in a cell can touch only the triangles listed there. The mesh is rigid, so the grid
     is built once.
 
-    Returns ``(geometry, cell_start, cell_tri)``: ``geometry = (x0, y0, z0, h, nx, ny, nz)`` (the
-    grid's corner [m], cell size [m] and cell counts), the row starts ``(cells + 1,)`` and the
-    triangle ids of the rows.
+    Returns ``(geometry, cell_start, cell_tri)``: ``geometry`` the ``G_*`` values (the grid's
+    corner [m], cell size [m], cell counts and inverse cell size), the row starts
+    ``(cells + 1,)`` and the triangle ids of the rows.
     """
     v = np.asarray(vertices, dtype=np.float64)
     f = np.asarray(faces, dtype=np.int64)
@@ -229,20 +234,20 @@ def triangle_grid(vertices: np.ndarray, faces: np.ndarray, reach: float) -> tupl
     cells_a, tris_a = cells_a[order], tris_a[order]
     n_cells = int(np.prod(dims))
     cell_start = np.searchsorted(cells_a, np.arange(n_cells + 1)).astype(np.int64)
-    geometry = np.array([*corner, h, *dims.astype(np.float64)])
+    geometry = np.array([*corner, h, *dims.astype(np.float64), 1.0 / h])
     return geometry, cell_start, np.ascontiguousarray(tris_a)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def grid_cell(geometry, x, y, z):
     """The cell of a body-frame point in a :func:`triangle_grid`, or -1 outside the grid."""
-    h = geometry[3]
-    ix = math.floor((x - geometry[0]) / h)
-    iy = math.floor((y - geometry[1]) / h)
-    iz = math.floor((z - geometry[2]) / h)
-    nx = geometry[4]
-    ny = geometry[5]
-    nz = geometry[6]
+    inv_h = geometry[G_INV_H]
+    ix = math.floor((x - geometry[G_X0]) * inv_h)
+    iy = math.floor((y - geometry[G_Y0]) * inv_h)
+    iz = math.floor((z - geometry[G_Z0]) * inv_h)
+    nx = geometry[G_NX]
+    ny = geometry[G_NY]
+    nz = geometry[G_NZ]
     if ix < 0 or iy < 0 or iz < 0 or ix >= nx or iy >= ny or iz >= nz:
         return -1
     return int((ix * ny + iy) * nz + iz)
