@@ -378,3 +378,31 @@ def test_a_mesh_on_a_motion_table_touches_as_the_mesh_it_samples():
         assert c1 == c2 == 1
         # the table's rate is second order in its knots: (spin dt)^2 / 6 = 1.7e-5 here
         np.testing.assert_allclose(f2, f1, rtol=3e-5, atol=1e-12)
+
+
+def test_a_thin_mesh_at_the_fastest_allowed_speed_bats_a_seed_away_without_tunnelling():
+    """A two-triangle plate, thinner than anything, swept up at the speed a run allows at most
+    (half of max_overlap x r per step, ``runs.mesh_setup``) into a seed at rest, gravity off,
+    an elastic contact resolved in 4.7 steps: the seed's centre never gets below the plate,
+    and it leaves at twice the plate's speed (e = 1)."""
+    dt, max_overlap = 1e-5, 0.1
+    v_max = 0.5 * max_overlap * R / dt  # 7 m/s
+    kn = MASS / (1.5 * dt) ** 2  # sqrt(m / kn) = 1.5 dt: largest overlap v sqrt(m/kn) = 0.075 r
+    law = linear_law(kn, 0.0, 0.5 * kn, 0.0, 0.5)
+    p = P.pack(
+        dt=dt, gravity=0.0, lx=0.1, ly=0.1, periodic=False, clamp=True, max_overlap=max_overlap, skin=0.3e-3,
+        seed_seed=law, seed_wall=law,
+    )  # fmt: skip
+    amp = 5e-3
+    freq = v_max / (2 * math.pi * amp)  # z = A sin(2 pi f t): speed v_max at t = 0
+    verts, faces = _grid_square(0.02, 1)
+    e = Engine(np.array([[0.01, 0.01, R + 3e-4]]), np.zeros((1, 3)), np.array([R]), np.array([MASS]), p)
+    e.set_walls([PlaneWall((0.0, 0.0, 1.0), -1.0, "far floor", moves_with_tray=False)])
+    e.set_external(_walls(verts, faces, law, MeshMotion(direction=(0.0, 0.0, 1.0), amplitude=amp, frequency=freq)))
+    gap = []
+    for _ in range(40):
+        e.run(1)
+        gap.append(e.pos[0, 2] - amp * math.sin(2 * math.pi * freq * e.time))
+    assert min(gap) > R - max_overlap * R  # never through, never deeper than the run allows
+    plate_speed = v_max * math.cos(2 * math.pi * freq * e.time)
+    assert e.vel[0, 2] == pytest.approx(2 * v_max, rel=0.02) and e.vel[0, 2] > plate_speed
