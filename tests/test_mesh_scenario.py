@@ -356,3 +356,24 @@ def test_vibroseed_contact_gives_the_step_a_moving_mesh_allows(tmp_path):
     assert m["peak_speed"] == pytest.approx(600 * 2 * math.pi / 60 * 0.03 * math.sqrt(2), rel=1e-12)
     assert m["max_timestep"] == pytest.approx(0.5 * 0.1 * s.seed.radius / m["peak_speed"], rel=1e-12)
     assert m["timestep_ok"] == (s.run.timestep <= m["max_timestep"])
+
+
+def test_mesh_errors_reach_the_command_line_as_one_message(tmp_path):
+    """A missing mesh file, found when the run reads it: one message, no traceback; a dynamic
+    tray with a mesh carried by it is refused when the scenario loads."""
+    from typer.testing import CliRunner
+
+    from vibroseed.cli import app
+
+    walled = "[tray]\nsides = 'walls'\nlength = 0.03\nwidth = 0.03\n"
+    (tmp_path / "s.toml").write_text(walled + "[bed]\nseeds = 60\n[meshes.lid]\nfile = 'nope.stl'\n")
+    res = CliRunner().invoke(app, ["simulate", str(tmp_path / "s.toml"), "--out", str(tmp_path / "o"), "--no-plots"])
+    assert res.exit_code == 2, res.output
+    assert "meshes.lid.file" in res.output and "no such file" in res.output and "Traceback" not in res.output
+    write_stl(tmp_path / "lid.stl", *_square(0.03, 0.012), units="mm")
+    (tmp_path / "d.toml").write_text(
+        walled
+        + "mass = 1.0\n[bed]\nseeds = 60\n[meshes.lid]\nfile = 'lid.stl'\n[meshes.lid.motion]\nwith_tray = true\n"
+    )
+    with pytest.raises(ScenarioError, match=r"tray.mass = 1.0 \(a dynamic tray\) with meshes carried by the tray"):
+        load_scenario(tmp_path / "d.toml")

@@ -212,6 +212,13 @@ def _start_run(
             check_case(kind, s, Limits.from_options(max_steps, max_memory))
         except ScenarioError as err:
             _fail(str(err))
+    if s.meshes:  # the mesh files read now: a bad one is refused before the folder is claimed
+        from vibroseed.runs.mesh_setup import load_meshes
+
+        try:
+            load_meshes(s)
+        except ScenarioError as err:
+            _fail(str(err))
     _threads(threads)
     from vibroseed.io.trajectory import TRAJECTORY_NAME
 
@@ -368,6 +375,8 @@ def _with_progress(run, s: Scenario, kind: str | None = None):
             return result
         except SimulationError as err:
             _fail(str(err), 3)
+        except ScenarioError as err:  # found only when the run reads its inputs (a mesh file)
+            _fail(str(err), 2)
         except KeyboardInterrupt:
             _fail("interrupted before vibration started (while settling): nothing to write", 130)
 

@@ -32,7 +32,7 @@ from vibroseed.cli.app import (
 )
 from vibroseed.engine import SimulationError
 from vibroseed.io.files import write_json
-from vibroseed.scenario import dump_scenario, load_scenario
+from vibroseed.scenario import ScenarioError, dump_scenario, load_scenario
 
 
 @app.command()
@@ -101,7 +101,10 @@ def contact(
     _print_reports(s)
     from vibroseed.runs.collision import contact_study
 
-    study = contact_study(s, measure, phases)
+    try:
+        study = contact_study(s, measure, phases)
+    except ScenarioError as err:  # a mesh file that cannot be read
+        _fail(str(err))
     for rep in study["pairs"] if measure else []:
         m = rep["measured"]
         console.print(

@@ -313,6 +313,8 @@ class Engine:
         t = 0 (``z = 0``, ``v = A omega``) and takes the seeds' current load.
         """
         tray.pack(self.params)
+        if self.external is not None:  # a provider may not work with every tray (meshes on a dynamic tray)
+            self.external.check_engine(self)
         self.step_count = 0
         self.tray_state[[TRAY_Z, TRAY_V, TRAY_A]] = tray.initial_state(self.params, float(np.sum(self.floor_fz)))
 

@@ -15,13 +15,15 @@ from pathlib import Path
 
 import numpy as np
 
+from vibroseed.scenario import ScenarioError
+
 #: length units a mesh file may be drawn in, in metres
 UNITS = {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "um": 1e-6, "in": 0.0254}
 #: a mesh larger than this across [m] is taken for a units mistake
 MAX_EXTENT = 10.0
 
 
-class MeshFileError(ValueError):
+class MeshFileError(ScenarioError):
     """A mesh file that cannot be used; the message names the mesh, the file and what to do."""
 
 

@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 from vibroseed.engine import Engine, SimulationError
-from vibroseed.engine.mesh_walls import MeshMotion, MeshWall, MeshWalls, motion_table
+from vibroseed.engine.mesh_walls import MeshError, MeshMotion, MeshWall, MeshWalls, motion_table
 from vibroseed.engine.walls import PlaneWall
 from vibroseed.io.meshes import MeshFileError, load_mesh, load_motion_table
 from vibroseed.scenario import Scenario, max_radius, min_radius
@@ -62,7 +62,11 @@ def load_meshes(s: Scenario) -> list[MeshWall]:
             closed=m.closed,
             min_extent=2.0 * min_radius(s),
         )
-        out.append(MeshWall(name, verts, faces, s.mesh_law(name), mesh_motion(s, name)))
+        try:
+            out.append(MeshWall(name, verts, faces, s.mesh_law(name), mesh_motion(s, name)))
+            _ = out[-1].topology  # degenerate or non-manifold triangles: refused here, not in the engine
+        except (MeshError, ValueError) as err:
+            raise MeshFileError(f"meshes.{name}: {err}") from None
     return out
 
 
