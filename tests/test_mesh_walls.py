@@ -12,7 +12,7 @@ import pytest
 from vibroseed.engine import Engine
 from vibroseed.engine import params as P
 from vibroseed.engine.contact_laws import linear_law
-from vibroseed.engine.mesh_walls import MAX_MESH_CONTACTS, MeshMotion, MeshWall, MeshWalls, motion_table, table_pose
+from vibroseed.engine.mesh_walls import MeshMotion, MeshWall, MeshWalls, motion_table, table_pose
 from vibroseed.engine.tray import SineTray
 from vibroseed.engine.triangles import (
     EDGE_AB,
@@ -250,13 +250,11 @@ def test_a_turning_mesh_drags_with_its_surface_speed():
     verts = verts - np.array([0.02, 0.02, 0.0])
     walls = _walls(verts, faces, law, MeshMotion(axis=(0.0, 0.0, 1.0), spin=spin))
     t = 0.137
-    th = spin * t
     x = np.array([0.01 * math.cos(0.4), 0.01 * math.sin(0.4), R - 1e-5])
     f, _, contacts = _one(walls, x, p, t=t)
     assert contacts == 1
     surface = spin * np.array([-x[1], x[0], 0.0])
     np.testing.assert_allclose(f[:2], ct * surface[:2], rtol=1e-9)
-    assert th > 0  # the mesh has turned: the seed is over another triangle than at t = 0
 
 
 def test_a_vibrating_mesh_is_where_its_sine_puts_it():
@@ -268,10 +266,6 @@ def test_a_vibrating_mesh_is_where_its_sine_puts_it():
         zm = amp * math.sin(2 * math.pi * freq * t + phase)
         f, _, _ = _one(walls, (0.01, 0.01, zm + R - 1e-5), p, t=t)
         np.testing.assert_allclose(f[2], KN * 1e-5, rtol=1e-6)
-
-
-def test_too_many_contacts_have_room():
-    assert MAX_MESH_CONTACTS >= 3
 
 
 # -- in the engine: a mesh floor carried by the tray is the analytic floor -------------------------

@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import NamedTuple
 
 import numba
@@ -864,8 +865,9 @@ class MeshWall:
         if len(self.law) != PAIR_SIZE:
             raise ValueError(f"mesh {self.name!r}: a law block has {PAIR_SIZE} values, not {len(self.law)}")
 
-    @property
+    @cached_property
     def topology(self) -> dict[str, np.ndarray]:
+        """The mesh's edges, normal cones and vertex neighbours (:func:`mesh_topology`), built once."""
         return mesh_topology(self.vertices, self.faces, self.name)
 
 

@@ -108,14 +108,14 @@ def check_mesh_speeds(s: Scenario, meshes: list[MeshWall]) -> None:
     """Refuse a mesh whose surface moves more than :data:`TUNNEL_FRACTION` of the allowed overlap
     in one step: a thin mesh could then pass through a seed before its contact pushes it out."""
     allowed = TUNNEL_FRACTION * s.run.max_overlap * min_radius(s)
-    for mesh in meshes:
-        v = peak_mesh_speed(s, mesh)
-        if v * s.run.timestep > allowed:
+    for a in mesh_step_advice(s, meshes):
+        if not a["timestep_ok"]:
+            v = a["peak_speed"]
             raise SimulationError(
-                f"meshes.{mesh.name}: its surface moves at up to {v:.3g} m/s, {v * s.run.timestep:.3g} m per step "
+                f"meshes.{a['mesh']}: its surface moves at up to {v:.3g} m/s, {v * s.run.timestep:.3g} m per step "
                 f"of run.timestep = {s.run.timestep:g} s; a seed could pass into it by more than the overlap the run "
                 f"allows. Allowed: at most {allowed:.3g} m per step (half of run.max_overlap x the smallest "
-                f"radius): use run.timestep <= {allowed / v:.3g} s, or slow the mesh (meshes.{mesh.name}.motion)"
+                f"radius): use run.timestep <= {a['max_timestep']:.3g} s, or slow the mesh (meshes.{a['mesh']}.motion)"
             )
 
 
