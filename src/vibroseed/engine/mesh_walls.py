@@ -122,6 +122,14 @@ CONE_TOL = 1e-9
 #: two contacts whose points are closer than this fraction of the seed radius are one
 SAME_POINT = 1e-9
 
+# -- a mesh's mouths: holes in its surface (a suction plate's), one row each ----------------
+MT_CX, MT_CY, MT_CZ = 0, 1, 2  # the mouth's centre on the surface [m], body frame
+MT_NX, MT_NY, MT_NZ = 3, 4, 5  # its axis (unit), out of the solid into the seeds' side
+MT_RADIUS = 6  # the radius of its rim, on which a seed seats [m]
+MOUTH_COLUMNS = 7
+#: the kind of a candidate on a mouth's rim (after triangles.KIND_FACE, KIND_EDGE, KIND_VERTEX)
+KIND_RIM = 3
+
 # candidate columns (a scratch row per block of seeds)
 CA_TRI, CA_KIND, CA_ID, CA_QX, CA_QY, CA_QZ, CA_UX, CA_UY, CA_UZ, CA_DIST, CA_KEEP = range(11)
 CANDIDATE_COLUMNS = 11
@@ -333,6 +341,71 @@ def _add_candidate(cand, nc, t, kind, fid, qx, qy, qz, ux, uy, uz, dist):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def _seated_mouth(mouths, k0, k1, bx, by, bz, r):
+    """The mouth (rows ``k0 .. k1 - 1``) a seed of radius ``r`` centred at ``b`` (body frame) sits
+    in, or -1: its centre in front of the surface by less than ``r`` and within the rim's radius
+    of the axis (the last such mouth, as :func:`vibroseed.metering.suction_plate.suction_forces`)."""
+    seat = -1
+    for k in range(k0, k1):
+        dx = bx - mouths[k, MT_CX]
+        dy = by - mouths[k, MT_CY]
+        dz = bz - mouths[k, MT_CZ]
+        ax = dot3(dx, dy, dz, mouths[k, MT_NX], mouths[k, MT_NY], mouths[k, MT_NZ])
+        if ax <= 0.0 or ax >= r:
+            continue
+        rx = dx - ax * mouths[k, MT_NX]
+        ry = dy - ax * mouths[k, MT_NY]
+        rz = dz - ax * mouths[k, MT_NZ]
+        if rx * rx + ry * ry + rz * rz < mouths[k, MT_RADIUS] * mouths[k, MT_RADIUS]:
+            seat = k
+    return seat
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _rim_candidate(cand, mouths, k, bx, by, bz, r):
+    """The contact of a seed seated in mouth ``k`` with the mouth's rim (a circle of radius ``a``
+    about the axis ``n`` through ``c``), written as candidate 0; returns 1, or 0 if the seed does
+    not reach the rim. The seed's centre is ``ax`` along the axis and ``rad`` from it (radial unit
+    ``l``); the rim's nearest point is ``q = c + a l``, and the normal is ``(b - q) / |b - q|``."""
+    nx = mouths[k, MT_NX]
+    ny = mouths[k, MT_NY]
+    nz = mouths[k, MT_NZ]
+    a = mouths[k, MT_RADIUS]
+    dx = bx - mouths[k, MT_CX]
+    dy = by - mouths[k, MT_CY]
+    dz = bz - mouths[k, MT_CZ]
+    ax = dot3(dx, dy, dz, nx, ny, nz)
+    rx = dx - ax * nx
+    ry = dy - ax * ny
+    rz = dz - ax * nz
+    rad = math.sqrt(rx * rx + ry * ry + rz * rz)
+    if rad > 0.0:
+        lx = rx / rad
+        ly = ry / rad
+        lz = rz / rad
+    else:  # on the axis: any rim point is nearest; take one perpendicular to the axis
+        lx, ly, lz = (1.0, 0.0, 0.0) if abs(nx) < 0.9 else (0.0, 0.0, 1.0)
+    ex = ax * nx + (rad - a) * lx
+    ey = ax * ny + (rad - a) * ly
+    ez = ax * nz + (rad - a) * lz
+    dist = math.sqrt(ex * ex + ey * ey + ez * ez)
+    if dist >= r:
+        return 0
+    cand[0, CA_TRI] = -1.0
+    cand[0, CA_KIND] = KIND_RIM
+    cand[0, CA_ID] = k
+    cand[0, CA_QX] = mouths[k, MT_CX] + a * lx
+    cand[0, CA_QY] = mouths[k, MT_CY] + a * ly
+    cand[0, CA_QZ] = mouths[k, MT_CZ] + a * lz
+    cand[0, CA_UX] = ex / dist
+    cand[0, CA_UY] = ey / dist
+    cand[0, CA_UZ] = ez / dist
+    cand[0, CA_DIST] = dist
+    cand[0, CA_KEEP] = 1.0
+    return 1
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def _same_point(cand, k, j, tol):
     dx = cand[k, CA_QX] - cand[j, CA_QX]
     dy = cand[k, CA_QY] - cand[j, CA_QY]
@@ -401,6 +474,85 @@ def _filter(cand, nc, tris, edge_vert, edge_tri, edge_out, vert_start, vert_nbr,
             cand[k, CA_KEEP] = 1.0 if keep else 0.0
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _mesh_candidates(
+    cand,
+    q0,
+    q1,
+    cell_tri,
+    verts,
+    tris,
+    normal,
+    tri_edge,
+    edge_vert,
+    edge_tri,
+    edge_out,
+    vert_start,
+    vert_nbr,
+    bx,
+    by,
+    bz,
+    r,
+    i,
+    err,
+):
+    """The contacts of a seed of radius ``r`` centred at ``b`` (body frame) with the triangles
+    ``cell_tri[q0:q1]`` of its cell: the closest point on each, one candidate per touched face,
+    edge or vertex, marked by :func:`_filter`; returns their count (``ERR_MESH`` if too many)."""
+    nc = 0
+    for q in range(q0, q1):
+        tri = cell_tri[q]
+        a = tris[tri, 0]
+        b = tris[tri, 1]
+        c = tris[tri, 2]
+        # a quick rejection by the triangle's plane
+        nx = normal[tri, 0]
+        ny = normal[tri, 1]
+        nz = normal[tri, 2]
+        sd = dot3(nx, ny, nz, bx - verts[a, 0], by - verts[a, 1], bz - verts[a, 2])
+        if abs(sd) >= r:
+            continue
+        qx, qy, qz, feat = closest_point_on_triangle(
+            bx,
+            by,
+            bz,
+            verts[a, 0],
+            verts[a, 1],
+            verts[a, 2],
+            verts[b, 0],
+            verts[b, 1],
+            verts[b, 2],
+            verts[c, 0],
+            verts[c, 1],
+            verts[c, 2],
+        )
+        kind = feature_kind(feat)
+        if kind == KIND_FACE:
+            s = 1.0 if sd >= 0.0 else -1.0
+            nc = _add_candidate(cand, nc, tri, kind, tri, qx, qy, qz, s * nx, s * ny, s * nz, abs(sd))
+            continue
+        dx = bx - qx
+        dy = by - qy
+        dz = bz - qz
+        d2 = dx * dx + dy * dy + dz * dz
+        if d2 >= r * r or d2 == 0.0:
+            continue
+        dist = math.sqrt(d2)
+        if kind == KIND_EDGE:
+            fid = tri_edge[tri, feat - 1]
+        else:
+            fid = tris[tri, feat - 4]
+        nc = _add_candidate(cand, nc, tri, kind, fid, qx, qy, qz, dx / dist, dy / dist, dz / dist, dist)
+    if nc > cand.shape[0]:
+        err[ERR_CODE] = ERR_MESH
+        err[ERR_SEED] = i
+        err[ERR_PARTNER] = wall_partner(WALL_MESH)
+        nc = cand.shape[0]
+    if nc > 1 or (nc == 1 and cand[0, CA_KIND] != KIND_FACE):  # one face: nothing to filter
+        _filter(cand, nc, tris, edge_vert, edge_tri, edge_out, vert_start, vert_nbr, verts, r)
+    return nc
+
+
 @njit(cache=True, error_model="numpy", parallel=True)
 def mesh_forces(
     pos,
@@ -428,6 +580,8 @@ def mesh_forces(
     vert_start,
     vert_nbr,
     laws,
+    mouths,
+    mouth_start,
     slot_mesh,
     slot_normal,
     slot_xi,
@@ -442,7 +596,9 @@ def mesh_forces(
 
     Triangle, edge and vertex arrays of all meshes are concatenated; a mesh's grid row holds
     its offsets; every triangle, edge and vertex id is global. ``laws``: one law block
-    (``PAIR_SIZE`` values) per mesh. ``slot_*``: each seed's contact slots (mesh or -1, last
+    (``PAIR_SIZE`` values) per mesh. ``mouths`` (``MOUTH_COLUMNS``): the holes in the meshes'
+    surfaces, mesh m's rows ``mouth_start[m] .. mouth_start[m + 1] - 1``; a seed seated in one
+    touches its rim and none of that mesh's triangles. ``slot_*``: each seed's contact slots (mesh or -1, last
     world normal, springs). ``*_scratch``: one row per block of seeds. ``guard[0]`` [m]: a seed
     below this height has fallen through a mesh tray (``ERR_ESCAPED``). ``ext_set``: the seeds
     whose force may be nonzero (a seed far from every mesh writes its zero force once).
@@ -509,57 +665,31 @@ def mesh_forces(
                 if cell < 0:
                     continue
                 c0 = int(g[GR_CELL0]) + cell
-                nc = 0
-                for q in range(cell_start[c0], cell_start[c0 + 1]):
-                    tri = cell_tri[q]
-                    a = tris[tri, 0]
-                    b = tris[tri, 1]
-                    c = tris[tri, 2]
-                    # a quick rejection by the triangle's plane
-                    nx = normal[tri, 0]
-                    ny = normal[tri, 1]
-                    nz = normal[tri, 2]
-                    sd = dot3(nx, ny, nz, bx - verts[a, 0], by - verts[a, 1], bz - verts[a, 2])
-                    if abs(sd) >= r:
-                        continue
-                    qx, qy, qz, feat = closest_point_on_triangle(
+                seat = _seated_mouth(mouths, mouth_start[m], mouth_start[m + 1], bx, by, bz, r)
+                if seat >= 0:  # in a hole's mouth: the rim, not the surface around it
+                    nc = _rim_candidate(cand, mouths, seat, bx, by, bz, r)
+                else:
+                    nc = _mesh_candidates(
+                        cand,
+                        cell_start[c0],
+                        cell_start[c0 + 1],
+                        cell_tri,
+                        verts,
+                        tris,
+                        normal,
+                        tri_edge,
+                        edge_vert,
+                        edge_tri,
+                        edge_out,
+                        vert_start,
+                        vert_nbr,
                         bx,
                         by,
                         bz,
-                        verts[a, 0],
-                        verts[a, 1],
-                        verts[a, 2],
-                        verts[b, 0],
-                        verts[b, 1],
-                        verts[b, 2],
-                        verts[c, 0],
-                        verts[c, 1],
-                        verts[c, 2],
+                        r,
+                        i,
+                        err,
                     )
-                    kind = feature_kind(feat)
-                    if kind == KIND_FACE:
-                        s = 1.0 if sd >= 0.0 else -1.0
-                        nc = _add_candidate(cand, nc, tri, kind, tri, qx, qy, qz, s * nx, s * ny, s * nz, abs(sd))
-                        continue
-                    dx = bx - qx
-                    dy = by - qy
-                    dz = bz - qz
-                    d2 = dx * dx + dy * dy + dz * dz
-                    if d2 >= r * r or d2 == 0.0:
-                        continue
-                    dist = math.sqrt(d2)
-                    if kind == KIND_EDGE:
-                        fid = tri_edge[tri, feat - 1]
-                    else:
-                        fid = tris[tri, feat - 4]
-                    nc = _add_candidate(cand, nc, tri, kind, fid, qx, qy, qz, dx / dist, dy / dist, dz / dist, dist)
-                if nc > cand.shape[0]:
-                    err[ERR_CODE] = ERR_MESH
-                    err[ERR_SEED] = i
-                    err[ERR_PARTNER] = wall_partner(WALL_MESH)
-                    nc = cand.shape[0]
-                if nc > 1 or (nc == 1 and cand[0, CA_KIND] != KIND_FACE):  # one face: nothing to filter
-                    _filter(cand, nc, tris, edge_vert, edge_tri, edge_out, vert_start, vert_nbr, verts, r)
                 law = pair_law(laws, m * PAIR_SIZE)
                 rolling = has_rolling(law)
                 for k in range(nc):
@@ -685,6 +815,8 @@ class MeshWallArrays(NamedTuple):
     vert_start: np.ndarray  # (V + 1,) row starts of each vertex's neighbours
     vert_nbr: np.ndarray  # vertex ids
     laws: np.ndarray  # (M * PAIR_SIZE,) the law of each mesh
+    mouths: np.ndarray  # (K, MOUTH_COLUMNS) the holes in the meshes' surfaces, body frame (one dummy row if none)
+    mouth_start: np.ndarray  # (M + 1,) mesh m's mouths are rows mouth_start[m] .. mouth_start[m + 1] - 1
     slot_mesh: np.ndarray  # (N, MAX_MESH_CONTACTS) int64, -1: free
     slot_normal: np.ndarray  # (N, MAX_MESH_CONTACTS, 3)
     slot_xi: np.ndarray  # (N, MAX_MESH_CONTACTS, SLOT_XI_COLUMNS) [m]
@@ -728,6 +860,8 @@ def _mesh_wall_forces(ext, pos, vel_pred, omega_pred, radius, inv_mass, p, t, dt
             ext.vert_start,
             ext.vert_nbr,
             ext.laws,
+            ext.mouths,
+            ext.mouth_start,
             ext.slot_mesh,
             ext.slot_normal,
             ext.slot_xi,
@@ -849,21 +983,43 @@ class MeshMotion:
         return v + (tray_speed if self.with_tray else 0.0)
 
 
+def mouth_rows(centres, axes, radius) -> np.ndarray:
+    """Mouth rows for :class:`MeshWall`: holes in a mesh's surface at ``centres`` ``(K, 3)`` [m],
+    with ``axes`` ``(K, 3)`` pointing out of the solid (normalised here) and rims of ``radius``
+    [m] (one for all, or one each)."""
+    centres = np.asarray(centres, dtype=np.float64).reshape(-1, 3)
+    axes = np.asarray(axes, dtype=np.float64).reshape(-1, 3)
+    norm = np.linalg.norm(axes, axis=1)
+    if len(axes) != len(centres) or not np.all(norm > 0.0):
+        raise ValueError("mouths: one nonzero axis per centre")
+    rows = np.zeros((len(centres), MOUTH_COLUMNS))
+    rows[:, [MT_CX, MT_CY, MT_CZ]] = centres
+    rows[:, [MT_NX, MT_NY, MT_NZ]] = axes / norm[:, None]
+    rows[:, MT_RADIUS] = radius
+    if not np.all(rows[:, MT_RADIUS] > 0.0):
+        raise ValueError(f"mouths: the rim radius must be > 0, got {radius}")
+    return rows
+
+
 @dataclass(frozen=True)
 class MeshWall:
     """One rigid mesh: vertices ``(V, 3)`` [m] where it is at ``t = 0``, triangles ``(T, 3)``,
     its contact ``law`` (a law block of ``PAIR_SIZE`` values, :mod:`vibroseed.engine.params`),
-    its motion and a name for messages."""
+    its motion, a name for messages, and the holes in its surface, ``mouths`` (``(K,
+    MOUTH_COLUMNS)``, :func:`mouth_rows`; a suction plate's holes where they are at ``t = 0``)."""
 
     name: str
     vertices: np.ndarray
     faces: np.ndarray
     law: tuple[float, ...]
     motion: MeshMotion = field(default_factory=MeshMotion)
+    mouths: np.ndarray = field(default_factory=lambda: np.zeros((0, MOUTH_COLUMNS)), compare=False)
 
     def __post_init__(self):
         if len(self.law) != PAIR_SIZE:
             raise ValueError(f"mesh {self.name!r}: a law block has {PAIR_SIZE} values, not {len(self.law)}")
+        if np.shape(self.mouths)[1:] != (MOUTH_COLUMNS,):
+            raise ValueError(f"mesh {self.name!r}: mouths are rows of {MOUTH_COLUMNS} values (mouth_rows)")
 
     @cached_property
     def topology(self) -> dict[str, np.ndarray]:
@@ -899,6 +1055,15 @@ class MeshDescription:
                 shift[2] += tray_z
             out.append((name, p0 + (v - p0) @ rot.T + shift, f))
         return out
+
+
+def _join_mouths(groups: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """The mouths of each mesh as one array (a dummy row if none) and each mesh's first row."""
+    counts = [len(g) for g in groups]
+    start = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+    rows = [np.asarray(g, dtype=np.float64).reshape(-1, MOUTH_COLUMNS) for g in groups]
+    rows.append(np.zeros((1, MOUTH_COLUMNS)))
+    return np.ascontiguousarray(np.concatenate(rows)), start
 
 
 @register_provider
@@ -949,6 +1114,7 @@ class MeshWalls(ExternalProvider):
             tables.append(tab)
             k += len(tab)
         tables.append(np.zeros((1, TABLE_COLUMNS)))  # a row, so the array is never empty
+        mouths, mouth_start = _join_mouths([m.mouths for m in meshes])
         self._arrays = MeshWallArrays(
             motion,
             np.zeros((len(meshes), POSE_COLUMNS)),
@@ -966,6 +1132,8 @@ class MeshWalls(ExternalProvider):
             cat(vert_start).astype(np.int64),
             cat(vert_nbr).astype(np.int64),
             np.concatenate([np.asarray(m.law, dtype=np.float64) for m in meshes]),
+            mouths,
+            mouth_start,
             -np.ones((n, MAX_MESH_CONTACTS), dtype=np.int64),
             np.zeros((n, MAX_MESH_CONTACTS, 3)),
             np.zeros((n, MAX_MESH_CONTACTS, SLOT_XI_COLUMNS)),
@@ -980,6 +1148,17 @@ class MeshWalls(ExternalProvider):
     @property
     def arrays(self) -> MeshWallArrays:
         return self._arrays
+
+    def set_mouths(self, name: str, mouths: np.ndarray) -> None:
+        """Give mesh ``name`` the holes ``mouths`` (:func:`mouth_rows`, body frame), in place of
+        any it had; before the provider is combined with another (``CombinedProviders`` holds
+        the arrays it was made with)."""
+        a = self._arrays
+        m = self.names.index(name)
+        groups = [a.mouths[a.mouth_start[k] : a.mouth_start[k + 1]] for k in range(len(self.names))]
+        groups[m] = np.asarray(mouths, dtype=np.float64).reshape(-1, MOUTH_COLUMNS)
+        joined, start = _join_mouths(groups)
+        self._arrays = a._replace(mouths=joined, mouth_start=start)
 
     def check_engine(self, eng) -> None:
         if any(m.motion.with_tray for m in self.meshes) and tray_is_dynamic(eng.params):
@@ -999,6 +1178,9 @@ class MeshWalls(ExternalProvider):
         walls = cls.__new__(cls)
         walls.meshes = []
         walls.names = [bytes(x).decode() for x in np.asarray(st["mesh_names"])]
+        st = dict(st)
+        if "mesh_mouths" not in st:  # a state saved before meshes had mouths
+            st["mesh_mouths"], st["mesh_mouth_start"] = _join_mouths([np.zeros((0, MOUTH_COLUMNS))] * len(walls.names))
         walls._arrays = MeshWallArrays(*(np.ascontiguousarray(st[f"mesh_{k}"]).copy() for k in MeshWallArrays._fields))
         return walls
 
@@ -1058,5 +1240,6 @@ __all__ = [
     "mesh_forces",
     "mesh_poses",
     "motion_table",
+    "mouth_rows",
     "table_pose",
 ]

@@ -105,6 +105,37 @@ class MeshError(ValueError):
     """A mesh that cannot be a contact surface (degenerate or non-manifold triangles)."""
 
 
+@njit(cache=True, error_model="numpy")
+def surface_distance(vertices, faces, points):
+    """The distance [m] from each of ``points`` ``(K, 3)`` to the nearest triangle of a mesh
+    (every triangle tried: for checks made once, not for the step)."""
+    out = np.empty(points.shape[0])
+    for k in range(points.shape[0]):
+        best = np.inf
+        for t in range(faces.shape[0]):
+            a = faces[t, 0]
+            b = faces[t, 1]
+            c = faces[t, 2]
+            qx, qy, qz, _ = closest_point_on_triangle(
+                points[k, 0],
+                points[k, 1],
+                points[k, 2],
+                vertices[a, 0],
+                vertices[a, 1],
+                vertices[a, 2],
+                vertices[b, 0],
+                vertices[b, 1],
+                vertices[b, 2],
+                vertices[c, 0],
+                vertices[c, 1],
+                vertices[c, 2],
+            )
+            d2 = (points[k, 0] - qx) ** 2 + (points[k, 1] - qy) ** 2 + (points[k, 2] - qz) ** 2
+            best = min(best, d2)
+        out[k] = math.sqrt(best)
+    return out
+
+
 def mesh_topology(vertices: np.ndarray, faces: np.ndarray, name: str = "mesh") -> dict[str, np.ndarray]:
     """The arrays the contact kernel reads besides the vertices and triangles (``(V, 3)`` [m]
     and ``(T, 3)`` vertex indices):

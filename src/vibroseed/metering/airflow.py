@@ -116,6 +116,7 @@ def pack(s: Scenario, theta0: float = 0.0, grid_flow: float | None = None) -> np
     S[K.S_SINK_A2] = area / (2.0 * math.pi)
     S[K.S_EXIT] = handover_angle(s)
     S[K.S_ZSKIP] = sc.clearance - sc.drag_reach - 2.0 * max_radius(s)
+    S[K.S_BODY] = 0.0 if sc.body is None else 1.0
     if grid_flow is not None:
         S[K.S_FIELD] = 1.0
         S[K.S_GRID_Q] = grid_flow

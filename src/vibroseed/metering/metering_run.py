@@ -48,7 +48,9 @@ from vibroseed import __version__
 from vibroseed.engine import SimulationError
 from vibroseed.engine import params as P
 from vibroseed.engine.external import CombinedProviders
+from vibroseed.engine.mesh_walls import MeshWalls, mouth_rows
 from vibroseed.engine.space import minimum_image_array
+from vibroseed.engine.triangles import surface_distance
 from vibroseed.metering import airflow as su
 from vibroseed.metering import suction_plate as K
 from vibroseed.physics.bed_metrics import bed_height
@@ -56,7 +58,7 @@ from vibroseed.physics.statistics import wilson_interval
 from vibroseed.runs import budget as B
 from vibroseed.runs.bed_setup import build_bed, settle, vibrating_tray
 from vibroseed.runs.driver import Progress, Run, RunResult, drive
-from vibroseed.scenario import GRAVITY, Scenario, n_seeds
+from vibroseed.scenario import GRAVITY, Scenario, ScenarioError, n_seeds
 
 #: plate rotation between checks [rad]
 CHECK_ANGLE = su.CHECK_ANGLE
@@ -64,6 +66,35 @@ CHECK_ANGLE = su.CHECK_ANGLE
 HOLD_RADII = 3.0
 #: a held seed moves with its hole: relative speed below this fraction of the hole's
 HOLD_SPEED = 0.5
+#: a hole's mouth may lie this fraction of the throat diameter off the plate body's mesh surface
+MOUTH_ON_SURFACE = 0.05
+
+
+def install_plate_body(eng, s: Scenario, S: np.ndarray) -> None:
+    """Give the plate's body mesh (``suction.body``, one of the engine's mesh walls) the plate's
+    holes as mouths: each hole's mouth where it is at ``t = 0`` (the body's own pose then), its
+    axis and its seal rim (radius ``d_seal / 2``). Refuses a mesh whose surface does not pass
+    through the holes (``ScenarioError``: the mesh and the plate's keys disagree)."""
+    name = s.suction.body
+    walls = eng.external
+    if not isinstance(walls, MeshWalls) or name not in walls.names:
+        raise SimulationError(f"suction.body = {name!r}: the engine has no such mesh wall")
+    n = int(S[K.S_HOLES])
+    poses = np.array([K.hole_pose(S, a) for a in hole_angles(S, 0.0)])
+    centres, axes = poses[:, 0:3], poses[:, 3:6]
+    mesh = walls.meshes[walls.names.index(name)]
+    off = surface_distance(mesh.vertices, mesh.faces.astype(np.int64), np.ascontiguousarray(centres))
+    worst = int(np.argmax(off))
+    allowed = MOUTH_ON_SURFACE * s.suction.hole_diameter
+    if off[worst] > allowed:
+        raise ScenarioError(
+            f"suction.body = {name!r}: hole {worst} of {n} (its mouth at {np.round(centres[worst], 5).tolist()} m "
+            f"on the pitch circle of suction.radius = {s.suction.radius} m) is {off[worst] * 1e3:.3g} mm off the "
+            f"mesh's surface; allowed {allowed * 1e3:.3g} mm ({MOUTH_ON_SURFACE} x suction.hole_diameter). Make "
+            f"the mesh's surface pass through the holes (meshes.{name}: its size, translate) or set "
+            "suction.radius, suction.clearance and suction.plate to the mesh's"
+        )
+    walls.set_mouths(name, mouth_rows(centres, axes, 0.5 * S[K.S_DSEAL]))
 
 
 @dataclass
@@ -253,6 +284,8 @@ class MeteringRun(Run):
                 "bed.seeds"
             )
         eng.set_tray(vibrating_tray(s))
+        if sc.body is not None:
+            install_plate_body(eng, s, S)
         plate = K.SuctionPlate(eng.n, S, self.grid, rolling=P.has_rolling(eng.params, P.SEED_PLATE_LAW))
         # the scenario's mesh walls, if any, stay: both providers act
         eng.set_external(plate if eng.external is None else CombinedProviders(eng.external, plate))

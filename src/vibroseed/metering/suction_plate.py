@@ -16,9 +16,12 @@ is built there. Per step (:func:`suction_forces`):
 3. every seed near an open hole is dragged by the hole's sink flow, scaled by
    ``Q(s)`` (a hole holding a seed passes little air), with the analytic sink
    field or one interpolated from a grid;
-4. the plate's surface is a contact wall (the seed–wall law; its own
+4. the plate's surface is a contact wall (the seed–plate law; its own
    tangential spring per seed); over a hole's mouth the seed rests on the
-   mouth's rim (the circle of diameter d_seal), which seats it.
+   mouth's rim (the circle of diameter d_seal), which seats it. Where the
+   plate's body is a mesh (``S_BODY``; ``suction.body``), the mesh walls make
+   these contacts instead, the holes being mouths in the mesh
+   (:mod:`vibroseed.engine.mesh_walls`): the same rule on the mesh's surface.
 
 The result goes into ``ext_force``/``ext_torque``, which the force kernel
 adds to each seed's contact forces. Files and figures draw the plate from its
@@ -74,7 +77,8 @@ S_FIELD = 21  # 0 analytic sink field, 1 gridded field
 S_GRID_Q = 22  # flow rate [m^3/s] the gridded field was computed for
 S_EXIT = 23  # hand-over angle [rad]: the vacuum ends there, before the path leaves the patch
 S_ZSKIP = 24  # seeds below this height reach neither a hole's air flow nor the plate [m]
-S_SIZE = 25
+S_BODY = 25  # 1: the plate's body is a mesh (its surface and mouths touch the seeds there), 0: analytic
+S_SIZE = 26
 
 #: most holes in the patch at once
 MAX_ACTIVE = 32
@@ -256,6 +260,17 @@ def _plate_surface(S, x, y, z, lx, periodic):
     return d, 0.0, 0.0, -1.0, -om * cy, om * cx, 0.0
 
 
+@njit(cache=True)
+def plate_velocity(S, x, y, z):
+    """The plate's velocity [m/s] at a point of it [m]: ``Omega x (x - a)`` with ``Omega = -Om e_y``
+    about the vertical disc's axis ``a = (xc, ., z_low + R)``, or ``Om e_z`` about the
+    horizontal plate's ``a = (xc, yc + R, .)``."""
+    om = S[S_OMEGA]
+    if S[S_TYPE] == PLATE_VERTICAL:
+        return -om * (z - (S[S_ZLOW] + S[S_RADIUS])), 0.0, om * (x - S[S_XC])
+    return -om * (y - (S[S_YC] + S[S_RADIUS])), om * (x - S[S_XC]), 0.0
+
+
 @njit(cache=True, inline="always")
 def _forget_plate_spring(plate_xi, i):
     """Seed i's springs on the plate (tangential, and rolling where kept) set to zero, column by
@@ -336,6 +351,7 @@ def suction_forces(
     # the plate's angular velocity [rad/s]: -Om e_y (vertical disc) or Om e_z (horizontal plate)
     plate_wy = -S[S_OMEGA] if S[S_TYPE] == PLATE_VERTICAL else 0.0
     plate_wz = 0.0 if S[S_TYPE] == PLATE_VERTICAL else S[S_OMEGA]
+    body = S[S_BODY] > 0.0  # the plate's surface and mouths are a mesh: its contacts are the mesh walls'
     for i in prange(n):
         if pos[i, 2] < z_low:
             if plate_xi[i, 0] != 0.0 or plate_xi[i, 1] != 0.0 or plate_xi[i, 2] != 0.0 or rolling:
@@ -413,6 +429,9 @@ def suction_forces(
                 fx += c * wx
                 fy += c * wy
                 fz += c * wz
+        if body:
+            store_pair(i, ext_force, ext_torque, fx, fy, fz, tx, ty, tz)
+            continue
         # the plate's surface as a contact wall; over a hole's mouth, the mouth's rim instead
         if seat >= 0:
             hx = holes[seat, H_NX]
@@ -432,7 +451,13 @@ def suction_forces(
             nx = ex / dist
             ny = ey / dist
             nz = ez / dist
-            _, _, _, _, _, _, swx, swy, swz = hole_pose(S, holes[seat, H_THETA])
+            # the plate's velocity at the rim point touched
+            swx, swy, swz = plate_velocity(
+                S,
+                holes[seat, H_X] + half_mouth * lx_,
+                holes[seat, H_Y] + half_mouth * ly_,
+                holes[seat, H_Z] + half_mouth * lz_,
+            )
         else:
             dist, nx, ny, nz, swx, swy, swz = _plate_surface(S, pos[i, 0], pos[i, 1], pos[i, 2], lx, periodic)
         delta = r - dist
@@ -659,6 +684,8 @@ class SuctionPlate(ExternalProvider):
         """The plate's doing when seeds touch it: the tray presses the bed against the plate."""
         lx, periodic = eng.params[P.LX], bool(eng.params[P.PERIODIC])
         S = self._arrays.params
+        if S[S_BODY] > 0.0:
+            return None  # the plate's body is a mesh: the mesh walls explain it
         touching = [
             i
             for i in range(eng.n)
@@ -688,6 +715,8 @@ class SuctionPlate(ExternalProvider):
     def from_state(cls, st: dict) -> SuctionPlate:
         plate = cls.__new__(cls)
         c = [np.ascontiguousarray(st[k]).copy() for k in _STATE_KEYS]
+        if len(c[0]) < S_SIZE:  # a vector saved before it had S_BODY (and later slots): an analytic plate
+            c[0] = np.concatenate([c[0], np.zeros(S_SIZE - len(c[0]))])
         grid = [np.ascontiguousarray(st[f"grid{q}"]).copy() for q in range(4)]
         plate._arrays = SuctionPlateArrays(c[0], c[1], *grid, c[2], c[3], c[4])
         return plate

@@ -24,7 +24,11 @@ TUNNEL_FRACTION = 0.5
 
 
 def mesh_motion(s: Scenario, name: str) -> MeshMotion:
-    """The engine's motion of mesh ``name`` (SI: the phase in rad, the speed in rad/s)."""
+    """The engine's motion of mesh ``name`` (SI: the phase in rad, the speed in rad/s); the
+    plate's body (``suction.body``) turns with the plate (:meth:`Scenario.plate_rotation`)."""
+    if name == s.suction.body:
+        axis, point, speed = s.plate_rotation()
+        return MeshMotion(axis=axis, point=point, spin=speed)
     mo = s.meshes[name].motion
     table = None
     if mo.table is not None:

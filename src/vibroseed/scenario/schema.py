@@ -329,6 +329,11 @@ class Suction(Section):
         "grid (axial, radial, u_axial, u_radial); none = sink flow",
     )
     field_flow: float | None = Field(None, gt=0.0, description="flow rate the field file was computed for [m^3/s]")
+    body: str | None = Field(
+        None,
+        description="a mesh of [meshes] that is the plate's body (a CAD drum or plate): it turns with the plate, "
+        "its contacts take the seed_plate law, and the holes are mouths in its surface; none = the analytic plate",
+    )
 
     @model_validator(mode="after")
     def _angles(self) -> Suction:
@@ -475,6 +480,7 @@ class Scenario(Section):
                 "tray.sides = 'mesh': the tray is its meshes, but no mesh is carried by the tray; "
                 "give the tray's mesh [meshes.NAME.motion] with_tray = true"
             )
+        self._check_plate_body()
         for name in self.meshes:
             try:
                 self.mesh_law(name)
@@ -482,6 +488,39 @@ class Scenario(Section):
                 raise ValueError(f"meshes.{name}: {err}") from None
         self._check_sampling()
         return self
+
+    def _check_plate_body(self) -> None:
+        """``suction.body`` names a mesh that has no motion of its own (it turns with the plate)
+        and takes the seed-plate contact."""
+        name = self.suction.body
+        if name is None:
+            return
+        if name not in self.meshes:
+            have = ", ".join(sorted(self.meshes)) or "none"
+            raise ValueError(f"suction.body = {name!r}: no such mesh; allowed: a mesh of [meshes] (here: {have})")
+        mesh = self.meshes[name]
+        if mesh.motion.model_fields_set:
+            raise ValueError(
+                f"suction.body = {name!r}: the plate's body turns with the plate (suction.plate_speed about the "
+                f"plate's axis); remove [meshes.{name}.motion] ({', '.join(sorted(mesh.motion.model_fields_set))})"
+            )
+        if "contact" in mesh.model_fields_set and mesh.contact != "seed_plate":
+            raise ValueError(
+                f"meshes.{name}.contact = {mesh.contact!r}: the plate's body (suction.body) takes the seed_plate "
+                "contact; allowed: 'seed_plate' or leave it unset"
+            )
+
+    def plate_rotation(self) -> tuple[tuple[float, float, float], tuple[float, float, float], float]:
+        """The suction plate's rotation: axis (unit), a point on it [m] and speed [rad/s] (right-hand
+        rule). The vertical disc turns about ``-e_y`` through ``(L/2, W/2, clearance + R)``, its
+        bottom moving along +x; the horizontal plate about ``e_z`` through ``(L/2, W/2 + R,
+        clearance)`` (DESIGN §1.7; :func:`vibroseed.metering.suction_plate.hole_pose`)."""
+        sc = self.suction
+        speed = sc.plate_speed * 2.0 * math.pi / 60.0
+        xc, yc = 0.5 * self.tray.length, 0.5 * self.tray.width
+        if sc.plate == "vertical":
+            return (0.0, -1.0, 0.0), (xc, yc, sc.clearance + sc.radius), speed
+        return (0.0, 0.0, 1.0), (xc, yc + sc.radius, sc.clearance), speed
 
     def _check_sampling(self) -> None:
         """At most one sample per step: whole samples per period (at least eight) of the vibration."""
@@ -609,7 +648,7 @@ class Scenario(Section):
         """The law block of mesh ``name``: its pair type's model and parameters, against the
         mesh's own material where it names one (Hertz-Mindlin)."""
         mesh = self.meshes[name]
-        pair = mesh.contact
+        pair = "seed_plate" if name == self.suction.body else mesh.contact
         model = self.pair_model(pair)
         ctx = self.pair_context(pair)
         if mesh.material is not None and model.uses_materials:
