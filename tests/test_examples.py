@@ -41,3 +41,29 @@ def test_example_runs(script, tmp_path):
     assert [r["status"] for r in rows] == ["complete"]
     metric = "pass_index" if script.startswith("metering") else "G0"
     assert (tmp_path / f"{metric}_vs_{ONE_POINT[script]['VARY'].split('=')[0].split('.')[-1]}.png").is_file()
+
+
+def test_the_suction_drum_device_runs_through_simulate_and_meter(tmp_path):
+    """examples/suction_drum: its meshes made by its script, the bed shaken in the mesh tray, seeds
+    metered by the mesh drum, the device drawn; a tiny case (one layer, two holes scored)."""
+    tiny = [
+        "bed.layers=1.0",
+        "run.settle_energy_ratio=1e-3",
+        "run.transient=0.1",
+        "run.sample=0.1",
+        "suction.holes_scored=2",
+        "suction.plate_speed=30",
+    ]
+    env = {**os.environ, "OUT": str(tmp_path), "EVERY": "20"}
+    script = EXAMPLES / "suction_drum" / "run.sh"
+    args = ["bash", str(script), *sum((["--set", s] for s in tiny), [])]
+    res = subprocess.run(args, env=env, capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr[-2000:]
+    for name in ("tray.stl", "drum.stl", "simulate/summary.json", "simulate/series.png", "meter/holes.csv"):
+        assert (tmp_path / name).is_file(), name
+    for name in ("meter/metering.png", "device.png"):
+        assert (tmp_path / name).stat().st_size > 10_000, name
+    import json
+
+    summary = json.loads((tmp_path / "meter" / "summary.json").read_text())
+    assert summary["holes_scored"] == 2
