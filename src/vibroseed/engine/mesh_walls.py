@@ -122,6 +122,11 @@ CONE_TOL = 1e-9
 #: two contacts whose points are closer than this fraction of the seed radius are one
 SAME_POINT = 1e-9
 
+# -- each triangle's bounding circle (in its plane), for a quick rejection -------------------
+TS_X, TS_Y, TS_Z = 0, 1, 2  # its centroid [m], body frame
+TS_RHO2 = 3  # the largest squared distance from the centroid to a vertex [m^2]
+TRI_SPHERE_COLUMNS = 4
+
 # -- a mesh's mouths: holes in its surface (a suction plate's), one row each ----------------
 MT_CX, MT_CY, MT_CZ = 0, 1, 2  # the mouth's centre on the surface [m], body frame
 MT_NX, MT_NY, MT_NZ = 3, 4, 5  # its axis (unit), out of the solid into the seeds' side
@@ -483,6 +488,7 @@ def _mesh_candidates(
     verts,
     tris,
     normal,
+    tri_sphere,
     tri_edge,
     edge_vert,
     edge_tri,
@@ -511,6 +517,14 @@ def _mesh_candidates(
         nz = normal[tri, 2]
         sd = dot3(nx, ny, nz, bx - verts[a, 0], by - verts[a, 1], bz - verts[a, 2])
         if abs(sd) >= r:
+            continue
+        # and by its bounding circle: the sphere cuts the plane in a disc of radius^2 r^2 - sd^2
+        # about the foot of the centre, the triangle lies in the disc of radius^2 rho^2 about its
+        # centroid; they meet only if the centres are within rho + c, and (rho + c)^2 <= 2 (rho^2 + c^2)
+        ex = bx - tri_sphere[tri, TS_X]
+        ey = by - tri_sphere[tri, TS_Y]
+        ez = bz - tri_sphere[tri, TS_Z]
+        if ex * ex + ey * ey + ez * ez - sd * sd > 2.0 * (tri_sphere[tri, TS_RHO2] + r * r - sd * sd):
             continue
         qx, qy, qz, feat = closest_point_on_triangle(
             bx,
@@ -573,6 +587,7 @@ def mesh_forces(
     verts,
     tris,
     normal,
+    tri_sphere,
     tri_edge,
     edge_vert,
     edge_tri,
@@ -677,6 +692,7 @@ def mesh_forces(
                         verts,
                         tris,
                         normal,
+                        tri_sphere,
                         tri_edge,
                         edge_vert,
                         edge_tri,
@@ -808,6 +824,7 @@ class MeshWallArrays(NamedTuple):
     verts: np.ndarray  # (V, 3) [m] body frame
     tris: np.ndarray  # (T, 3) global vertex ids
     normal: np.ndarray  # (T, 3)
+    tri_sphere: np.ndarray  # (T, TRI_SPHERE_COLUMNS) each triangle's centroid and bounding radius^2
     tri_edge: np.ndarray  # (T, 3) edge ids of ab, bc, ca
     edge_vert: np.ndarray  # (E, 2) vertex ids
     edge_tri: np.ndarray  # (E, 2) triangle ids, -1: an open edge
@@ -853,6 +870,7 @@ def _mesh_wall_forces(ext, pos, vel_pred, omega_pred, radius, inv_mass, p, t, dt
             ext.verts,
             ext.tris,
             ext.normal,
+            ext.tri_sphere,
             ext.tri_edge,
             ext.edge_vert,
             ext.edge_tri,
@@ -1057,6 +1075,18 @@ class MeshDescription:
         return out
 
 
+def bounding_circles(verts: np.ndarray, tris: np.ndarray) -> np.ndarray:
+    """Each triangle's centroid and the largest squared distance from it to a vertex
+    (``TRI_SPHERE_COLUMNS``): the circle in its plane that holds it."""
+    tv = np.asarray(verts, dtype=np.float64)[np.asarray(tris, dtype=np.int64)]  # (T, 3, 3)
+    centre = tv.mean(axis=1)
+    rho2 = np.max(np.sum((tv - centre[:, None, :]) ** 2, axis=2), axis=1)
+    out = np.zeros((len(tv), TRI_SPHERE_COLUMNS))
+    out[:, [TS_X, TS_Y, TS_Z]] = centre
+    out[:, TS_RHO2] = rho2 * (1.0 + 1e-12)  # a hair larger: rounding never drops a touched triangle
+    return np.ascontiguousarray(out)
+
+
 def _join_mouths(groups: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
     """The mouths of each mesh as one array (a dummy row if none) and each mesh's first row."""
     counts = [len(g) for g in groups]
@@ -1125,6 +1155,7 @@ class MeshWalls(ExternalProvider):
             np.ascontiguousarray(cat(verts)),
             np.ascontiguousarray(cat(tris)),
             np.ascontiguousarray(cat(normal)),
+            bounding_circles(cat(verts), cat(tris)),
             np.ascontiguousarray(cat(tri_edge)),
             np.ascontiguousarray(cat(edge_vert)),
             np.ascontiguousarray(cat(edge_tri)),
@@ -1179,6 +1210,8 @@ class MeshWalls(ExternalProvider):
         walls.meshes = []
         walls.names = [bytes(x).decode() for x in np.asarray(st["mesh_names"])]
         st = dict(st)
+        if "mesh_tri_sphere" not in st:  # a state saved before the bounding circles
+            st["mesh_tri_sphere"] = bounding_circles(st["mesh_verts"], st["mesh_tris"])
         if "mesh_mouths" not in st:  # a state saved before meshes had mouths
             st["mesh_mouths"], st["mesh_mouth_start"] = _join_mouths([np.zeros((0, MOUTH_COLUMNS))] * len(walls.names))
         walls._arrays = MeshWallArrays(*(np.ascontiguousarray(st[f"mesh_{k}"]).copy() for k in MeshWallArrays._fields))
