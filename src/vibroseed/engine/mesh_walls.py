@@ -111,6 +111,15 @@ GR_EDGE0 = GEOMETRY_SIZE + 2  # its first edge
 GR_VERT0 = GEOMETRY_SIZE + 3  # its first vertex
 GRID_COLUMNS = GEOMETRY_SIZE + 4
 
+#: triangles a seed's list may hold per mesh (more: the seed tests its grid cell's triangles)
+TRI_LIST_SIZE = 32
+#: a list's count when it must be built again, and when the triangles did not fit
+LIST_STALE = -1
+LIST_OVERFLOW = -2
+#: each seed lists the triangles within its radius plus this fraction of the largest radius, and
+#: keeps the list until it has moved that far in the mesh's frame
+LIST_SKIN_FRACTION = 0.05
+
 #: contact slots per seed (all meshes together): a seed in a box corner touches three faces
 MAX_MESH_CONTACTS = 6
 #: candidate features one seed may touch at once (after merging repeats), per mesh
@@ -480,6 +489,47 @@ def _filter(cand, nc, tris, edge_vert, edge_tri, edge_out, vert_start, vert_nbr,
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def _build_tri_list(lst, q0, q1, cell_tri, verts, tris, normal, tri_sphere, bx, by, bz, reach):
+    """Seed's list of the triangles ``cell_tri[q0:q1]`` (its cell's, in their order) nearer than
+    ``reach`` [m] (its radius and the skin) to ``b``; returns the count, or ``LIST_OVERFLOW``."""
+    n = 0
+    for q in range(q0, q1):
+        tri = cell_tri[q]
+        a = tris[tri, 0]
+        sd = dot3(normal[tri, 0], normal[tri, 1], normal[tri, 2], bx - verts[a, 0], by - verts[a, 1], bz - verts[a, 2])
+        if abs(sd) >= reach:
+            continue
+        ex = bx - tri_sphere[tri, TS_X]
+        ey = by - tri_sphere[tri, TS_Y]
+        ez = bz - tri_sphere[tri, TS_Z]
+        if ex * ex + ey * ey + ez * ez - sd * sd > 2.0 * (tri_sphere[tri, TS_RHO2] + reach * reach - sd * sd):
+            continue
+        b = tris[tri, 1]
+        c = tris[tri, 2]
+        qx, qy, qz, _ = closest_point_on_triangle(
+            bx,
+            by,
+            bz,
+            verts[a, 0],
+            verts[a, 1],
+            verts[a, 2],
+            verts[b, 0],
+            verts[b, 1],
+            verts[b, 2],
+            verts[c, 0],
+            verts[c, 1],
+            verts[c, 2],
+        )
+        if (bx - qx) ** 2 + (by - qy) ** 2 + (bz - qz) ** 2 >= reach * reach:
+            continue
+        if n == lst.shape[0]:
+            return LIST_OVERFLOW
+        lst[n] = tri
+        n += 1
+    return n
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def _mesh_candidates(
     cand,
     q0,
@@ -597,6 +647,10 @@ def mesh_forces(
     laws,
     mouths,
     mouth_start,
+    tri_list,
+    tri_count,
+    tri_ref,
+    list_skin,
     slot_mesh,
     slot_normal,
     slot_xi,
@@ -623,6 +677,7 @@ def mesh_forces(
     n_mesh = motion.shape[0]
     clamp = p[P.CLAMP] > 0.0
     maxov = p[P.MAX_OVERLAP]
+    skin = list_skin[0]
     # blocks of consecutive seeds, one per scratch row (any number of threads gives the same bits)
     nb = cand_scratch.shape[0]
     for b in prange(nb):
@@ -684,11 +739,46 @@ def mesh_forces(
                 if seat >= 0:  # in a hole's mouth: the rim, not the surface around it
                     nc = _rim_candidate(cand, mouths, seat, bx, by, bz, r)
                 else:
+                    # the seed's list of the triangles near it, built again once it has moved a skin
+                    cnt = tri_count[i, m]
+                    if cnt != LIST_STALE:
+                        dx = bx - tri_ref[i, m, 0]
+                        dy = by - tri_ref[i, m, 1]
+                        dz = bz - tri_ref[i, m, 2]
+                        if dx * dx + dy * dy + dz * dz > skin * skin:
+                            cnt = LIST_STALE
+                    if cnt == LIST_STALE:
+                        cnt = _build_tri_list(
+                            tri_list[i, m],
+                            cell_start[c0],
+                            cell_start[c0 + 1],
+                            cell_tri,
+                            verts,
+                            tris,
+                            normal,
+                            tri_sphere,
+                            bx,
+                            by,
+                            bz,
+                            r + skin,
+                        )
+                        tri_count[i, m] = cnt
+                        tri_ref[i, m, 0] = bx
+                        tri_ref[i, m, 1] = by
+                        tri_ref[i, m, 2] = bz
+                    if cnt >= 0:
+                        ids = tri_list[i, m]
+                        q0 = 0
+                        q1 = cnt
+                    else:  # too many triangles near it for a list: its cell's
+                        ids = cell_tri
+                        q0 = cell_start[c0]
+                        q1 = cell_start[c0 + 1]
                     nc = _mesh_candidates(
                         cand,
-                        cell_start[c0],
-                        cell_start[c0 + 1],
-                        cell_tri,
+                        q0,
+                        q1,
+                        ids,
                         verts,
                         tris,
                         normal,
@@ -834,6 +924,10 @@ class MeshWallArrays(NamedTuple):
     laws: np.ndarray  # (M * PAIR_SIZE,) the law of each mesh
     mouths: np.ndarray  # (K, MOUTH_COLUMNS) the holes in the meshes' surfaces, body frame (one dummy row if none)
     mouth_start: np.ndarray  # (M + 1,) mesh m's mouths are rows mouth_start[m] .. mouth_start[m + 1] - 1
+    tri_list: np.ndarray  # (N, M, TRI_LIST_SIZE) int64: each seed's triangles near it, per mesh (global ids)
+    tri_count: np.ndarray  # (N, M) int64: their count, LIST_STALE or LIST_OVERFLOW
+    tri_ref: np.ndarray  # (N, M, 3) [m]: the seed's centre in the mesh's frame when its list was built
+    list_skin: np.ndarray  # (1,) [m]: the lists' skin
     slot_mesh: np.ndarray  # (N, MAX_MESH_CONTACTS) int64, -1: free
     slot_normal: np.ndarray  # (N, MAX_MESH_CONTACTS, 3)
     slot_xi: np.ndarray  # (N, MAX_MESH_CONTACTS, SLOT_XI_COLUMNS) [m]
@@ -880,6 +974,10 @@ def _mesh_wall_forces(ext, pos, vel_pred, omega_pred, radius, inv_mass, p, t, dt
             ext.laws,
             ext.mouths,
             ext.mouth_start,
+            ext.tri_list,
+            ext.tri_count,
+            ext.tri_ref,
+            ext.list_skin,
             ext.slot_mesh,
             ext.slot_normal,
             ext.slot_xi,
@@ -1110,12 +1208,13 @@ class MeshWalls(ExternalProvider):
             raise ValueError("MeshWalls: no meshes")
         self.meshes = list(meshes)
         self.names = [m.name for m in meshes]
+        skin = LIST_SKIN_FRACTION * reach
         verts, tris, normal, tri_edge, edge_vert, edge_tri, edge_out = [], [], [], [], [], [], []
         vert_start, vert_nbr, cell_start, cell_tri, grid = [], [], [], [], []
         v0 = t0 = e0 = c0 = 0
         for mesh in meshes:
             topo = mesh.topology
-            geom, cs, ct = triangle_grid(mesh.vertices, mesh.faces, 1.001 * reach)
+            geom, cs, ct = triangle_grid(mesh.vertices, mesh.faces, 1.001 * (reach + skin))
             grid.append([*geom, c0, t0, e0, v0])
             verts.append(np.asarray(mesh.vertices, dtype=np.float64))
             tris.append(np.asarray(mesh.faces, dtype=np.int64) + v0)
@@ -1165,6 +1264,10 @@ class MeshWalls(ExternalProvider):
             np.concatenate([np.asarray(m.law, dtype=np.float64) for m in meshes]),
             mouths,
             mouth_start,
+            np.zeros((n, len(meshes), TRI_LIST_SIZE), dtype=np.int64),
+            np.full((n, len(meshes)), LIST_STALE, dtype=np.int64),
+            np.zeros((n, len(meshes), 3)),
+            np.array([skin]),
             -np.ones((n, MAX_MESH_CONTACTS), dtype=np.int64),
             np.zeros((n, MAX_MESH_CONTACTS, 3)),
             np.zeros((n, MAX_MESH_CONTACTS, SLOT_XI_COLUMNS)),
@@ -1212,6 +1315,12 @@ class MeshWalls(ExternalProvider):
         st = dict(st)
         if "mesh_tri_sphere" not in st:  # a state saved before the bounding circles
             st["mesh_tri_sphere"] = bounding_circles(st["mesh_verts"], st["mesh_tris"])
+        if "mesh_tri_list" not in st:  # a state saved before the seeds' triangle lists: built at the next step
+            n, m = len(st["mesh_slot_mesh"]), len(walls.names)
+            st["mesh_tri_list"] = np.zeros((n, m, TRI_LIST_SIZE), dtype=np.int64)
+            st["mesh_tri_count"] = np.full((n, m), LIST_STALE, dtype=np.int64)
+            st["mesh_tri_ref"] = np.zeros((n, m, 3))
+            st["mesh_list_skin"] = np.array([0.0])
         if "mesh_mouths" not in st:  # a state saved before meshes had mouths
             st["mesh_mouths"], st["mesh_mouth_start"] = _join_mouths([np.zeros((0, MOUTH_COLUMNS))] * len(walls.names))
         walls._arrays = MeshWallArrays(*(np.ascontiguousarray(st[f"mesh_{k}"]).copy() for k in MeshWallArrays._fields))
@@ -1234,6 +1343,7 @@ class MeshWalls(ExternalProvider):
         a = self._arrays
         a.slot_mesh[seeds] = -1
         a.slot_xi[seeds] = 0.0
+        a.tri_count[seeds] = LIST_STALE
         a.ext_set[seeds] = 0
         a.ext_force[seeds] = 0.0
         a.ext_torque[seeds] = 0.0
