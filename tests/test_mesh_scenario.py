@@ -359,8 +359,7 @@ def test_vibroseed_contact_gives_the_step_a_moving_mesh_allows(tmp_path):
 
 
 def test_mesh_errors_reach_the_command_line_as_one_message(tmp_path):
-    """A missing mesh file, found when the run reads it: one message, no traceback; a dynamic
-    tray with a mesh carried by it is refused when the scenario loads."""
+    """A missing mesh file, found when the run reads it: one message, no traceback."""
     from typer.testing import CliRunner
 
     from vibroseed.cli import app
@@ -370,10 +369,3 @@ def test_mesh_errors_reach_the_command_line_as_one_message(tmp_path):
     res = CliRunner().invoke(app, ["simulate", str(tmp_path / "s.toml"), "--out", str(tmp_path / "o"), "--no-plots"])
     assert res.exit_code == 2, res.output
     assert "meshes.lid.file" in res.output and "no such file" in res.output and "Traceback" not in res.output
-    write_stl(tmp_path / "lid.stl", *_square(0.03, 0.012), units="mm")
-    (tmp_path / "d.toml").write_text(
-        walled
-        + "mass = 1.0\n[bed]\nseeds = 60\n[meshes.lid]\nfile = 'lid.stl'\n[meshes.lid.motion]\nwith_tray = true\n"
-    )
-    with pytest.raises(ScenarioError, match=r"tray.mass = 1.0 \(a dynamic tray\) with meshes carried by the tray"):
-        load_scenario(tmp_path / "d.toml")

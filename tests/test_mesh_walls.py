@@ -13,7 +13,7 @@ from vibroseed.engine import Engine
 from vibroseed.engine import params as P
 from vibroseed.engine.contact_laws import linear_law
 from vibroseed.engine.mesh_walls import MeshMotion, MeshWall, MeshWalls, motion_table, table_pose
-from vibroseed.engine.tray import SineTray
+from vibroseed.engine.tray import DynamicTray, SineTray
 from vibroseed.engine.triangles import (
     EDGE_AB,
     FACE,
@@ -273,27 +273,39 @@ def _engine(law_p, z0):
     return Engine(np.array([[0.01, 0.01, z0]]), np.zeros((1, 3)), np.array([R]), np.array([MASS]), law_p)
 
 
-def test_a_mesh_floor_on_the_tray_bounces_a_seed_as_the_analytic_floor():
+@pytest.mark.parametrize("dynamic", [False, True])
+def test_a_mesh_floor_on_the_tray_bounces_a_seed_as_the_analytic_floor(dynamic):
     """One seed on a tray vibrating at Gamma > 1: its orbit over 0.3 s on a mesh floor carried by
-    the tray equals that on the analytic floor (the floor moved far below, fixed)."""
+    the tray equals that on the analytic floor (the floor moved far below, fixed). On a dynamic
+    tray five times the seed's mass the seed's impacts move the tray, through the mesh's
+    reaction as through the floor's: the tray's motion is the same too."""
     law = linear_law(2e3, 0.02, 1e3, 0.0, 0.5)
     p = _params(law)
     a = _engine(p, 3e-3)
     b = _engine(p, 3e-3)
+    tray_mass, wn = 5.0 * MASS, 2 * math.pi * 40.0  # a suspension tuned to 40 Hz, 5 % of critical damping
+    tray = DynamicTray(2e-3, 15.0, tray_mass, tray_mass * wn**2, 0.1 * tray_mass * wn) if dynamic else None
     for e in (a, b):
-        e.set_tray(SineTray(2e-3, 15.0))
+        e.set_tray(tray if dynamic else SineTray(2e-3, 15.0))
     b.set_walls([PlaneWall((0.0, 0.0, 1.0), -1.0, "far floor", moves_with_tray=False)])
     verts, faces = _grid_square(0.02, 6)
     b.set_external(MeshWalls(1, [MeshWall("tray", verts, faces, law, MeshMotion(with_tray=True))], R))
-    zs_a, zs_b = [], []
+    zs_a, zs_b, tz_a, tz_b, ts = [], [], [], [], []
     for _ in range(300):
         a.run(100)
         b.run(100)
         zs_a.append(a.pos[0, 2])
         zs_b.append(b.pos[0, 2])
+        tz_a.append(a.tray_z)
+        tz_b.append(b.tray_z)
+        ts.append(a.time)
     zs_a, zs_b = np.array(zs_a), np.array(zs_b)
     assert zs_a.max() > R + 1e-3  # it flies
     np.testing.assert_allclose(zs_b, zs_a, rtol=0.0, atol=1e-9)
+    np.testing.assert_allclose(tz_b, tz_a, rtol=0.0, atol=1e-9)
+    if dynamic:  # the seed's impacts moved the tray off the empty tray's sine
+        empty = 2e-3 * np.sin(2 * math.pi * 15.0 * np.array(ts))
+        assert np.max(np.abs(np.array(tz_a) - empty)) > 1e-5
 
 
 # -- motion tables -------------------------------------------------------------------------------

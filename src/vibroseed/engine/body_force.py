@@ -38,11 +38,11 @@ def uniform_force(force, ext_force):
 
 
 @overload(external_forces, jit_options={"cache": True})
-def _body_force(ext, pos, vel_pred, omega_pred, radius, inv_mass, p, t, dt_hist, err):
+def _body_force(ext, pos, vel_pred, omega_pred, radius, inv_mass, p, t, tray_z, tray_v, dt_hist, err):
     if not is_arrays_of(ext, BodyForceArrays):
         return None
 
-    def impl(ext, pos, vel_pred, omega_pred, radius, inv_mass, p, t, dt_hist, err):
+    def impl(ext, pos, vel_pred, omega_pred, radius, inv_mass, p, t, tray_z, tray_v, dt_hist, err):
         uniform_force(ext.force, ext.ext_force)
 
     return impl

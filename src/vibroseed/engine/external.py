@@ -12,7 +12,9 @@ the example):
 
 1. a named tuple of its arrays, with the fields ``ext_force`` and ``ext_torque`` ((N, 3) [N]
    and [N m], which it fills every step; the sweep adds them to the seeds' forces unless they
-   are empty);
+   are empty), and ``tray_fz`` ((N,) [N]) if it has surfaces carried by the tray: the vertical
+   force of those on each seed, whose reaction a dynamic tray feels
+   (:func:`external_tray_force`);
 2. an implementation of :func:`external_forces` for that tuple type, registered with
    ``numba.extending.overload`` (a function of the argument types that returns the
    implementation for its tuple type and None for any other);
@@ -46,12 +48,13 @@ class NoExternal(NamedTuple):
     ext_torque: np.ndarray  # (0, 3) [N m]
 
 
-def external_forces(ext, pos, vel_pred, omega_pred, radius, inv_mass, p, t, dt_hist, err):
+def external_forces(ext, pos, vel_pred, omega_pred, radius, inv_mass, p, t, tray_z, tray_v, dt_hist, err):
     """The provider's forces on every seed into ``ext.ext_force``, ``ext.ext_torque``.
 
     ``pos`` [m], ``vel_pred`` [m/s] and ``omega_pred`` [rad/s] are the seeds' positions and
     predicted velocities, ``radius`` [m], ``p`` the engine's parameter vector
-    (:mod:`vibroseed.engine.params`, the pair laws included), ``t`` the time [s],
+    (:mod:`vibroseed.engine.params`, the pair laws included), ``t`` the time [s], ``tray_z``
+    [m] and ``tray_v`` [m/s] the tray's height and velocity then (prescribed or dynamic),
     ``dt_hist`` the step [s] by which tangential springs grow (0 when forces are only
     evaluated), ``err`` the engine's error slots (:mod:`vibroseed.engine.codes`).
     Compiled code only: each provider registers its implementation with ``overload``.
@@ -66,10 +69,10 @@ def is_arrays_of(ext, cls) -> bool:
 
 
 @overload(external_forces, jit_options={"cache": True})
-def _no_external(ext, pos, vel_pred, omega_pred, radius, inv_mass, p, t, dt_hist, err):
+def _no_external(ext, pos, vel_pred, omega_pred, radius, inv_mass, p, t, tray_z, tray_v, dt_hist, err):
     if is_arrays_of(ext, NoExternal):
 
-        def impl(ext, pos, vel_pred, omega_pred, radius, inv_mass, p, t, dt_hist, err):
+        def impl(ext, pos, vel_pred, omega_pred, radius, inv_mass, p, t, tray_z, tray_v, dt_hist, err):
             pass
 
         return impl
@@ -96,13 +99,13 @@ def _add_forces(af, at, bf, bt, out_f, out_t):
 
 
 @overload(external_forces, jit_options={"cache": True})
-def _combined_forces(ext, pos, vel_pred, omega_pred, radius, inv_mass, p, t, dt_hist, err):
+def _combined_forces(ext, pos, vel_pred, omega_pred, radius, inv_mass, p, t, tray_z, tray_v, dt_hist, err):
     if not is_arrays_of(ext, CombinedArrays):
         return None
 
-    def impl(ext, pos, vel_pred, omega_pred, radius, inv_mass, p, t, dt_hist, err):
-        external_forces(ext.first, pos, vel_pred, omega_pred, radius, inv_mass, p, t, dt_hist, err)
-        external_forces(ext.second, pos, vel_pred, omega_pred, radius, inv_mass, p, t, dt_hist, err)
+    def impl(ext, pos, vel_pred, omega_pred, radius, inv_mass, p, t, tray_z, tray_v, dt_hist, err):
+        external_forces(ext.first, pos, vel_pred, omega_pred, radius, inv_mass, p, t, tray_z, tray_v, dt_hist, err)
+        external_forces(ext.second, pos, vel_pred, omega_pred, radius, inv_mass, p, t, tray_z, tray_v, dt_hist, err)
         _add_forces(
             ext.first.ext_force,
             ext.first.ext_torque,
@@ -113,6 +116,47 @@ def _combined_forces(ext, pos, vel_pred, omega_pred, radius, inv_mass, p, t, dt_
         )
 
     return impl
+
+
+def external_tray_force(ext):
+    """The vertical force [N] that the provider's surfaces carried by the tray exert on the seeds,
+    summed (the seeds' reaction acts on a dynamic tray): the sum of ``ext.tray_fz`` for a
+    provider whose arrays have that field ((N,) [N]), 0 for any other.
+
+    Compiled code only (its implementation is chosen by the arrays' type)."""
+    raise NotImplementedError("external_tray_force runs only inside compiled kernels (numba overload)")
+
+
+@overload(external_tray_force, jit_options={"cache": True})
+def _external_tray_force(ext):
+    if is_arrays_of(ext, CombinedArrays):
+
+        def combined(ext):
+            return external_tray_force(ext.first) + external_tray_force(ext.second)
+
+        return combined
+    if isinstance(ext, types.BaseNamedTuple) and "tray_fz" in ext.fields:
+
+        def summed(ext):
+            total = 0.0
+            for i in range(ext.tray_fz.shape[0]):  # in seed order: the same bits for any thread count
+                total += ext.tray_fz[i]
+            return total
+
+        return summed
+
+    def none(ext):
+        return 0.0
+
+    return none
+
+
+def tray_force_of(arrays) -> float:
+    """:func:`external_tray_force` of a provider's arrays, from Python."""
+    if isinstance(arrays, CombinedArrays):
+        return tray_force_of(arrays.first) + tray_force_of(arrays.second)
+    fz = getattr(arrays, "tray_fz", None)
+    return 0.0 if fz is None else float(sum(fz.tolist()))
 
 
 class ExternalProvider:

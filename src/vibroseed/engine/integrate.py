@@ -52,7 +52,7 @@ from numba import njit
 
 from . import params as P
 from .codes import ERR_CODE, REBUILD_DUE, REBUILDS
-from .external import external_forces
+from .external import external_forces, external_tray_force
 from .forces import contacts_and_kick, kick_drift
 from .neighbors import (
     adopt_upper_rows,
@@ -142,7 +142,7 @@ def _forces(seeds, nl, p, walls, t, floor_z, floor_vz, kick, dt_hist, drift, ext
         nl.lo_slot,
         nl.pos_build,
     )
-    external_forces(ext, pos, vel_pred, omega_pred, radius, inv_mass, p, t, dt_hist, err)
+    external_forces(ext, pos, vel_pred, omega_pred, radius, inv_mass, p, t, floor_z, floor_vz, dt_hist, err)
     contacts_and_kick(
         pos,
         vel,
@@ -198,7 +198,8 @@ def evaluate_forces(seeds, nl, p, walls, t, tray_state, ext, err, nblock):
     kick = 0.0
     _forces(seeds, nl, p, walls, t, tray_state[TRAY_Z], tray_state[TRAY_V], kick, kick, kick > 0.0, ext, err, nblock)
     if tray_is_dynamic(p):
-        tray_state[TRAY_A] = tray_acceleration(p, t, tray_state[TRAY_Z], tray_state[TRAY_V], _sum(seeds.floor_fz))
+        load = _sum(seeds.floor_fz) + external_tray_force(ext)
+        tray_state[TRAY_A] = tray_acceleration(p, t, tray_state[TRAY_Z], tray_state[TRAY_V], load)
 
 
 @njit(cache=True, error_model="numpy")
@@ -260,7 +261,8 @@ def advance(seeds, nl, p, walls, step0, nsteps, tray_state, ext, err, drifted, n
         more = s < nsteps - 1
         _forces(seeds, nl, p, walls, t, tray_state[TRAY_Z], vw, h, dt, more, ext, err, nblock)
         if dynamic:
-            tray_state[TRAY_A] = tray_acceleration(p, t, tray_state[TRAY_Z], vw, _sum(floor_fz))
+            load = _sum(floor_fz) + external_tray_force(ext)  # the seeds on the floor and on meshes carried by the tray
+            tray_state[TRAY_A] = tray_acceleration(p, t, tray_state[TRAY_Z], vw, load)
             tray_state[TRAY_V] += tray_state[TRAY_A] * h
         if err[ERR_CODE] != 0:
             return s + 1, err[ERR_CODE], more

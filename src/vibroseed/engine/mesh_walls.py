@@ -59,7 +59,7 @@ from .contact_laws import PAIR_SIZE, contact_force, dot3, has_rolling, pair_law,
 from .external import ExternalProvider, external_forces, is_arrays_of, register_provider
 from .forces import store_pair
 from .space import SPHERE_INERTIA_FACTOR
-from .tray import prescribed_motion, tray_is_dynamic
+from .tray import prescribed_motion
 from .triangles import (
     GEOMETRY_SIZE,
     KIND_EDGE,
@@ -233,11 +233,11 @@ def table_pose(table, k0, k1, repeat, t):
 
 
 @njit(cache=True, error_model="numpy")
-def mesh_poses(motion, p, t, pose, table):
+def mesh_poses(motion, tray_z, tray_v, t, pose, table):
     """Each mesh's pose at time ``t`` [s] into ``pose`` (``POSE_*`` columns): ``R`` from
     Rodrigues' formula for the angle ``spin t`` about the axis, ``T = d A sin(w t + phase)``
-    (plus the tray's height ``z(t)`` for a mesh carried by the tray), and their rates."""
-    tray_z, tray_v, _ = prescribed_motion(p, t)
+    (plus the tray's height ``tray_z`` [m] for a mesh carried by the tray), and their rates
+    (the tray's velocity ``tray_v`` [m/s])."""
     for m in range(motion.shape[0]):
         spin = motion[m, MO_SPIN]
         kx = motion[m, MO_AX]
@@ -626,6 +626,8 @@ def mesh_forces(
     inv_mass,
     p,
     t,
+    tray_z,
+    tray_v,
     dt_hist,
     err,
     motion,
@@ -660,8 +662,11 @@ def mesh_forces(
     ext_set,
     ext_force,
     ext_torque,
+    tray_fz,
 ):
-    """Contact force and torque of every mesh on every seed at time ``t`` (module docstring).
+    """Contact force and torque of every mesh on every seed at time ``t`` (module docstring), the
+    tray at height ``tray_z`` [m] moving at ``tray_v`` [m/s]; ``tray_fz``: the vertical force [N]
+    of the meshes carried by the tray on each seed (their reaction on a dynamic tray).
 
     Triangle, edge and vertex arrays of all meshes are concatenated; a mesh's grid row holds
     its offsets; every triangle, edge and vertex id is global. ``laws``: one law block
@@ -669,10 +674,11 @@ def mesh_forces(
     surfaces, mesh m's rows ``mouth_start[m] .. mouth_start[m + 1] - 1``; a seed seated in one
     touches its rim and none of that mesh's triangles. ``slot_*``: each seed's contact slots (mesh or -1, last
     world normal, springs). ``*_scratch``: one row per block of seeds. ``guard[0]`` [m]: a seed
-    below this height has fallen through a mesh tray (``ERR_ESCAPED``). ``ext_set``: the seeds
+    below this height above the tray's (``guard[0] + tray_z``) has fallen through a mesh tray
+    (``ERR_ESCAPED``). ``ext_set``: the seeds
     whose force may be nonzero (a seed far from every mesh writes its zero force once).
     """
-    mesh_poses(motion, p, t, pose, table)
+    mesh_poses(motion, tray_z, tray_v, t, pose, table)
     n = pos.shape[0]
     n_mesh = motion.shape[0]
     clamp = p[P.CLAMP] > 0.0
@@ -684,7 +690,7 @@ def mesh_forces(
         cand = cand_scratch[b]
         old = old_scratch[b]
         for i in range(b * n // nb, (b + 1) * n // nb):
-            if pos[i, 2] < guard[0]:
+            if pos[i, 2] < guard[0] + tray_z:
                 err[ERR_CODE] = ERR_ESCAPED
                 err[ERR_SEED] = i
                 err[ERR_PARTNER] = wall_partner(WALL_MESH)
@@ -705,6 +711,7 @@ def mesh_forces(
                     slot_mesh[i, k] = -1
                 if ext_set[i] != 0:  # its force is not already zero
                     store_pair(i, ext_force, ext_torque, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+                    tray_fz[i] = 0.0
                     ext_set[i] = 0
                 continue
             r = radius[i]
@@ -725,6 +732,7 @@ def mesh_forces(
             fx = 0.0
             fy = 0.0
             fz = 0.0
+            fz_tray = 0.0
             tx = 0.0
             ty = 0.0
             tz = 0.0
@@ -858,6 +866,8 @@ def mesh_forces(
                     fx += cfx
                     fy += cfy
                     fz += cfz
+                    if motion[m, MO_TRAY] > 0.0:
+                        fz_tray += cfz
                     tx -= r * (uy * cfz - uz * cfy)
                     ty -= r * (uz * cfx - ux * cfz)
                     tz -= r * (ux * cfy - uy * cfx)
@@ -899,6 +909,7 @@ def mesh_forces(
                     slot_xi[i, n_new, 5] = y2
                     n_new += 1
             store_pair(i, ext_force, ext_torque, fx, fy, fz, tx, ty, tz)
+            tray_fz[i] = fz_tray
             ext_set[i] = 1
 
 
@@ -933,18 +944,19 @@ class MeshWallArrays(NamedTuple):
     slot_xi: np.ndarray  # (N, MAX_MESH_CONTACTS, SLOT_XI_COLUMNS) [m]
     cand_scratch: np.ndarray  # (blocks, MAX_CANDIDATES, CANDIDATE_COLUMNS): a block of seeds each
     old_scratch: np.ndarray  # (blocks, MAX_MESH_CONTACTS, OLD_COLUMNS)
-    guard: np.ndarray  # (1,) [m]: below this a seed has fallen through a mesh tray (-inf: no check)
+    guard: np.ndarray  # (1,) [m]: a seed this far below the tray's height fell through a mesh tray (-inf: none)
     ext_set: np.ndarray  # (N,) uint8: 1 where ext_force, ext_torque may be nonzero (0: zero, not rewritten)
     ext_force: np.ndarray  # (N, 3) [N]
     ext_torque: np.ndarray  # (N, 3) [N m]
+    tray_fz: np.ndarray  # (N,) [N]: the vertical force of the meshes carried by the tray on each seed
 
 
 @overload(external_forces, jit_options={"cache": True})
-def _mesh_wall_forces(ext, pos, vel_pred, omega_pred, radius, inv_mass, p, t, dt_hist, err):
+def _mesh_wall_forces(ext, pos, vel_pred, omega_pred, radius, inv_mass, p, t, tray_z, tray_v, dt_hist, err):
     if not is_arrays_of(ext, MeshWallArrays):
         return None
 
-    def impl(ext, pos, vel_pred, omega_pred, radius, inv_mass, p, t, dt_hist, err):
+    def impl(ext, pos, vel_pred, omega_pred, radius, inv_mass, p, t, tray_z, tray_v, dt_hist, err):
         mesh_forces(
             pos,
             vel_pred,
@@ -953,6 +965,8 @@ def _mesh_wall_forces(ext, pos, vel_pred, omega_pred, radius, inv_mass, p, t, dt
             inv_mass,
             p,
             t,
+            tray_z,
+            tray_v,
             dt_hist,
             err,
             ext.motion,
@@ -987,6 +1001,7 @@ def _mesh_wall_forces(ext, pos, vel_pred, omega_pred, radius, inv_mass, p, t, dt
             ext.ext_set,
             ext.ext_force,
             ext.ext_torque,
+            ext.tray_fz,
         )
 
     return impl
@@ -1160,8 +1175,7 @@ class MeshDescription:
         height ``tray_z`` [m] (a prescribed tray's height at t): the kernel's own pose
         (:func:`mesh_poses`)."""
         pose = np.zeros((len(self.motion), POSE_COLUMNS))
-        p = np.zeros(P.SIZE)  # a tray at rest: its height is added below
-        mesh_poses(np.ascontiguousarray(self.motion), p, float(t), pose, self.table)
+        mesh_poses(np.ascontiguousarray(self.motion), 0.0, 0.0, float(t), pose, self.table)  # tray added below
         out = []
         for m, (name, v, f, mo) in enumerate(zip(self.names, self.vertices, self.faces, self.motion)):
             rot = pose[m, PO_R : PO_R + 9].reshape(3, 3)
@@ -1277,6 +1291,7 @@ class MeshWalls(ExternalProvider):
             np.zeros(n, dtype=np.uint8),
             np.zeros((n, 3)),
             np.zeros((n, 3)),
+            np.zeros(n),
         )
 
     @property
@@ -1294,13 +1309,6 @@ class MeshWalls(ExternalProvider):
         joined, start = _join_mouths(groups)
         self._arrays = a._replace(mouths=joined, mouth_start=start)
 
-    def check_engine(self, eng) -> None:
-        if any(m.motion.with_tray for m in self.meshes) and tray_is_dynamic(eng.params):
-            raise ValueError(
-                "a mesh carried by the tray (motion with_tray) needs a prescribed tray motion; "
-                "the dynamic tray (tray.mass > 0) does not carry meshes yet"
-            )
-
     def state(self) -> dict[str, np.ndarray]:
         a = self._arrays
         st = {f"mesh_{k}": np.asarray(getattr(a, k)).copy() for k in MeshWallArrays._fields}
@@ -1315,6 +1323,8 @@ class MeshWalls(ExternalProvider):
         st = dict(st)
         if "mesh_tri_sphere" not in st:  # a state saved before the bounding circles
             st["mesh_tri_sphere"] = bounding_circles(st["mesh_verts"], st["mesh_tris"])
+        if "mesh_tray_fz" not in st:  # a state saved before the dynamic tray carried meshes
+            st["mesh_tray_fz"] = np.zeros(len(st["mesh_slot_mesh"]))
         if "mesh_tri_list" not in st:  # a state saved before the seeds' triangle lists: built at the next step
             n, m = len(st["mesh_slot_mesh"]), len(walls.names)
             st["mesh_tri_list"] = np.zeros((n, m, TRI_LIST_SIZE), dtype=np.int64)
@@ -1347,6 +1357,7 @@ class MeshWalls(ExternalProvider):
         a.ext_set[seeds] = 0
         a.ext_force[seeds] = 0.0
         a.ext_torque[seeds] = 0.0
+        a.tray_fz[seeds] = 0.0
 
     def evaluate(self, pos, vel, omega, radius, mass, p, t: float, dt_hist: float = 0.0) -> tuple[np.ndarray, ...]:
         """The meshes' forces [N] and torques [N m] on seeds at ``pos`` [m] moving at ``vel``
@@ -1355,7 +1366,8 @@ class MeshWalls(ExternalProvider):
         err = np.zeros(ERR_SIZE, dtype=np.int64)
         f64 = lambda x: np.ascontiguousarray(x, dtype=np.float64)  # noqa: E731
         seeds = (f64(pos), f64(vel), f64(omega), f64(radius), 1.0 / f64(mass))
-        mesh_forces(*seeds, f64(p), t, dt_hist, err, *self._arrays)
+        tray_z, tray_v, _ = prescribed_motion(f64(p), t)  # (a dynamic tray: at rest at 0)
+        mesh_forces(*seeds, f64(p), t, tray_z, tray_v, dt_hist, err, *self._arrays)
         return self._arrays.ext_force.copy(), self._arrays.ext_torque.copy(), err
 
     def contacts(self, i: int) -> list[tuple[str, np.ndarray]]:

@@ -31,7 +31,7 @@ from .codes import (
     WALL_PLATE,
     wall_of_partner,
 )
-from .external import ExternalProvider, NoExternal, provider_from_state
+from .external import ExternalProvider, NoExternal, provider_from_state, tray_force_of
 from .forces import BOX_SIZE, WALLS
 from .integrate import STATUS_OK, STATUS_OVERFLOW, advance, evaluate_forces, rebuild
 from .neighbors import (
@@ -313,10 +313,12 @@ class Engine:
         t = 0 (``z = 0``, ``v = A omega``) and takes the seeds' current load.
         """
         tray.pack(self.params)
-        if self.external is not None:  # a provider may not work with every tray (meshes on a dynamic tray)
+        load = float(np.sum(self.floor_fz))
+        if self.external is not None:  # a provider may not work with every tray
             self.external.check_engine(self)
+            load += tray_force_of(self.external.arrays)  # the seeds on meshes carried by the tray
         self.step_count = 0
-        self.tray_state[[TRAY_Z, TRAY_V, TRAY_A]] = tray.initial_state(self.params, float(np.sum(self.floor_fz)))
+        self.tray_state[[TRAY_Z, TRAY_V, TRAY_A]] = tray.initial_state(self.params, load)
 
     def memory_bytes(self) -> int:
         """Bytes held by the engine's arrays: the state, the neighbour list and the scratch."""

@@ -607,11 +607,11 @@ class SuctionPlateArrays(NamedTuple):
 
 
 @overload(external_forces, jit_options={"cache": True})
-def _suction_plate_forces(ext, pos, vel_pred, omega_pred, radius, inv_mass, p, t, dt_hist, err):
+def _suction_plate_forces(ext, pos, vel_pred, omega_pred, radius, inv_mass, p, t, tray_z, tray_v, dt_hist, err):
     if not is_arrays_of(ext, SuctionPlateArrays):
         return None
 
-    def impl(ext, pos, vel_pred, omega_pred, radius, inv_mass, p, t, dt_hist, err):
+    def impl(ext, pos, vel_pred, omega_pred, radius, inv_mass, p, t, tray_z, tray_v, dt_hist, err):
         suction_forces(
             pos,
             vel_pred,

@@ -124,12 +124,13 @@ def check_mesh_speeds(s: Scenario, meshes: list[MeshWall]) -> None:
 
 
 def tray_guard(s: Scenario, meshes: list[MeshWall]) -> float:
-    """With ``tray.sides = "mesh"``: the height [m] below which a seed has fallen through the mesh
-    tray (its lowest point at rest, less the vibration's amplitude and a seed diameter); else -inf."""
+    """With ``tray.sides = "mesh"``: the height [m] over the tray's (it moves with the tray, prescribed
+    or dynamic) below which a seed has fallen through the mesh tray: the tray meshes' lowest point
+    less a seed diameter; else -inf."""
     if s.tray.sides != "mesh":
         return -math.inf
     low = min(float(np.min(m.vertices[:, 2])) for m in meshes if m.motion.with_tray)
-    return low - s.vibration.amplitude - 2.0 * max_radius(s)
+    return low - 2.0 * max_radius(s)
 
 
 def mesh_walls(s: Scenario, n: int) -> MeshWalls | None:

@@ -468,13 +468,6 @@ class Scenario(Section):
                 given = section.model_dump(exclude_none=True)
                 keys = ", ".join(f"{k} = {v}" for k, v in given.items())
                 raise ValueError(f"contact.{self._section_name(pair)} ({keys}): {err}") from None
-        carried = [name for name, m in self.meshes.items() if m.motion.with_tray]
-        if carried and self.tray.mass is not None:
-            raise ValueError(
-                f"tray.mass = {self.tray.mass} (a dynamic tray) with meshes carried by the tray "
-                f"({', '.join(carried)}): the dynamic tray does not carry meshes yet; allowed: tray.mass unset "
-                "(the prescribed tray) or meshes.NAME.motion.with_tray = false"
-            )
         if self.tray.sides == "mesh" and not any(m.motion.with_tray for m in self.meshes.values()):
             raise ValueError(
                 "tray.sides = 'mesh': the tray is its meshes, but no mesh is carried by the tray; "
