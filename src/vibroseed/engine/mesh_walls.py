@@ -376,6 +376,22 @@ def _seated_mouth(mouths, k0, k1, bx, by, bz, r):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def rim_offset(ax, rx, ry, rz, rad, a, nx, ny, nz):
+    """A point's offset [m] from the nearest point of a rim, the circle of radius ``a`` [m] about
+    the axis ``n`` (unit) through the rim's centre, the point being ``ax`` along the axis and
+    ``(rx, ry, rz)``, of length ``rad``, from it: ``e = ax n + (rad - a) l`` with ``l`` the radial
+    unit; returns ``(ex, ey, ez, lx, ly, lz)``. On the axis every rim point is nearest: one
+    perpendicular to the axis is taken."""
+    if rad > 0.0:
+        lx = rx / rad
+        ly = ry / rad
+        lz = rz / rad
+    else:
+        lx, ly, lz = (1.0, 0.0, 0.0) if abs(nx) < 0.9 else (0.0, 0.0, 1.0)
+    return ax * nx + (rad - a) * lx, ax * ny + (rad - a) * ly, ax * nz + (rad - a) * lz, lx, ly, lz
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def _rim_candidate(cand, mouths, k, bx, by, bz, r):
     """The contact of a seed seated in mouth ``k`` with the mouth's rim (a circle of radius ``a``
     about the axis ``n`` through ``c``), written as candidate 0; returns 1, or 0 if the seed does
@@ -393,15 +409,7 @@ def _rim_candidate(cand, mouths, k, bx, by, bz, r):
     ry = dy - ax * ny
     rz = dz - ax * nz
     rad = math.sqrt(rx * rx + ry * ry + rz * rz)
-    if rad > 0.0:
-        lx = rx / rad
-        ly = ry / rad
-        lz = rz / rad
-    else:  # on the axis: any rim point is nearest; take one perpendicular to the axis
-        lx, ly, lz = (1.0, 0.0, 0.0) if abs(nx) < 0.9 else (0.0, 0.0, 1.0)
-    ex = ax * nx + (rad - a) * lx
-    ey = ax * ny + (rad - a) * ly
-    ez = ax * nz + (rad - a) * lz
+    ex, ey, ez, lx, ly, lz = rim_offset(ax, rx, ry, rz, rad, a, nx, ny, nz)
     dist = math.sqrt(ex * ex + ey * ey + ez * ez)
     if dist >= r:
         return 0
@@ -489,37 +497,55 @@ def _filter(cand, nc, tris, edge_vert, edge_tri, edge_out, vert_start, vert_nbr,
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def _out_of_reach(tri, verts, tris, normal, tri_sphere, bx, by, bz, reach):
+    """Whether triangle ``tri`` is surely farther than ``reach`` [m] from ``b`` (body frame), by
+    its plane and by its bounding circle (the sphere of radius ``reach`` cuts the plane in a disc
+    of radius^2 ``reach^2 - sd^2`` about the centre's foot, the triangle lies in the disc of
+    radius^2 ``rho^2`` about its centroid; they meet only if the centres are within ``rho + c``,
+    and ``(rho + c)^2 <= 2 (rho^2 + c^2)``); and the signed distance ``sd`` of ``b`` to the plane."""
+    a = tris[tri, 0]
+    sd = dot3(normal[tri, 0], normal[tri, 1], normal[tri, 2], bx - verts[a, 0], by - verts[a, 1], bz - verts[a, 2])
+    if abs(sd) >= reach:
+        return True, sd
+    ex = bx - tri_sphere[tri, TS_X]
+    ey = by - tri_sphere[tri, TS_Y]
+    ez = bz - tri_sphere[tri, TS_Z]
+    return ex * ex + ey * ey + ez * ez - sd * sd > 2.0 * (tri_sphere[tri, TS_RHO2] + reach * reach - sd * sd), sd
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _closest_point(tri, verts, tris, bx, by, bz):
+    """The point of triangle ``tri`` nearest ``b`` and its feature code (:mod:`.triangles`)."""
+    a = tris[tri, 0]
+    b = tris[tri, 1]
+    c = tris[tri, 2]
+    return closest_point_on_triangle(
+        bx,
+        by,
+        bz,
+        verts[a, 0],
+        verts[a, 1],
+        verts[a, 2],
+        verts[b, 0],
+        verts[b, 1],
+        verts[b, 2],
+        verts[c, 0],
+        verts[c, 1],
+        verts[c, 2],
+    )
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def _build_tri_list(lst, q0, q1, cell_tri, verts, tris, normal, tri_sphere, bx, by, bz, reach):
     """Seed's list of the triangles ``cell_tri[q0:q1]`` (its cell's, in their order) nearer than
     ``reach`` [m] (its radius and the skin) to ``b``; returns the count, or ``LIST_OVERFLOW``."""
     n = 0
     for q in range(q0, q1):
         tri = cell_tri[q]
-        a = tris[tri, 0]
-        sd = dot3(normal[tri, 0], normal[tri, 1], normal[tri, 2], bx - verts[a, 0], by - verts[a, 1], bz - verts[a, 2])
-        if abs(sd) >= reach:
+        far, _ = _out_of_reach(tri, verts, tris, normal, tri_sphere, bx, by, bz, reach)
+        if far:
             continue
-        ex = bx - tri_sphere[tri, TS_X]
-        ey = by - tri_sphere[tri, TS_Y]
-        ez = bz - tri_sphere[tri, TS_Z]
-        if ex * ex + ey * ey + ez * ez - sd * sd > 2.0 * (tri_sphere[tri, TS_RHO2] + reach * reach - sd * sd):
-            continue
-        b = tris[tri, 1]
-        c = tris[tri, 2]
-        qx, qy, qz, _ = closest_point_on_triangle(
-            bx,
-            by,
-            bz,
-            verts[a, 0],
-            verts[a, 1],
-            verts[a, 2],
-            verts[b, 0],
-            verts[b, 1],
-            verts[b, 2],
-            verts[c, 0],
-            verts[c, 1],
-            verts[c, 2],
-        )
+        qx, qy, qz, _ = _closest_point(tri, verts, tris, bx, by, bz)
         if (bx - qx) ** 2 + (by - qy) ** 2 + (bz - qz) ** 2 >= reach * reach:
             continue
         if n == lst.shape[0]:
@@ -558,41 +584,16 @@ def _mesh_candidates(
     nc = 0
     for q in range(q0, q1):
         tri = cell_tri[q]
-        a = tris[tri, 0]
-        b = tris[tri, 1]
-        c = tris[tri, 2]
-        # a quick rejection by the triangle's plane
-        nx = normal[tri, 0]
-        ny = normal[tri, 1]
-        nz = normal[tri, 2]
-        sd = dot3(nx, ny, nz, bx - verts[a, 0], by - verts[a, 1], bz - verts[a, 2])
-        if abs(sd) >= r:
+        far, sd = _out_of_reach(tri, verts, tris, normal, tri_sphere, bx, by, bz, r)
+        if far:
             continue
-        # and by its bounding circle: the sphere cuts the plane in a disc of radius^2 r^2 - sd^2
-        # about the foot of the centre, the triangle lies in the disc of radius^2 rho^2 about its
-        # centroid; they meet only if the centres are within rho + c, and (rho + c)^2 <= 2 (rho^2 + c^2)
-        ex = bx - tri_sphere[tri, TS_X]
-        ey = by - tri_sphere[tri, TS_Y]
-        ez = bz - tri_sphere[tri, TS_Z]
-        if ex * ex + ey * ey + ez * ez - sd * sd > 2.0 * (tri_sphere[tri, TS_RHO2] + r * r - sd * sd):
-            continue
-        qx, qy, qz, feat = closest_point_on_triangle(
-            bx,
-            by,
-            bz,
-            verts[a, 0],
-            verts[a, 1],
-            verts[a, 2],
-            verts[b, 0],
-            verts[b, 1],
-            verts[b, 2],
-            verts[c, 0],
-            verts[c, 1],
-            verts[c, 2],
-        )
+        qx, qy, qz, feat = _closest_point(tri, verts, tris, bx, by, bz)
         kind = feature_kind(feat)
         if kind == KIND_FACE:
             s = 1.0 if sd >= 0.0 else -1.0
+            nx = normal[tri, 0]
+            ny = normal[tri, 1]
+            nz = normal[tri, 2]
             nc = _add_candidate(cand, nc, tri, kind, tri, qx, qy, qz, s * nx, s * ny, s * nz, abs(sd))
             continue
         dx = bx - qx
@@ -1396,5 +1397,6 @@ __all__ = [
     "mesh_poses",
     "motion_table",
     "mouth_rows",
+    "rim_offset",
     "table_pose",
 ]

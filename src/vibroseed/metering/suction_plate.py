@@ -43,6 +43,7 @@ from vibroseed.engine.codes import ERR_CODE, ERR_OVERLAP, ERR_PARTNER, ERR_SEED,
 from vibroseed.engine.contact_laws import contact_force, has_rolling, pair_law, rolling_torque
 from vibroseed.engine.external import ExternalProvider, external_forces, is_arrays_of, register_provider
 from vibroseed.engine.forces import store_pair
+from vibroseed.engine.mesh_walls import rim_offset
 from vibroseed.engine.neighbors import XI_COLUMNS, XI_COLUMNS_ROLLING, XI_ROLLING
 from vibroseed.engine.space import SPHERE_INERTIA_FACTOR
 
@@ -437,16 +438,8 @@ def suction_forces(
             hx = holes[seat, H_NX]
             hy = holes[seat, H_NY]
             hz = holes[seat, H_NZ]
-            if seat_rad > 0.0:
-                lx_ = seat_rx / seat_rad
-                ly_ = seat_ry / seat_rad
-                lz_ = seat_rz / seat_rad
-            else:  # on the axis: any rim point is nearest; take one perpendicular to the axis
-                lx_, ly_, lz_ = (1.0, 0.0, 0.0) if abs(hx) < 0.9 else (0.0, 0.0, 1.0)
             # seed centre minus the nearest rim point: axial part + (rad - a) along the radial unit
-            ex = seat_ax * hx + (seat_rad - half_mouth) * lx_
-            ey = seat_ax * hy + (seat_rad - half_mouth) * ly_
-            ez = seat_ax * hz + (seat_rad - half_mouth) * lz_
+            ex, ey, ez, lx_, ly_, lz_ = rim_offset(seat_ax, seat_rx, seat_ry, seat_rz, seat_rad, half_mouth, hx, hy, hz)
             dist = math.sqrt(ex * ex + ey * ey + ez * ez)
             nx = ex / dist
             ny = ey / dist
