@@ -66,7 +66,7 @@ from .triangles import (
     KIND_FACE,
     KIND_VERTEX,
     MeshError,
-    closest_point_on_triangle,
+    closest_point_of,
     feature_kind,
     grid_cell,
     mesh_topology,
@@ -514,28 +514,6 @@ def _out_of_reach(tri, verts, tris, normal, tri_sphere, bx, by, bz, reach):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _closest_point(tri, verts, tris, bx, by, bz):
-    """The point of triangle ``tri`` nearest ``b`` and its feature code (:mod:`.triangles`)."""
-    a = tris[tri, 0]
-    b = tris[tri, 1]
-    c = tris[tri, 2]
-    return closest_point_on_triangle(
-        bx,
-        by,
-        bz,
-        verts[a, 0],
-        verts[a, 1],
-        verts[a, 2],
-        verts[b, 0],
-        verts[b, 1],
-        verts[b, 2],
-        verts[c, 0],
-        verts[c, 1],
-        verts[c, 2],
-    )
-
-
-@njit(cache=True, error_model="numpy", inline="always")
 def _build_tri_list(lst, q0, q1, cell_tri, verts, tris, normal, tri_sphere, bx, by, bz, reach):
     """Seed's list of the triangles ``cell_tri[q0:q1]`` (its cell's, in their order) nearer than
     ``reach`` [m] (its radius and the skin) to ``b``; returns the count, or ``LIST_OVERFLOW``."""
@@ -545,7 +523,7 @@ def _build_tri_list(lst, q0, q1, cell_tri, verts, tris, normal, tri_sphere, bx, 
         far, _ = _out_of_reach(tri, verts, tris, normal, tri_sphere, bx, by, bz, reach)
         if far:
             continue
-        qx, qy, qz, _ = _closest_point(tri, verts, tris, bx, by, bz)
+        qx, qy, qz, _ = closest_point_of(tri, verts, tris, bx, by, bz)
         if (bx - qx) ** 2 + (by - qy) ** 2 + (bz - qz) ** 2 >= reach * reach:
             continue
         if n == lst.shape[0]:
@@ -587,7 +565,7 @@ def _mesh_candidates(
         far, sd = _out_of_reach(tri, verts, tris, normal, tri_sphere, bx, by, bz, r)
         if far:
             continue
-        qx, qy, qz, feat = _closest_point(tri, verts, tris, bx, by, bz)
+        qx, qy, qz, feat = closest_point_of(tri, verts, tris, bx, by, bz)
         kind = feature_kind(feat)
         if kind == KIND_FACE:
             s = 1.0 if sd >= 0.0 else -1.0

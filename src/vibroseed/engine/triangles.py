@@ -105,6 +105,29 @@ class MeshError(ValueError):
     """A mesh that cannot be a contact surface (degenerate or non-manifold triangles)."""
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def closest_point_of(tri, vertices, faces, px, py, pz):
+    """:func:`closest_point_on_triangle` for triangle ``tri`` of a mesh (``faces`` its vertex
+    ids into ``vertices``): the nearest point to ``p`` and its feature code."""
+    a = faces[tri, 0]
+    b = faces[tri, 1]
+    c = faces[tri, 2]
+    return closest_point_on_triangle(
+        px,
+        py,
+        pz,
+        vertices[a, 0],
+        vertices[a, 1],
+        vertices[a, 2],
+        vertices[b, 0],
+        vertices[b, 1],
+        vertices[b, 2],
+        vertices[c, 0],
+        vertices[c, 1],
+        vertices[c, 2],
+    )
+
+
 @njit(cache=True, error_model="numpy")
 def surface_distance(vertices, faces, points):
     """The distance [m] from each of ``points`` ``(K, 3)`` to the nearest triangle of a mesh
@@ -113,23 +136,7 @@ def surface_distance(vertices, faces, points):
     for k in range(points.shape[0]):
         best = np.inf
         for t in range(faces.shape[0]):
-            a = faces[t, 0]
-            b = faces[t, 1]
-            c = faces[t, 2]
-            qx, qy, qz, _ = closest_point_on_triangle(
-                points[k, 0],
-                points[k, 1],
-                points[k, 2],
-                vertices[a, 0],
-                vertices[a, 1],
-                vertices[a, 2],
-                vertices[b, 0],
-                vertices[b, 1],
-                vertices[b, 2],
-                vertices[c, 0],
-                vertices[c, 1],
-                vertices[c, 2],
-            )
+            qx, qy, qz, _ = closest_point_of(t, vertices, faces, points[k, 0], points[k, 1], points[k, 2])
             d2 = (points[k, 0] - qx) ** 2 + (points[k, 1] - qy) ** 2 + (points[k, 2] - qz) ** 2
             best = min(best, d2)
         out[k] = math.sqrt(best)
