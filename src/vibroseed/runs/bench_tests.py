@@ -37,6 +37,19 @@ SLIDE_FRAME_STEPS = 100
 SLIDE_MAX_ANGLE = 80.0
 
 
+#: steps of free flight left between a drop test's jump and the event it runs up to
+FLIGHT_MARGIN_STEPS = 2
+
+
+def free_flight_steps(gap: float, vz: float, dt: float, rising: bool) -> int:
+    """Whole steps ``dt`` [s] a seed in free flight (gravity only) certainly makes before its next
+    event, less ``FLIGHT_MARGIN_STEPS``: falling, before the gap ``gap`` [m] to the plate closes,
+    ``t = (vz + sqrt(vz^2 + 2 g gap)) / g``; rising, before its apex, ``t = vz / g`` (``vz``
+    [m/s] upwards); 0 if the event is nearer."""
+    t = vz / GRAVITY if rising else (vz + math.sqrt(max(vz * vz + 2.0 * GRAVITY * gap, 0.0))) / GRAVITY
+    return max(0, int(t / dt) - FLIGHT_MARGIN_STEPS)
+
+
 def drop_time_limit(drop_height: float) -> float:
     """The longest a drop test runs [s]: ten times the fall's duration, plus one second."""
     return 10.0 * math.sqrt(2.0 * drop_height / GRAVITY) + 1.0
@@ -91,9 +104,16 @@ class DropRun(Run):
         return self.apex is not None
 
     def frame(self, eng) -> float:
-        for _ in range(self.chunk):  # one step at a time around the contact, whose times it reads
-            eng.run(1)
+        left = self.chunk
+        while left > 0:  # one step at a time around the contact, whose times it reads
             z = eng.pos[0, 2] - self.r  # the gap to the plate [m]
+            flight = 0
+            if not self.touched or self.left:  # in free flight: straight to the step before the event
+                flight = free_flight_steps(z, eng.vel[0, 2], eng.dt, rising=self.left)
+            k = min(max(flight, 1), left)
+            eng.run(k)  # any split of a run gives the same bits
+            left -= k
+            z = eng.pos[0, 2] - self.r
             if not self.touched and z < 0.0:
                 self.touched, self.contact_start = True, eng.time
             elif self.touched and not self.left and z >= 0.0:
