@@ -2,8 +2,8 @@
 
     python benchmarks/compile_cost.py [--set KEY=VALUE ...]
 
-A fresh clone compiles every kernel once (numba's on-disk cache is keyed by the source files'
-times), and CI's test run is a fresh clone. This runs ``vibroseed drop`` at dt = 10 us (a few
+A fresh machine compiles every kernel once (numba's on-disk cache is keyed by each source
+file's path and contents, and CI runs on a fresh machine). This runs ``vibroseed drop`` at dt = 10 us (a few
 thousand steps: nearly all of the time is compiling the time loop for the scenario's records
 layout, short without rolling resistance, rolling with it) with ``NUMBA_CACHE_DIR`` set to a new
 empty folder, and prints the wall time from before the import. ``--set`` takes scenario
