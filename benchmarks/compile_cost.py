@@ -3,10 +3,10 @@
     python benchmarks/compile_cost.py [--set KEY=VALUE ...]
 
 A fresh machine compiles every kernel once (numba's on-disk cache is keyed by each source
-file's path and contents, and CI runs on a fresh machine). This runs ``vibroseed drop`` at dt = 10 us (a few
-thousand steps: nearly all of the time is compiling the time loop for the scenario's records
-layout, short without rolling resistance, rolling with it) with ``NUMBA_CACHE_DIR`` set to a new
-empty folder, and prints the wall time from before the import. ``--set`` takes scenario
+file's path and contents, and CI runs on a fresh machine). This runs ``vibroseed drop`` at
+dt = 10 us (a few thousand steps: nearly all of the time is compiling the time loop for the
+scenario's records layout, short without rolling resistance, rolling with it) with
+``NUMBA_CACHE_DIR`` set to a new empty folder, and prints the wall time from before the import. ``--set`` takes scenario
 overrides (``--set 'contact.seed_wall.rolling="constant"'`` for the rolling layout).
 """
 

@@ -15,9 +15,9 @@ import pytest
 from typer.testing import CliRunner
 
 from vibroseed.cli import app
-from vibroseed.runs.bench_tests import run_drop
+from vibroseed.runs.bench_tests import FLIGHT_MARGIN_STEPS, DropRun, free_flight_steps, run_drop
 from vibroseed.runs.repose import run_repose
-from vibroseed.scenario import load_scenario
+from vibroseed.scenario import GRAVITY, load_scenario
 
 RAPESEED = ['seed.preset="rapeseed"']
 
@@ -30,6 +30,31 @@ def test_drop_test_rebound_gives_the_contacts_restitution_at_a_fine_step(base):
     sm = run_drop(s).summary
     assert sm["drop_restitution"] == pytest.approx(sm["contact_restitution"], abs=1e-3)
     assert sm["impact_speed"] == pytest.approx(math.sqrt(2 * 9.80665 * 0.1), rel=1e-3)
+
+
+def test_free_flight_jumps_stop_short_of_the_contact_and_the_apex():
+    """The drop test's jump (``free_flight_steps``) in the engine: falling from rest, the seed is
+    still clear of the plate after the jump and touches within the margin's steps after it;
+    rising from the plate, it is still rising after the jump and turns within the margin."""
+    s = load_scenario(None, ["run.timestep=1e-5"])
+    run = DropRun(s)
+    eng = run.prepare(None)
+    dt, r = eng.dt, run.r
+    k = free_flight_steps(eng.pos[0, 2] - r, 0.0, dt, rising=False)
+    assert k == int(math.sqrt(2.0 * run.h0 / GRAVITY) / dt) - FLIGHT_MARGIN_STEPS
+    eng.run(k)
+    assert eng.pos[0, 2] - r > 0.0
+    eng.run(FLIGHT_MARGIN_STEPS + 1)
+    assert eng.pos[0, 2] - r < 0.0
+    eng = DropRun(s).prepare(None)  # a new seed, at the plate's surface, thrown up at the impact speed
+    eng.pos[0, 2] = r
+    eng.vel[0, 2] = math.sqrt(2.0 * GRAVITY * run.h0)
+    k = free_flight_steps(0.0, eng.vel[0, 2], dt, rising=True)
+    eng.run(k)
+    assert eng.vel[0, 2] > 0.0
+    eng.run(FLIGHT_MARGIN_STEPS + 1)
+    assert eng.vel[0, 2] <= 0.0
+    assert free_flight_steps(0.0, 0.0, dt, rising=False) == 0  # at the event: no jump
 
 
 @pytest.mark.parametrize("base", [[], RAPESEED], ids=["linear", "hertz_mindlin"])

@@ -105,8 +105,8 @@ class DropRun(Run):
 
     def frame(self, eng) -> float:
         left = self.chunk
+        z = eng.pos[0, 2] - self.r  # the gap to the plate [m]
         while left > 0:  # one step at a time around the contact, whose times it reads
-            z = eng.pos[0, 2] - self.r  # the gap to the plate [m]
             flight = 0
             if not self.touched or self.left:  # in free flight: straight to the step before the event
                 flight = free_flight_steps(z, eng.vel[0, 2], eng.dt, rising=self.left)
