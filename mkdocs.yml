@@ -15,6 +15,7 @@ nav:
   - Scenario reference: scenario-reference.md
   - Physics notes: physics.md
   - The metering model: metering.md
+  - The air at the hole (OpenFOAM): airflow.md
   - The LAMMPS bridge: lammps.md
   - Engine internals: internals.md
   - Performance: performance.md

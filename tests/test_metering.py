@@ -53,7 +53,7 @@ def test_seal_diameter_cone():
     # 60 deg cone 0.2 mm deep on a 1 mm throat: mouth 1 + 2 * 0.2 tan 30 = 1.231 mm, narrower
     # than the sphere's contact circle 2 r cos 30 = 2.42 mm: the seed rests on the mouth's rim
     assert su.seal_diameter(s) == pytest.approx(1e-3 + 0.4e-3 * math.tan(math.radians(30)))
-    deep = load_scenario(None, ["suction.cone_depth=5e-3"])
+    deep = load_scenario(None, ["suction.cone_depth=5e-3", "suction.plate_thickness=6e-3"])
     assert su.seal_diameter(deep) == pytest.approx(2 * 1.4e-3 * math.cos(math.radians(30)))
 
 

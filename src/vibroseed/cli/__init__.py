@@ -5,6 +5,7 @@ registers its commands on it when imported here. Nothing in vibroseed imports th
 """
 
 from vibroseed.cli import (
+    airflow_commands,
     design_commands,
     lammps_commands,
     material_commands,
@@ -15,6 +16,7 @@ from vibroseed.cli import (
 from vibroseed.cli.app import app
 
 __all__ = [
+    "airflow_commands",
     "app",
     "design_commands",
     "lammps_commands",

@@ -24,6 +24,19 @@ Fundamentals*, §6.3). So
 seed's roughness and out-of-roundness); ``s`` large: ``F_p -> 0`` and ``Q``
 tends to the open orifice's flow. The transition is continuous.
 
+**The gap** (``suction.gap_measure``): ``centre`` (the original law) measures ``s`` from the
+hole's centre to the seed's surface, ``d - r``; a seed seated on the rim then has ``s < 0``
+(held at the leak gap) while it still leaves the curtain ``pi d_seal h`` open for rim
+clearances ``h`` up to about 0.1 mm, which OpenFOAM runs of the hole show
+(``vibroseed airflow``). ``rim`` measures it from the seal circle,
+``s = sqrt(d^2 + (d_seal/2)^2) - r``: the rim clearance on the axis, the root mean square
+distance to the rim's points off it.
+
+**A viscous gap** (``suction.gap_viscous``, ``kappa``; 0 by default): a gap of a few tens of
+microns passes air at Reynolds numbers of order one, where the curtain's drop is viscous,
+``kappa mu Q / (pi d_seal s^2)`` (a slit's Stokes flow, ``Q ~ s^2``), not inertial
+(``Q ~ s``); the two drops add (:func:`vibroseed.metering.suction_plate.hole_flow`).
+
 **Drag.** Every seed near a hole is drawn by the hole's sink flow, a point
 sink on the plate drawing ``Q`` through a hemisphere,
 ``|u| = Q / (2 pi (rho^2 + a^2))`` with ``a^2 = A_h / (2 pi)`` (so ``u(0) = Q/A_h``),
@@ -41,18 +54,25 @@ The sink field can be replaced by one from a file (:func:`load_field`): the
 axial and radial air velocity around an open hole on a regular grid (e.g.
 exported from a CFD run), for a known flow rate, interpolated bilinearly
 and scaled by ``Q(s)`` like the analytic one.
+
+**From CFD** (``suction.air_model``, :func:`with_air_model`): ``law_fitted`` takes the three
+uncertain coefficients fitted to an OpenFOAM run of the hole (``vibroseed airflow``; its
+``airflow.json`` in ``suction.airflow_file``), ``cfd_field`` those and the run's open-hole
+field for the drag.
 """
 
 from __future__ import annotations
 
 import csv
+import json
 import math
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
 from vibroseed.metering import suction_plate as K
-from vibroseed.scenario import GRAVITY, Scenario, ScenarioError, max_radius, min_radius
+from vibroseed.scenario import GRAVITY, Scenario, ScenarioError, load_scenario, max_radius, min_radius
 
 #: Largest suction hole (throat) diameter, as a fraction of the smallest seed's diameter: a
 #: sphere on a sharp circular edge of diameter d sinks r - sqrt(r^2 - d^2/4) into the hole,
@@ -117,6 +137,8 @@ def pack(s: Scenario, theta0: float = 0.0, grid_flow: float | None = None) -> np
     S[K.S_EXIT] = handover_angle(s)
     S[K.S_ZSKIP] = sc.clearance - sc.drag_reach - 2.0 * max_radius(s)
     S[K.S_BODY] = 0.0 if sc.body is None else 1.0
+    S[K.S_RIM2] = 0.25 * d_seal**2 if sc.gap_measure == "rim" else 0.0
+    S[K.S_VISC] = sc.gap_viscous * sc.air_viscosity / (math.pi * d_seal)
     if grid_flow is not None:
         S[K.S_FIELD] = 1.0
         S[K.S_GRID_Q] = grid_flow
@@ -209,3 +231,89 @@ def sink_field(s: Scenario, q: float, axial: np.ndarray, radial: np.ndarray) -> 
         for j, r in enumerate(radial):
             ua[i, j], ur[i, j] = K.sink_velocity(S, q, a, r)
     return ua, ur
+
+
+#: ``suction.airflow_file = "builtin"``: the reference run of the paper's hole shipped with
+#: vibroseed (``vibroseed airflow --resolution normal``; its folder holds the command)
+BUILTIN_AIRFLOW = "builtin"
+#: keys whose values a CFD run must share with the scenario it is used for (the hole, the
+#: seed whose flow and force were fitted, the air)
+AIRFLOW_SHARED_KEYS = (
+    ("suction", "hole_diameter"),
+    ("suction", "cone_angle"),
+    ("suction", "cone_depth"),
+    ("suction", "plate_thickness"),
+    ("suction", "air_density"),
+    ("suction", "air_viscosity"),
+    ("seed", "radius"),
+)
+
+
+def airflow_folder(name: str) -> Path:
+    """The folder of an ``airflow.json`` (``builtin``: the packaged reference run)."""
+    if name == BUILTIN_AIRFLOW:
+        return Path(str(resources.files("vibroseed.data") / "airflow" / "paper_hole"))
+    return Path(name).parent
+
+
+def read_airflow(s: Scenario) -> dict:
+    """The ``airflow.json`` of ``suction.airflow_file`` with its field's path made absolute,
+    checked against the scenario: a run that did not finish, or one of another hole, seed or
+    air (:data:`AIRFLOW_SHARED_KEYS`, from the ``scenario.toml`` the run wrote beside it), is a
+    :class:`ScenarioError` naming the key. A run at another vacuum is allowed: its field
+    scales with ``Q(s)`` and the coefficients are ratios of areas."""
+    name = s.suction.airflow_file
+    assert name is not None
+    folder = airflow_folder(name)
+    path = folder / "airflow.json" if name == BUILTIN_AIRFLOW else Path(name)
+    if not path.is_file():
+        raise ScenarioError(f"suction.airflow_file = {name!r}: no such file")
+    try:
+        data = json.loads(path.read_text())
+    except json.JSONDecodeError as err:
+        raise ScenarioError(f"suction.airflow_file = {name!r}: not JSON ({err})") from None
+    if data.get("status") != "complete" or "fit" not in data:
+        raise ScenarioError(
+            f"suction.airflow_file = {name!r}: not a finished 'vibroseed airflow' run (status {data.get('status')!r})"
+        )
+    if "best" not in data["fit"]:
+        raise ScenarioError(
+            f"suction.airflow_file = {name!r}: the run has no seed cases, so no fitted gap_coefficient and leak_gap; "
+            "rerun 'vibroseed airflow' with --clearances"
+        )
+    beside = folder / "scenario.toml"
+    if not beside.is_file():
+        raise ScenarioError(f"suction.airflow_file = {name!r}: the run's scenario.toml is not beside it")
+    ran = load_scenario(beside)
+    for section, key in AIRFLOW_SHARED_KEYS:
+        mine = getattr(getattr(s, section), key)
+        theirs = getattr(getattr(ran, section), key)
+        if not math.isclose(mine, theirs, rel_tol=1e-9):
+            raise ScenarioError(
+                f"suction.airflow_file = {name!r} was computed with {section}.{key} = {theirs}, this scenario has "
+                f"{mine}: run 'vibroseed airflow' for this scenario"
+            )
+    data["field_path"] = str(folder / data["field_file"])
+    data["vacuum"] = ran.suction.vacuum
+    return data
+
+
+def with_air_model(s: Scenario) -> Scenario:
+    """The scenario the metering run uses for ``suction.air_model``: unchanged for ``law``;
+    for ``law_fitted`` the discharge and gap coefficients and the leak gap fitted to CFD; for
+    ``cfd_field`` those and the CFD field (``field_file``, ``field_flow``)."""
+    sc = s.suction
+    if sc.air_model == "law":
+        return s
+    fit = read_airflow(s)
+    best = fit["fit"]["best"]
+    update = {
+        "discharge_coefficient": fit["fit"]["discharge_coefficient"],
+        "gap_measure": best,
+        "gap_coefficient": fit["fit"][best]["gap_coefficient"],
+        "leak_gap": fit["fit"][best]["leak_gap"],
+        "gap_viscous": fit["fit"][best]["gap_viscous"],
+    }
+    if sc.air_model == "cfd_field":
+        update.update({"field_file": fit["field_path"], "field_flow": fit["field_flow"]})
+    return s.model_copy(update={"suction": sc.model_copy(update=update)})

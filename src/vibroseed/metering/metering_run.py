@@ -222,6 +222,7 @@ class MeteringRun(Run):
     kind = "meter"
 
     def __init__(self, s: Scenario):
+        s = su.with_air_model(s)  # the coefficients (and field) fitted to CFD, for air_model != "law"
         super().__init__(s)
         su.check_plate(s)
         sc = self.sc = s.suction
@@ -394,6 +395,14 @@ class MeteringRun(Run):
                 "holding_force_over_weight": self.hold / self.weight,
                 "holding_vacuum": su.holding_vacuum(s),
                 "open_hole_flow": su.open_flow(s),
+                "air_model": {
+                    "model": sc.air_model,
+                    "airflow_file": sc.airflow_file,
+                    "discharge_coefficient": sc.discharge_coefficient,
+                    "gap_coefficient": sc.gap_coefficient,
+                    "leak_gap": sc.leak_gap,
+                    "field_file": sc.field_file,
+                },
                 "h_s": self.h_s,
                 "G0": float(np.mean(G_s)) if G_s else None,
                 "H0": float(np.mean(H_s)) if H_s else None,

@@ -10,7 +10,7 @@ is built there. Per step (:func:`suction_forces`):
 1. the holes in the bed patch with vacuum on are found from the plate's
    rotation (``active_holes``);
 2. for each, the nearest seed in front of it and its gap ``s`` (seed surface
-   to the hole's centre) decide the hole's air flow ``Q(s)`` and the
+   to the hole's centre, or to its rim: ``suction.gap_measure``) decide the hole's air flow ``Q(s)`` and the
    pressure force on that seed (orifice and seed gap as two restrictions in
    series, :func:`hole_flow`);
 3. every seed near an open hole is dragged by the hole's sink flow, scaled by
@@ -79,7 +79,9 @@ S_GRID_Q = 22  # flow rate [m^3/s] the gridded field was computed for
 S_EXIT = 23  # hand-over angle [rad]: the vacuum ends there, before the path leaves the patch
 S_ZSKIP = 24  # seeds below this height reach neither a hole's air flow nor the plate [m]
 S_BODY = 25  # 1: the plate's body is a mesh (its surface and mouths touch the seeds there), 0: analytic
-S_SIZE = 26
+S_RIM2 = 26  # the seed's gap is sqrt(d^2 + S_RIM2) - r: 0 from the hole's centre, (d_seal/2)^2 from its rim [m^2]
+S_VISC = 27  # viscous resistance of the gap, kappa mu / (pi d_seal) [Pa s / m]; 0 = an inviscid curtain
+S_SIZE = 28
 
 #: most holes in the patch at once
 MAX_ACTIVE = 32
@@ -150,14 +152,28 @@ def hole_flow(S, gap):
     ``dP_g = dP (A_eff / A_g)^2``, acts on the seal area: ``F = dP_g A_seal``.
     ``s -> 0``: ``F -> dP A_seal`` (sealed; ``s`` is held at least at the
     leak gap). ``s -> inf``: ``Q -> C_d A_h sqrt(2 dP/rho)``, ``F -> 0``.
+
+    With a viscous gap (``S_VISC = kappa mu / (pi d_seal)`` > 0, ``suction.gap_viscous``) the
+    gap also drops ``b Q``, ``b = S_VISC / s^2`` (Stokes flow through a slit of width ``s``:
+    Hasimoto 1958 gives ``kappa = 32 / pi`` for a slit in a thin wall):
+    ``dP = rho Q^2 / (2 A_eff^2) + b Q``, solved for ``Q`` in the form that keeps its digits;
+    the seed then takes ``dP`` less the throat's drop ``rho Q^2 / (2 A_o^2)``.
     """
     s = max(gap, S[S_LEAK])
     ao = S[S_ORIFICE]
     ag = S[S_CG] * math.pi * S[S_DSEAL] * s
     aeff = 1.0 / math.sqrt(1.0 / (ao * ao) + 1.0 / (ag * ag))
-    q = aeff * math.sqrt(2.0 * S[S_DP] / S[S_RHO])
-    ratio = aeff / ag
-    return q, S[S_DP] * ratio * ratio * S[S_ASEAL]
+    if S[S_VISC] == 0.0:
+        q = aeff * math.sqrt(2.0 * S[S_DP] / S[S_RHO])
+        ratio = aeff / ag
+        return q, S[S_DP] * ratio * ratio * S[S_ASEAL]
+    # with the gap's viscous drop b Q (b = kappa mu / (pi d_seal s^2)):
+    # dP = rho Q^2 / (2 A_eff^2) + b Q, and the gap takes all of it but the throat's share
+    a_q = 0.5 * S[S_RHO] / (aeff * aeff)
+    b_q = S[S_VISC] / (s * s)
+    q = 2.0 * S[S_DP] / (b_q + math.sqrt(b_q * b_q + 4.0 * a_q * S[S_DP]))
+    dp_gap = S[S_DP] - 0.5 * S[S_RHO] * q * q / (ao * ao)
+    return q, dp_gap * S[S_ASEAL]
 
 
 @njit(cache=True)
@@ -330,7 +346,10 @@ def suction_forces(
             dz = pos[i, 2] - holes[k, H_Z]
             if dx * holes[k, H_NX] + dy * holes[k, H_NY] + dz * holes[k, H_NZ] <= 0.0:
                 continue  # behind the plate's surface plane at the hole
-            gap = math.sqrt(dx * dx + dy * dy + dz * dz) - radius[i]
+            # from the hole's centre (S_RIM2 = 0: the sum is d^2 exactly) or from the seal circle:
+            # sqrt(d^2 + (d_seal/2)^2), the distance from the seed's centre to the rim's points
+            # (exact on the axis, their root mean square off it)
+            gap = math.sqrt(dx * dx + dy * dy + dz * dz + S[S_RIM2]) - radius[i]
             if gap < best_gap:
                 best_gap = gap
                 best = i

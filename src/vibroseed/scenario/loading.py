@@ -96,9 +96,16 @@ def load_scenario(path: str | Path | None = None, overrides: list[str] | None = 
 
 
 def _mesh_files_beside(data: dict[str, Any], folder: Path) -> None:
-    """A mesh's relative ``file`` (and motion ``table``) is relative to the scenario file's folder (made absolute here,
+    """A mesh's relative ``file`` (and motion ``table``), and the suction's ``field_file`` and ``airflow_file``, are
+    relative to the scenario file's folder (made absolute here,
     so the resolved scenario runs from anywhere; one given with ``--set`` is relative to the
     working folder)."""
+    suction = data.get("suction")
+    if isinstance(suction, dict):
+        for key in ("field_file", "airflow_file"):
+            value = suction.get(key)
+            if isinstance(value, str) and value != "builtin" and not Path(value).is_absolute():
+                suction[key] = str((folder / value).resolve())
     meshes = data.get("meshes")
     if not isinstance(meshes, dict):
         return

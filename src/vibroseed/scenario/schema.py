@@ -300,6 +300,12 @@ class Suction(Section):
     hole_diameter: float = Field(1.0e-3, gt=0.0, description="throat diameter of a hole [m]")
     cone_angle: float = Field(60.0, ge=0.0, lt=180.0, description="full angle of the cone-shaped mouth [deg]")
     cone_depth: float = Field(0.2e-3, ge=0.0, description="depth of the cone-shaped mouth [m]")
+    plate_thickness: float = Field(
+        1.5e-3,
+        gt=0.0,
+        description="thickness of the plate at the holes: cone plus throat [m] (not given by the paper; "
+        "used by 'vibroseed airflow')",
+    )
     vacuum: float = Field(3000.0, ge=0.0, description="pressure difference across the plate [Pa] (paper: 3 kPa)")
     plate_speed: float = Field(15.0, gt=0.0, description="plate speed [r/min] (paper: 15)")
     clearance: float = Field(
@@ -320,6 +326,17 @@ class Suction(Section):
     leak_gap: float = Field(
         2.0e-5, gt=0.0, description="effective gap of a seated seed: its roughness and out-of-roundness [m] (uncertain)"
     )
+    gap_measure: Literal["centre", "rim"] = Field(
+        "centre",
+        description="the seed's gap in the suction law: from the hole's centre to its surface (the original law) "
+        "or from the hole's rim, the seal circle (what CFD of the hole supports; 'vibroseed airflow')",
+    )
+    gap_viscous: float = Field(
+        0.0,
+        ge=0.0,
+        description="kappa of the gap's viscous drop kappa mu Q / (pi d_seal s^2) (Stokes flow through a slit; "
+        "32/pi for a slit in a thin wall); 0 = an inviscid curtain, the original law (uncertain)",
+    )
     drag_reach: float = Field(5.0e-3, gt=0.0, description="no air drag beyond this distance from a hole [m]")
     air_density: float = Field(1.2, gt=0.0, description="kg/m^3")
     air_viscosity: float = Field(1.81e-5, gt=0.0, description="Pa s")
@@ -329,6 +346,16 @@ class Suction(Section):
         "grid (axial, radial, u_axial, u_radial); none = sink flow",
     )
     field_flow: float | None = Field(None, gt=0.0, description="flow rate the field file was computed for [m^3/s]")
+    air_model: Literal["law", "law_fitted", "cfd_field"] = Field(
+        "law",
+        description="law: the suction law as set above; law_fitted: its gap measure and coefficients fitted to CFD "
+        "(discharge, gap, leak from airflow_file); cfd_field: those and the open hole's CFD field for the drag",
+    )
+    airflow_file: str | None = Field(
+        None,
+        description="an airflow.json written by 'vibroseed airflow' (for air_model law_fitted or cfd_field); "
+        "'builtin' = vibroseed's reference run of the paper's hole",
+    )
     body: str | None = Field(
         None,
         description="a mesh of [meshes] that is the plate's body (a CAD drum or plate): it turns with the plate, "
@@ -342,6 +369,18 @@ class Suction(Section):
                 f"angles vacuum_start_angle ({self.vacuum_start_angle}) < count_angle ({self.count_angle}) < "
                 f"cutoff_angle ({self.cutoff_angle}) are required"
             )
+        if not self.cone_depth < self.plate_thickness:
+            raise ValueError(
+                f"cone_depth ({self.cone_depth}) < plate_thickness ({self.plate_thickness}) is required: the "
+                "cone-shaped mouth is cut into the plate, and a throat remains below it"
+            )
+        if self.air_model != "law" and self.airflow_file is None:
+            raise ValueError(
+                f"air_model = {self.air_model!r} takes the CFD run in airflow_file: set it (an airflow.json of "
+                "'vibroseed airflow', or 'builtin' for the paper's hole)"
+            )
+        if self.air_model == "cfd_field" and self.field_file is not None:
+            raise ValueError("air_model = 'cfd_field' takes the field from airflow_file: leave field_file unset")
         if (self.field_file is None) != (self.field_flow is None):
             raise ValueError("field_file and field_flow go together (the flow the field was computed for)")
         return self
