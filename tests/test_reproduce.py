@@ -38,6 +38,14 @@ TINY_PLAN = Plan(
         SweepStage("frequency", "simulate", ("vibration.frequency=10,12,14",), tuple(TINY), 1, "frequency"),
         SweepStage("layers", "simulate", ("bed.seeds=30,40,50",), tuple(TINY[1:]), 1, "layers"),
         SweepStage("metering", "meter", ("vibration.frequency=10.5,13",), METERING_TINY, 1, "metering"),
+        SweepStage(
+            "air",
+            "meter",
+            ("suction.air_model=law,law_fitted,cfd_field",),
+            (*METERING_TINY, "vibration.frequency=10.5", 'suction.airflow_file="builtin"'),
+            1,
+            "air",
+        ),
     ),
     notes=("a tiny plan for the tests",),
 )
@@ -52,9 +60,9 @@ def tiny_run(tmp_path_factory):
 
 def test_tiny_plan_runs_every_stage_and_writes_the_report(tiny_run):
     out, res = tiny_run
-    assert res.stages_run == ["contact", "impact", "transient", "frequency", "layers", "metering"]
+    assert res.stages_run == ["contact", "impact", "transient", "frequency", "layers", "metering", "air"]
     assert not res.failed and not res.interrupted
-    for name in ("transient", "frequency", "layers", "metering"):
+    for name in ("transient", "frequency", "layers", "metering", "air"):
         rows = list(csv.DictReader(open(out / name / "results.csv")))
         assert rows and all(r["status"] == "complete" for r in rows), name
     fnd = json.loads((out / "findings.json").read_text())
@@ -92,7 +100,14 @@ def test_report_is_self_contained_and_every_image_is_a_png(tiny_run):
     # nothing fetched from anywhere: no scripts, style sheets, frames or remote references
     assert not re.search(r"<(script|link|iframe)\b", text)
     assert not re.search(r"(src|href)=\"(?!data:)", text)
-    for heading in ("The paper against this run", "Figs. 3–6", "Figs. 7–8", "Fig. 9", "contact parameters"):
+    for heading in (
+        "The paper against this run",
+        "Figs. 3–6",
+        "Figs. 7–8",
+        "Fig. 9",
+        "contact parameters",
+        "Metering with the air from CFD",
+    ):
         assert heading in text
     # the contact report's warnings are in it (the paper's seed-seed damping)
     assert "with the true effective mass m/2 it gives e = 0.366" in text

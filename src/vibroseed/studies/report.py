@@ -131,43 +131,84 @@ def figure_transient(out: Path) -> Path | None:
     return _save(fig, out, "fig7_8_transient.png")
 
 
-def figure_metering(out: Path) -> Path | None:
-    """Fig. 9: pass, multiple and miss index against frequency with their Wilson 95 % intervals;
-    the paper's stated optimum (10.5 Hz, pass > 96 %) drawn as a statement, not as data."""
-    rows = [r for r in read_rows(out / "metering" / "results.csv") if r.get("status") == "complete"]
-    if not rows:
-        return None
-    plt = _plt()
-    fig, ax = plt.subplots(figsize=(8, 4.8))
-    vacs = sorted({r.get("suction.vacuum", "") for r in rows})
+def _index_axes(ax, rows: list[dict], group_key: str, group_label) -> None:
+    """Pass, multiple and miss index against frequency with their Wilson 95 % intervals, one
+    set of curves per value of ``group_key`` (offset a little along the frequency so that the
+    intervals of one frequency do not hide each other)."""
+    groups = sorted({r.get(group_key, "") for r in rows}, key=str)
     styles = {"pass_index": ("o-", "pass"), "multiple_index": ("^--", "multiple"), "miss_index": ("s:", "miss")}
-    for vi, v in enumerate(vacs):
-        sel = sorted([r for r in rows if r.get("suction.vacuum", "") == v], key=lambda r: num(r["vibration.frequency"]))
-        f = np.array([num(r["vibration.frequency"]) for r in sel])
+    for gi, g in enumerate(groups):
+        sel = sorted([r for r in rows if r.get(group_key, "") == g], key=lambda r: num(r["vibration.frequency"]))
+        f = np.array([num(r["vibration.frequency"]) for r in sel]) + 0.06 * (gi - 0.5 * (len(groups) - 1))
         for mi, (metric, (style, name)) in enumerate(styles.items()):
             y = np.array([num(r[metric]) for r in sel])
             lo = np.array([num(r.get(f"{metric}_lo")) for r in sel])
             hi = np.array([num(r.get(f"{metric}_hi")) for r in sel])
-            lab = name + (f" ({num(v) / 1000:g} kPa)" if v != "" else "")
             ax.errorbar(
                 f,
                 y,
                 yerr=np.vstack([np.maximum(0, y - lo), np.maximum(0, hi - y)]),
                 fmt=style,
-                color=f"C{mi + 3 * vi}",
+                color=f"C{mi + 3 * gi}",
                 capsize=3,
                 lw=1,
                 ms=4,
-                label=lab,
+                label=name + (f" ({group_label(g)})" if g != "" else ""),
             )
-    ax.plot([10.5], [0.96], "k*", ms=12, label="paper's statement: > 96 % at 10.5 Hz (3 kPa)")
+
+
+def _index_figure(out: Path, stage: str, group_key: str, group_label, title: str, name: str, paper: bool):
+    """The indices of a metering stage's complete cases against frequency (:func:`_index_axes`),
+    saved as ``name``; ``paper``: the paper's stated optimum drawn as a statement, not as data."""
+    rows = [r for r in read_rows(out / stage / "results.csv") if r.get("status") == "complete"]
+    if not rows:
+        return None
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(8, 4.8))
+    _index_axes(ax, rows, group_key, group_label)
+    if paper:
+        ax.plot([10.5], [0.96], "k*", ms=12, label="paper's statement: > 96 % at 10.5 Hz (3 kPa)")
     ax.set_xlabel("vibration frequency [Hz] (amplitude 4 mm)")
     ax.set_ylabel("index")
     ax.set_ylim(-0.02, 1.02)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, ncol=2)
-    ax.set_title("Fig. 9: metering quality against frequency (Wilson 95 % intervals)", fontsize=9)
-    return _save(fig, out, "fig9_metering.png")
+    ax.set_title(title, fontsize=9)
+    return _save(fig, out, name)
+
+
+def figure_metering(out: Path) -> Path | None:
+    """Fig. 9: pass, multiple and miss index against frequency with their Wilson 95 % intervals."""
+    return _index_figure(
+        out,
+        "metering",
+        "suction.vacuum",
+        lambda v: f"{num(v) / 1000:g} kPa",
+        "Fig. 9: metering quality against frequency (Wilson 95 % intervals)",
+        "fig9_metering.png",
+        True,
+    )
+
+
+#: the suction's air models as the report names them
+AIR_MODEL_LABELS = {
+    "law": "law, default coefficients",
+    "law_fitted": "law fitted to CFD",
+    "cfd_field": "fitted law + CFD field",
+}
+
+
+def figure_air_models(out: Path) -> Path | None:
+    """The metering indices with each air model (``suction.air_model``) side by side."""
+    return _index_figure(
+        out,
+        "air",
+        "suction.air_model",
+        lambda m: AIR_MODEL_LABELS.get(m, m),
+        "Metering with the suction law, the law fitted to CFD and the CFD field (Wilson 95 %)",
+        "air_models_metering.png",
+        False,
+    )
 
 
 # ---------------------------------------------------------------- sections
@@ -382,6 +423,8 @@ def write_report(out: Path, plan: Plan, fnd: list[Finding], s: Scenario, timing:
         )
     ]
     meter_figs = [(fig9, "Fig. 9: pass, multiple and miss index against frequency")] if fig9 else []
+    fig_air = figure_air_models(out)
+    air_figs = [(fig_air, "pass, multiple and miss index with each air model")] if fig_air else []
     total = sum(timing.values())
     warn = _warnings(out, plan)
     parts = [
@@ -407,6 +450,13 @@ def write_report(out: Path, plan: Plan, fnd: list[Finding], s: Scenario, timing:
         _sweep_html(out, "layers", layer_figs, SWEEP_COLUMNS),
         "<h2>Metering: Fig. 9</h2>",
         _sweep_html(out, "metering", meter_figs, METER_COLUMNS),
+        "<h2>Metering with the air from CFD</h2>",
+        "<p class='small'>The suction law with its default coefficients, with the coefficients fitted to "
+        'OpenFOAM runs of the paper\'s hole (<code>suction.air_model = "law_fitted"</code>), and with those and '
+        'the CFD field of the open hole for the drag (<code>"cfd_field"</code>); the CFD run is vibroseed\'s '
+        'reference run of the paper\'s hole (<code>suction.airflow_file = "builtin"</code>, '
+        "<code>vibroseed airflow</code>).</p>",
+        _sweep_html(out, "air", air_figs, METER_COLUMNS),
         "<h2>Warnings of the runs</h2>",
         "".join(f"<div class='warn'>{esc(w)}</div>" for w in warn) or "<p>none</p>",
     ]

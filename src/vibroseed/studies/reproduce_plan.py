@@ -68,12 +68,21 @@ FULL = Plan(
             1,
             "Fig. 9: pass, multiple and miss index against the vibration frequency",
         ),
+        SweepStage(
+            "air",
+            "meter",
+            ("vibration.frequency=10:15:0.5", "suction.air_model=law,law_fitted,cfd_field"),
+            ("suction.holes_scored=100", 'suction.airflow_file="builtin"'),
+            1,
+            "metering with the suction law, the law fitted to CFD and the CFD field (3 kPa)",
+        ),
     ),
     notes=(
         "every stage on the paper's bed: 1600 seeds, periodic 56 mm x 56 mm",
         "impact: Kv 1.0-4.0 in steps of 0.05 by closed form, event-driven map and DEM",
         "G/H studies: three random seeds per point, the periodic state found automatically",
         "metering: 100 holes per point at 2 kPa (the paper's Fig. 9) and 3 kPa (its stated optimum)",
+        "air: the three air models at 3 kPa against frequency, 100 holes per point",
     ),
 )
 
@@ -112,6 +121,14 @@ QUICK = Plan(
             1,
             "Fig. 9: pass, multiple and miss index against the vibration frequency",
         ),
+        SweepStage(
+            "air",
+            "meter",
+            ("suction.air_model=law,law_fitted,cfd_field",),
+            ("vibration.frequency=10.5", "suction.holes_scored=30", 'suction.airflow_file="builtin"'),
+            1,
+            "metering with the suction law, the law fitted to CFD and the CFD field (10.5 Hz, 3 kPa)",
+        ),
     ),
     notes=(
         "transient: the paper scenario itself (1600 seeds, 56 mm x 56 mm)",
@@ -120,6 +137,8 @@ QUICK = Plan(
         "impact: closed form and event-driven map only (no DEM)",
         "metering: 30 holes per point on the paper's bed, 10, 11.5, 13 and 14.5 Hz, 3 kPa "
         "(95 % intervals about +-0.15 wide)",
+        "air: the three air models at the paper's operating point (10.5 Hz, 3 kPa), 30 holes each; "
+        "against frequency in the full plan",
     ),
 )
 
