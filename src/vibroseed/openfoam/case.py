@@ -54,21 +54,19 @@ def _header(cls: str, obj: str, location: str | None = None) -> str:
     return f"FoamFile {{ version 2.0; format ascii; class {cls};{loc} object {obj}; }}\n"
 
 
-def _field(
-    name: str, cls: str, dims: str, internal: str, patches: dict[str, str], seeded: bool, walls: tuple[str, ...]
-) -> str:
-    body = [_header(cls, name, "0"), f"dimensions {dims};", f"internalField uniform {internal};", "boundaryField", "{"]
-    for patch, bc in patches.items():
-        body.append(f"    {patch} {{ {bc} }}")
-    for w in walls:
-        if w == "seed" and not seeded:
-            continue
-        body.append(f"    {w} {{ {patches['_wall']} }}")
-    body += ["    front { type wedge; }", "    back { type wedge; }", '    "axis" { type empty; }', "}"]
-    return "\n".join(line for line in body if not line.startswith("    _wall")) + "\n"
-
-
+#: the no-slip patches of the layouts (:mod:`vibroseed.openfoam.mesh`)
 WALLS = ("plate", "cone", "throat", "underside", "chamber", "seed")
+
+
+def _field(name: str, cls: str, dims: str, internal: str, open_bc: dict[str, str], wall_bc: str, seeded: bool) -> str:
+    """A field file of ``0/``: the open patches' conditions (``open_bc``: far, vacuum), one
+    condition for every wall (the seed's only with a seed), the wedge's planes and the axis."""
+    walls = [w for w in WALLS if seeded or w != "seed"]
+    body = [_header(cls, name, "0"), f"dimensions {dims};", f"internalField uniform {internal};", "boundaryField", "{"]
+    body += [f"    {patch} {{ {bc} }}" for patch, bc in open_bc.items()]
+    body += [f"    {w} {{ {wall_bc} }}" for w in walls]
+    body += ["    front { type wedge; }", "    back { type wedge; }", '    "axis" { type empty; }', "}"]
+    return "\n".join(body) + "\n"
 
 
 def write_case(
@@ -97,9 +95,9 @@ def write_case(
             "volScalarField",
             "[0 2 -2 0 0 0 0]",
             "0",
-            {"far": far, "vacuum": f"type totalPressure; p0 uniform {p_vac:.10g};", "_wall": "type zeroGradient;"},
+            {"far": far, "vacuum": f"type totalPressure; p0 uniform {p_vac:.10g};"},
+            "type zeroGradient;",
             seeded,
-            WALLS,
         ),
         "U": _field(
             "U",
@@ -109,10 +107,9 @@ def write_case(
             {
                 "far": "type pressureInletOutletVelocity; value uniform (0 0 0);",
                 "vacuum": "type pressureInletOutletVelocity; value uniform (0 0 0);",
-                "_wall": "type noSlip;",
             },
+            "type noSlip;",
             seeded,
-            WALLS,
         ),
         "k": _field(
             "k",
@@ -122,10 +119,9 @@ def write_case(
             {
                 "far": f"type inletOutlet; inletValue uniform {FAR_K}; value uniform {FAR_K};",
                 "vacuum": f"type inletOutlet; inletValue uniform {FAR_K}; value uniform {FAR_K};",
-                "_wall": f"type kqRWallFunction; value uniform {FAR_K};",
             },
+            f"type kqRWallFunction; value uniform {FAR_K};",
             seeded,
-            WALLS,
         ),
         "omega": _field(
             "omega",
@@ -135,10 +131,9 @@ def write_case(
             {
                 "far": f"type inletOutlet; inletValue uniform {FAR_OMEGA}; value uniform {FAR_OMEGA};",
                 "vacuum": f"type inletOutlet; inletValue uniform {FAR_OMEGA}; value uniform {FAR_OMEGA};",
-                "_wall": f"type omegaWallFunction; value uniform {FAR_OMEGA};",
             },
+            f"type omegaWallFunction; value uniform {FAR_OMEGA};",
             seeded,
-            WALLS,
         ),
         "nut": _field(
             "nut",
@@ -148,10 +143,9 @@ def write_case(
             {
                 "far": "type calculated; value uniform 0;",
                 "vacuum": "type calculated; value uniform 0;",
-                "_wall": "type nutLowReWallFunction; value uniform 0;",
             },
+            "type nutLowReWallFunction; value uniform 0;",
             seeded,
-            WALLS,
         ),
     }
     for name, text in files.items():
