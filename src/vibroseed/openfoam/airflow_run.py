@@ -278,7 +278,7 @@ def run_airflow(
         srec, smesh = run_case(out / f"seed_{k:02d}", layout, s, controls, stage(1 + k))
         gap = law_gap(place)
         rim = rim_gap(s, place)
-        q_law, f_law = law.hole_flow(s, gap)
+        q_law, f_law = law.hole_flow(_with_suction(s, gap_measure="centre"), gap)
         q_rim, f_rim = law.hole_flow(_with_suction(s, gap_measure="rim"), rim)
         rows.append(
             {
