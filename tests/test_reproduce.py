@@ -41,8 +41,8 @@ TINY_PLAN = Plan(
         SweepStage(
             "air",
             "meter",
-            ("suction.air_model=law,law_fitted,cfd_field",),
-            (*METERING_TINY, "vibration.frequency=10.5", 'suction.airflow_file="builtin"'),
+            ("vibration.frequency=10.5", "suction.air_model=law,law_fitted,cfd_field"),
+            (*METERING_TINY, 'suction.airflow_file="builtin"'),
             1,
             "air",
         ),
@@ -182,7 +182,7 @@ def test_rerun_skips_every_finished_stage_and_another_plan_is_refused(tiny_run):
     out, _ = tiny_run
     before = (out / "impact" / "impact.csv").stat().st_mtime_ns
     res = reproduce(out, TINY_PLAN, workers=1)
-    assert res.stages_run == [] and len(res.stages_skipped) == 6
+    assert res.stages_run == [] and len(res.stages_skipped) == 7
     assert (out / "impact" / "impact.csv").stat().st_mtime_ns == before  # nothing recomputed
     with pytest.raises(ReproduceError, match="another plan"):
         reproduce(out, QUICK)

@@ -166,6 +166,9 @@ def _index_figure(out: Path, stage: str, group_key: str, group_label, title: str
     plt = _plt()
     fig, ax = plt.subplots(figsize=(8, 4.8))
     _index_axes(ax, rows, group_key, group_label)
+    freqs = [num(r["vibration.frequency"]) for r in rows]
+    if max(freqs) - min(freqs) < 0.5:  # one operating point: room for the groups side by side
+        ax.set_xlim(np.mean(freqs) - 0.5, np.mean(freqs) + 0.5)
     if paper:
         ax.plot([10.5], [0.96], "k*", ms=12, label="paper's statement: > 96 % at 10.5 Hz (3 kPa)")
     ax.set_xlabel("vibration frequency [Hz] (amplitude 4 mm)")

@@ -124,8 +124,8 @@ QUICK = Plan(
         SweepStage(
             "air",
             "meter",
-            ("suction.air_model=law,law_fitted,cfd_field",),
-            ("vibration.frequency=10.5", "suction.holes_scored=30", 'suction.airflow_file="builtin"'),
+            ("vibration.frequency=10.5", "suction.air_model=law,law_fitted,cfd_field"),
+            ("suction.holes_scored=30", 'suction.airflow_file="builtin"'),
             1,
             "metering with the suction law, the law fitted to CFD and the CFD field (10.5 Hz, 3 kPa)",
         ),
