@@ -20,7 +20,7 @@ from typer.testing import CliRunner
 from vibroseed.cli import app
 from vibroseed.metering import airflow as law
 from vibroseed.openfoam import hole_shape, seed_place
-from vibroseed.openfoam.airflow_run import fit_law, law_gap, rim_gap
+from vibroseed.openfoam.airflow_run import fit_law, rim_gap
 from vibroseed.openfoam.mesh import Layout, block_mesh_dict, open_hole, seeded_hole
 from vibroseed.scenario import load_scenario
 
@@ -62,7 +62,6 @@ def test_a_seed_is_placed_at_its_rim_clearance():
     for h in (5e-6, 1e-4, 1e-3):
         place = seed_place(s, shape, h)
         assert place.rim_clearance(shape) == pytest.approx(h, rel=1e-9)
-        assert law_gap(place) == pytest.approx(place.centre_height - s.seed.radius)
 
 
 def test_airflow_without_openfoam_names_the_package(tmp_path, monkeypatch):
@@ -156,18 +155,30 @@ def test_viscous_gap_limits():
 
 
 def test_rim_gap_measure_in_the_kernel():
-    """The kernel's nearest-seed gap from the rim: a seed on the hole's axis at a rim
-    clearance h has gap h (and from the centre, z_c - r)."""
+    """The kernel's nearest-seed gap: a seed below the hole's mouth, on its axis, at a rim
+    clearance h has the gap h measured from the rim and z_c - r from the centre (read from the
+    plate's active-hole buffer after one step)."""
+    from vibroseed.engine import Engine, StaticTray
     from vibroseed.metering import suction_plate as K
+    from vibroseed.runs.bed_setup import engine_params
 
-    for measure, expect in (("rim", lambda p, h: h), ("centre", lambda p, h: p.centre_height - p.radius)):
-        s = load_scenario(None, [f"suction.gap_measure={measure}"])
-        S = law.pack(s)
+    for measure in ("rim", "centre"):
+        s = load_scenario(None, ["suction.plate_speed=1e-3", f"suction.gap_measure={measure}"])
         shape = hole_shape(s)
         for h in (2e-5, 3e-4):
             place = seed_place(s, shape, h)
-            d2 = place.centre_height**2
-            assert math.sqrt(d2 + S[K.S_RIM2]) - place.radius == pytest.approx(expect(place, h), rel=1e-9)
+            # the vertical disc's hole 0 is at the pick-up point, its mouth facing down
+            centre = (0.5 * s.tray.length, 0.5 * s.tray.width, s.suction.clearance - place.centre_height)
+            seed = (np.array([centre]), np.zeros((1, 3)), np.array([place.radius]), np.array([s.seed_mass]))
+            eng = Engine(*seed, engine_params(s))
+            eng.set_tray(StaticTray())
+            plate = K.SuctionPlate(1, law.pack(s))
+            eng.set_external(plate)
+            eng.run(1)
+            hole0 = plate.arrays.holes[0]  # the first active hole: hole 0, over the pick-up point
+            assert hole0[K.H_ID] == 0 and abs(hole0[K.H_THETA]) < 1e-6 and hole0[K.H_SEED] == 0
+            expect = h if measure == "rim" else place.centre_height - place.radius
+            assert hole0[K.H_GAP] == pytest.approx(expect, rel=1e-6, abs=1e-9)
 
 
 @pytest.mark.slow

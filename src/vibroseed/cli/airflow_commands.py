@@ -9,6 +9,7 @@ import typer
 
 from vibroseed.cli.app import ForceOpt, ScenarioArg, SetOpt, _fail, _load, app, console
 from vibroseed.io.files import OutputError, prepare_out_dir, write_json
+from vibroseed.scenario import dump_scenario
 
 
 def _clearances(text: str | None) -> tuple[float, ...] | None:
@@ -72,7 +73,7 @@ def airflow(
         out_dir = prepare_out_dir(out, SUMMARY_NAME, force, traces=("open", "field.csv"))
     except (OpenFoamError, OutputError) as err:
         _fail(str(err))
-    (out_dir / "scenario.toml").write_text(_dump(s))
+    (out_dir / "scenario.toml").write_text(dump_scenario(s))
     try:
         with Progress(
             TextColumn("{task.description}"), BarColumn(), TimeElapsedColumn(), console=console, transient=True
@@ -113,9 +114,3 @@ def airflow(
             )
         console.print(f"best: suction.gap_measure = {res.fit['best']!r}", highlight=False)
     print(f"wrote {out_dir / SUMMARY_NAME}")
-
-
-def _dump(s) -> str:
-    from vibroseed.scenario import dump_scenario
-
-    return dump_scenario(s)

@@ -294,7 +294,6 @@ def read_airflow(s: Scenario) -> dict:
                 f"{mine}: run 'vibroseed airflow' for this scenario"
             )
     data["field_path"] = str(folder / data["field_file"])
-    data["vacuum"] = ran.suction.vacuum
     return data
 
 

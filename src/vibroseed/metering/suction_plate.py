@@ -334,6 +334,10 @@ def suction_forces(
     periodic = p[P.PERIODIC] > 0.0
     nh = active_holes(S, t, lx, ly, holes)
     z_low = S[S_ZSKIP]  # all but the top of the bed is skipped
+    # the seed's gap from the hole's centre (S_RIM2 = 0: the sum is d^2 exactly) or from the
+    # seal circle: sqrt(d^2 + (d_seal/2)^2), the distance from the seed's centre to the rim's
+    # points (exact on the axis, their root mean square off it)
+    rim2 = S[S_RIM2]
     # nearest seed in front of each hole, its gap, the hole's flow and pressure force
     for k in range(nh):
         best = -1
@@ -346,10 +350,7 @@ def suction_forces(
             dz = pos[i, 2] - holes[k, H_Z]
             if dx * holes[k, H_NX] + dy * holes[k, H_NY] + dz * holes[k, H_NZ] <= 0.0:
                 continue  # behind the plate's surface plane at the hole
-            # from the hole's centre (S_RIM2 = 0: the sum is d^2 exactly) or from the seal circle:
-            # sqrt(d^2 + (d_seal/2)^2), the distance from the seed's centre to the rim's points
-            # (exact on the axis, their root mean square off it)
-            gap = math.sqrt(dx * dx + dy * dy + dz * dz + S[S_RIM2]) - radius[i]
+            gap = math.sqrt(dx * dx + dy * dy + dz * dz + rim2) - radius[i]
             if gap < best_gap:
                 best_gap = gap
                 best = i

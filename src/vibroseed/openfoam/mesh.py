@@ -29,9 +29,6 @@ WEDGE_HALF_ANGLE = 2.5
 #: the full circle over the wedge: a patch's flow or axial force times this is the hole's
 WEDGE_FACTOR = 360.0 / (2.0 * WEDGE_HALF_ANGLE)
 
-# the sides of a block, by their corners (p0 p1 p2 p3 counter-clockwise in the (r, z) plane)
-SIDE_01, SIDE_12, SIDE_23, SIDE_30 = "01", "12", "23", "30"
-
 
 class MeshError(ValueError):
     """A hole or seed position the mesh cannot be built for (the message names the key)."""
@@ -114,7 +111,7 @@ def _growth_cells(length: float, first: float, last: float) -> tuple[int, float]
         if total >= length or n > 400:
             break
         n += 1
-    # the ratio that fits the length with n cells (first cell about ``first``)
+    # blockMesh fits the n cells with this ratio to the length: the first is at most ``first``
     return n, ratio
 
 

@@ -93,9 +93,6 @@ class RunRecord:
     residuals: dict[str, float]
     flow_spread: float
 
-    def as_dict(self) -> dict:
-        return dict(self.__dict__)
-
 
 #: the convergence test: the last iterations over which the flow (and the seed's force) must
 #: be steady, as a share of the run, at least ``WINDOW_MIN`` iterations
