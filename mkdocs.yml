@@ -18,6 +18,7 @@ nav:
   - The air at the hole (OpenFOAM): airflow.md
   - The LAMMPS bridge: lammps.md
   - Engine internals: internals.md
+  - The GPU engine (Warp): gpu.md
   - Performance: performance.md
   - Decisions: decisions.md
 markdown_extensions:

@@ -17,8 +17,10 @@ branch in its selector (:func:`normal_stiffness`, :func:`damping_coefficient`,
 (:mod:`vibroseed.scenario.contact_models`).
 
 The bodies are scalar arithmetic with explicit fused multiply-adds (:func:`fma`) and
-``math.sqrt``, no numpy and no arrays, so that a second compiler (NVIDIA Warp, for the GPU
-engine) can compile the same source. Every function is inlined into its callers: a call would
+``sqrt``, no numpy and no arrays, so that a second compiler compiles the same source: NVIDIA
+Warp, for the GPU engine (:mod:`vibroseed.gpu.laws` binds the names of the *vocabulary* below to
+Warp's and compiles every law function from this file; the tests check that the two compilers
+give the same bits). Every function is inlined into its callers: a call would
 make the caller spill and reload every value it holds in a register. The FMAs shorten the
 chain of dependent operations and round once instead of twice; every kernel gets the same
 operations, so the sweep and the two-pass reference agree bit for bit, and no fast-math flag
@@ -31,9 +33,28 @@ relative to the partner's at the contact point; forces act on seed i. SI units.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 from numba import njit, types
 from numba.extending import intrinsic
+
+# -- the vocabulary of the law bodies ----------------------------------------------------------
+# Besides arithmetic, comparisons, ``abs``, ``min`` and this module's constants, the bodies use
+# only these names and the annotations below (which numba ignores). :mod:`vibroseed.gpu.laws`
+# binds them to Warp's: every scalar float64, a law a vector of PAIR_SIZE float64, the
+# sub-model codes float64, every float literal written ``f64(...)`` (Warp reads a bare ``0.0``
+# as float32) and every negation ``neg(x)`` (Warp's unary minus is ``0 - x``, which turns -0 into
+# +0; ``neg`` flips the sign bit under both compilers).
+Real = float  # a float64 scalar [SI]
+Law = tuple  # a law block (:func:`pair_law`): PAIR_SIZE float64 values
+Flag = bool  # a switch of the caller's (``clamp``)
+Index = int  # a seed's index
+Masses = Sequence[float]  # the seeds' inverse masses [1/kg], indexed by seed
+Table = Sequence[Sequence[float]]  # a float64 table, indexed [row, column] (the walls')
+f64 = float  # a float64 literal
+sqrt = math.sqrt
+NAN = math.nan  # what a sub-model code no selector knows gives (refused when the law is packed)
+FOUR_THIRDS = 4.0 / 3.0  # Hertz's 4/3
 
 # -- sub-model codes (a law's PAIR_NORMAL, PAIR_DAMPING, PAIR_TANGENTIAL, PAIR_ROLLING) --------
 NORMAL_HOOKE = 0  # f = kn delta (paper eq. 1; LAMMPS "hooke")
@@ -78,6 +99,20 @@ PAIR_SEED_PLATE = 2  # the suction plate
 PAIR_SEED_SIDE_WALL = 3  # the tray's side walls
 N_PAIR_TYPES = 4
 
+
+#: The codes a law holds as float64 (its code columns), which the GPU engine's compiler binds
+#: as float64 constants (:mod:`vibroseed.gpu.laws`).
+FLOAT_CODES = (
+    "NORMAL_HOOKE",
+    "NORMAL_HERTZ",
+    "DAMPING_VELOCITY",
+    "DAMPING_HERTZIAN",
+    "TANGENTIAL_LINEAR_HISTORY",
+    "TANGENTIAL_MINDLIN",
+    "ROLLING_NONE",
+    "ROLLING_CONSTANT",
+    "ROLLING_SDS",
+)
 
 #: The sub-model codes the selectors below know, per code column (``params.pack`` refuses
 #: any other): a new sub-model adds its code here.
@@ -163,7 +198,13 @@ def fma(typingctx, a, b, c):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def dot3(ax, ay, az, bx, by, bz):
+def neg(x: Real) -> Real:
+    """``-x``: the sign bit flipped (so ``neg(0.0)`` is ``-0.0``)."""
+    return -x
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def dot3(ax: Real, ay: Real, az: Real, bx: Real, by: Real, bz: Real) -> Real:
     """``a . b`` with two fused multiply-adds."""
     return fma(az, bz, fma(ay, by, ax * bx))
 
@@ -190,7 +231,7 @@ def pair_law(p, base):
 
 # -- normal sub-models -----------------------------------------------------------------------
 @njit(cache=True, error_model="numpy", inline="always")
-def normal_stiffness(law, delta, a):
+def normal_stiffness(law: Law, delta: Real, a: Real) -> Real:
     """The elastic normal force over the overlap, ``k(delta)`` [N/m], of the law's normal
     sub-model: ``hooke``, ``f = kn delta`` (paper eq. 1); ``hertz``, ``k = 4/3 E* a`` with the
     contact radius ``a = sqrt(R* delta)`` [m], so ``f = 4/3 E* sqrt(R*) delta^(3/2)`` (Hertz,
@@ -198,13 +239,13 @@ def normal_stiffness(law, delta, a):
     if law[PAIR_NORMAL] == NORMAL_HOOKE:
         return law[PAIR_KN]
     if law[PAIR_NORMAL] == NORMAL_HERTZ:
-        return (4.0 / 3.0) * law[PAIR_E_EFF] * a
-    return math.nan  # no such sub-model (refused when the law is packed)
+        return FOUR_THIRDS * law[PAIR_E_EFF] * a
+    return NAN  # no such sub-model (refused when the law is packed)
 
 
 # -- damping sub-models ----------------------------------------------------------------------
 @njit(cache=True, error_model="numpy", inline="always")
-def damping_coefficient(law, delta, a, root_ma):
+def damping_coefficient(law: Law, delta: Real, a: Real, root_ma: Real) -> Real:
     """The normal dashpot's coefficient ``eta`` [N s/m], ``f_d = -eta v_n``, of the law's damping
     sub-model: ``velocity``, ``eta = cn`` (paper eq. 1); ``hertzian``,
     ``eta = gamma_n sqrt(m* E* a)`` (m* [kg] the pair's effective mass), computed as
@@ -216,13 +257,13 @@ def damping_coefficient(law, delta, a, root_ma):
     if law[PAIR_DAMPING] == DAMPING_VELOCITY:
         return law[PAIR_CN]
     if law[PAIR_DAMPING] == DAMPING_HERTZIAN:
-        return law[PAIR_GAMMA_N] * math.sqrt(law[PAIR_E_EFF]) * root_ma
-    return math.nan
+        return law[PAIR_GAMMA_N] * sqrt(law[PAIR_E_EFF]) * root_ma
+    return NAN
 
 
 # -- tangential sub-models -------------------------------------------------------------------
 @njit(cache=True, error_model="numpy", inline="always")
-def tangential_coefficients(law, delta, a, root_ma):
+def tangential_coefficients(law: Law, delta: Real, a: Real, root_ma: Real):
     """The tangential spring's stiffness [N/m] and dashpot [N s/m] of the law's tangential
     sub-model: ``linear_history``, ``kt`` and ``ct``; ``mindlin`` (no slip),
     ``kt = 8 G* a`` and ``eta_t = gamma_t sqrt(m* G* a)``, as ``gamma_t sqrt(G*) root_ma``
@@ -232,12 +273,28 @@ def tangential_coefficients(law, delta, a, root_ma):
     if law[PAIR_TANGENTIAL] == TANGENTIAL_LINEAR_HISTORY:
         return law[PAIR_KT], law[PAIR_CT]
     if law[PAIR_TANGENTIAL] == TANGENTIAL_MINDLIN:
-        return 8.0 * law[PAIR_G_EFF] * a, law[PAIR_GAMMA_T] * math.sqrt(law[PAIR_G_EFF]) * root_ma
-    return math.nan, math.nan
+        return f64(8.0) * law[PAIR_G_EFF] * a, law[PAIR_GAMMA_T] * sqrt(law[PAIR_G_EFF]) * root_ma
+    return NAN, NAN
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def tangential_history(nx, ny, nz, vn, vx, vy, vz, xi0, xi1, xi2, fn, kt, ct, mu, dt_hist):
+def tangential_history(
+    nx: Real,
+    ny: Real,
+    nz: Real,
+    vn: Real,
+    vx: Real,
+    vy: Real,
+    vz: Real,
+    xi0: Real,
+    xi1: Real,
+    xi2: Real,
+    fn: Real,
+    kt: Real,
+    ct: Real,
+    mu: Real,
+    dt_hist: Real,
+):
     """Tangential force on seed i and the updated spring, on the contact's history.
 
     ``f_t = -(kt xi + ct v_t)`` limited to ``mu |f_n|`` (Coulomb). The spring ``xi`` [m] is
@@ -245,38 +302,38 @@ def tangential_history(nx, ny, nz, vn, vx, vy, vz, xi0, xi1, xi2, fn, kt, ct, mu
     when the contact slides it is cut back so that ``kt |xi| = mu |f_n|`` (Cundall & Strack,
     Géotechnique 29, 1979). Returns ``(ftx, fty, ftz, xi0, xi1, xi2)`` [N, m].
     """
-    tx = fma(-vn, nx, vx)
-    ty = fma(-vn, ny, vy)
-    tz = fma(-vn, nz, vz)
+    tx = fma(neg(vn), nx, vx)
+    ty = fma(neg(vn), ny, vy)
+    tz = fma(neg(vn), nz, vz)
     # rotate the stored spring into the tangent plane, keeping its length
     xin = dot3(xi0, xi1, xi2, nx, ny, nz)
-    if xin != 0.0:
+    if xin != f64(0.0):
         old2 = dot3(xi0, xi1, xi2, xi0, xi1, xi2)
-        xi0 = fma(-xin, nx, xi0)
-        xi1 = fma(-xin, ny, xi1)
-        xi2 = fma(-xin, nz, xi2)
+        xi0 = fma(neg(xin), nx, xi0)
+        xi1 = fma(neg(xin), ny, xi1)
+        xi2 = fma(neg(xin), nz, xi2)
         new2 = dot3(xi0, xi1, xi2, xi0, xi1, xi2)
-        if new2 > 0.0:
-            s = math.sqrt(old2 / new2)
+        if new2 > f64(0.0):
+            s = sqrt(old2 / new2)
             xi0 *= s
             xi1 *= s
             xi2 *= s
     xi0 = fma(tx, dt_hist, xi0)
     xi1 = fma(ty, dt_hist, xi1)
     xi2 = fma(tz, dt_hist, xi2)
-    ftx = -fma(kt, xi0, ct * tx)
-    fty = -fma(kt, xi1, ct * ty)
-    ftz = -fma(kt, xi2, ct * tz)
+    ftx = neg(fma(kt, xi0, ct * tx))
+    fty = neg(fma(kt, xi1, ct * ty))
+    ftz = neg(fma(kt, xi2, ct * tz))
     ft2 = dot3(ftx, fty, ftz, ftx, fty, ftz)
     fmax = mu * abs(fn)
     if ft2 > fmax * fmax:
-        ft = math.sqrt(ft2)
+        ft = sqrt(ft2)
         s = fmax / ft
         ftx *= s
         fty *= s
         ftz *= s
-        xim = math.sqrt(dot3(xi0, xi1, xi2, xi0, xi1, xi2))
-        if kt > 0.0 and xim > 0.0:
+        xim = sqrt(dot3(xi0, xi1, xi2, xi0, xi1, xi2))
+        if kt > f64(0.0) and xim > f64(0.0):
             s = fmax / (kt * xim)
             xi0 *= s
             xi1 *= s
@@ -286,7 +343,26 @@ def tangential_history(nx, ny, nz, vn, vx, vy, vz, xi0, xi1, xi2, fn, kt, ct, mu
 
 # -- the dispatcher --------------------------------------------------------------------------
 @njit(cache=True, error_model="numpy", inline="always")
-def contact_force(law, nx, ny, nz, delta, vx, vy, vz, xi0, xi1, xi2, clamp, dt_hist, ri, rj, inv_mass, i, j):
+def contact_force(
+    law: Law,
+    nx: Real,
+    ny: Real,
+    nz: Real,
+    delta: Real,
+    vx: Real,
+    vy: Real,
+    vz: Real,
+    xi0: Real,
+    xi1: Real,
+    xi2: Real,
+    clamp: Flag,
+    dt_hist: Real,
+    ri: Real,
+    rj: Real,
+    inv_mass: Masses,
+    i: Index,
+    j: Index,
+):
     """Force on seed i of one contact under ``law`` (:func:`pair_law`), and its updated
     tangential spring: ``f_n = k(delta) delta - eta v_n`` along ``n`` (clamped at >= 0 if
     ``clamp``: no pull at the end of a contact), plus the tangential force on the history
@@ -302,19 +378,19 @@ def contact_force(law, nx, ny, nz, delta, vx, vy, vz, xi0, xi1, xi2, clamp, dt_h
     Returns ``(fx, fy, fz, xi0, xi1, xi2, fn)``, ``fn`` [N] the normal force (for
     :func:`rolling_torque`; a caller without rolling resistance drops it).
     """
-    a = 0.0  # the contact radius [m]
-    root_ma = 0.0  # sqrt(m* a) [kg^1/2 m^1/2], shared by the two Hertzian dashpots
+    a = f64(0.0)  # the contact radius [m]
+    root_ma = f64(0.0)  # sqrt(m* a) [kg^1/2 m^1/2], shared by the two Hertzian dashpots
     if law[PAIR_NORMAL] == NORMAL_HERTZ:
-        if rj > 0.0:
-            a = math.sqrt(ri * rj / (ri + rj) * delta)
-            root_ma = math.sqrt(a / (inv_mass[i] + inv_mass[j]))
+        if rj > f64(0.0):
+            a = sqrt(ri * rj / (ri + rj) * delta)
+            root_ma = sqrt(a / (inv_mass[i] + inv_mass[j]))
         else:
-            a = math.sqrt(ri * delta)
-            root_ma = math.sqrt(a / inv_mass[i])
+            a = sqrt(ri * delta)
+            root_ma = sqrt(a / inv_mass[i])
     vn = dot3(vx, vy, vz, nx, ny, nz)
-    fn = fma(normal_stiffness(law, delta, a), delta, -(damping_coefficient(law, delta, a, root_ma) * vn))
-    if clamp and fn < 0.0:
-        fn = 0.0
+    fn = fma(normal_stiffness(law, delta, a), delta, neg(damping_coefficient(law, delta, a, root_ma) * vn))
+    if clamp and fn < f64(0.0):
+        fn = f64(0.0)
     kt, ct = tangential_coefficients(law, delta, a, root_ma)
     ftx, fty, ftz, xi0, xi1, xi2 = tangential_history(
         nx, ny, nz, vn, vx, vy, vz, xi0, xi1, xi2, fn, kt, ct, law[PAIR_MU], dt_hist
@@ -324,13 +400,29 @@ def contact_force(law, nx, ny, nz, delta, vx, vy, vz, xi0, xi1, xi2, clamp, dt_h
 
 # -- rolling sub-models ----------------------------------------------------------------------
 @njit(cache=True, error_model="numpy", inline="always")
-def has_rolling(law):
+def has_rolling(law: Law) -> Flag:
     """Whether the law has a rolling sub-model (its callers keep a rolling history then)."""
     return law[PAIR_ROLLING] != ROLLING_NONE
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def rolling_torque(law, nx, ny, nz, wx, wy, wz, fn, r_eff, xr0, xr1, xr2, dt_hist, inv_inertia, dt):
+def rolling_torque(
+    law: Law,
+    nx: Real,
+    ny: Real,
+    nz: Real,
+    wx: Real,
+    wy: Real,
+    wz: Real,
+    fn: Real,
+    r_eff: Real,
+    xr0: Real,
+    xr1: Real,
+    xr2: Real,
+    dt_hist: Real,
+    inv_inertia: Real,
+    dt: Real,
+):
     """Rolling resistance torque on seed i [N m] of the law's rolling sub-model, and the updated
     rolling spring ``xr`` [m].
 
@@ -358,21 +450,35 @@ def rolling_torque(law, nx, ny, nz, wx, wy, wz, fn, r_eff, xr0, xr1, xr2, dt_his
     vry = r_eff * (wz * nx - wx * nz)
     vrz = r_eff * (wx * ny - wy * nx)
     if law[PAIR_ROLLING] == ROLLING_CONSTANT:
-        vr = math.sqrt(dot3(vrx, vry, vrz, vrx, vry, vrz))
-        if not vr > 0.0:
-            return 0.0, 0.0, 0.0, xr0, xr1, xr2
+        vr = sqrt(dot3(vrx, vry, vrz, vrx, vry, vrz))
+        if not vr > f64(0.0):
+            return f64(0.0), f64(0.0), f64(0.0), xr0, xr1, xr2
         # the torque M on the rolling w_t = v_r / R*: at most what stops it within the step
         cap = vr / (r_eff * inv_inertia * dt * r_eff)  # |M| / R*
-        s = -min(law[PAIR_MU_R] * abs(fn), cap) / vr
+        s = neg(min(law[PAIR_MU_R] * abs(fn), cap)) / vr
         frx = s * vrx
         fry = s * vry
         frz = s * vrz
     elif law[PAIR_ROLLING] == ROLLING_SDS:
         frx, fry, frz, xr0, xr1, xr2 = tangential_history(
-            nx, ny, nz, 0.0, vrx, vry, vrz, xr0, xr1, xr2, fn, law[PAIR_K_R], law[PAIR_C_R], law[PAIR_MU_R], dt_hist
+            nx,
+            ny,
+            nz,
+            f64(0.0),
+            vrx,
+            vry,
+            vrz,
+            xr0,
+            xr1,
+            xr2,
+            fn,
+            law[PAIR_K_R],
+            law[PAIR_C_R],
+            law[PAIR_MU_R],
+            dt_hist,
         )
     else:
-        return 0.0, 0.0, 0.0, xr0, xr1, xr2
+        return f64(0.0), f64(0.0), f64(0.0), xr0, xr1, xr2
     mx = r_eff * (ny * frz - nz * fry)
     my = r_eff * (nz * frx - nx * frz)
     mz = r_eff * (nx * fry - ny * frx)

@@ -11,22 +11,24 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .contact_laws import Real, f64
+
 #: Standard gravity [m/s^2] (the scenario's default ``g``; the kernels take g as a parameter).
 STANDARD_GRAVITY = 9.81
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def minimum_image(dx, dy, lx, ly):
+def minimum_image(dx: Real, dy: Real, lx: Real, ly: Real):
     """The periodic image of a separation ``(dx, dy)`` [m] nearest to zero, for separations
     within one period (positions wrapped at the last rebuild; a listed pair's separation changed by
     less than a skin since, though the pair may have travelled far). ``lx``, ``ly``: periods [m]."""
-    if dx > 0.5 * lx:
+    if dx > f64(0.5) * lx:
         dx -= lx
-    elif dx < -0.5 * lx:
+    elif dx < f64(-0.5) * lx:
         dx += lx
-    if dy > 0.5 * ly:
+    if dy > f64(0.5) * ly:
         dy -= ly
-    elif dy < -0.5 * ly:
+    elif dy < f64(-0.5) * ly:
         dy += ly
     return dx, dy
 

@@ -37,6 +37,7 @@ from numba import njit
 
 from . import params as P
 from .codes import MAX_WALLS, WALL_FLOOR, WALL_NAMES, WALL_X0, WALL_XL, WALL_Y0, WALL_YL
+from .contact_laws import Index, Real, Table, f64
 
 WALL_KIND, WALL_NX, WALL_NY, WALL_NZ, WALL_OFFSET, WALL_LAW, WALL_MOTION = range(7)
 WALL_COLUMNS = 7
@@ -47,21 +48,25 @@ PLANE = 1
 #: wall motions (``WALL_MOTION``)
 FIXED = 0
 WITH_TRAY = 1
+#: The codes above as the table holds them (float64): what the GPU engine's compiler binds as
+#: float64 constants (:mod:`vibroseed.gpu.laws`; the vocabulary ``Table``, ``Index``, ``Real``,
+#: ``f64`` is :mod:`vibroseed.engine.contact_laws`').
+FLOAT_CODES = ("FLOOR", "PLANE", "FIXED", "WITH_TRAY")
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def floor_contact(walls, w, z, r, tray_z, tray_vz):
+def floor_contact(walls: Table, w: Index, z: Real, r: Real, tray_z: Real, tray_vz: Real):
     """A seed of radius ``r`` [m] at height ``z`` [m] against the ``FLOOR`` row ``w`` (the plane
     ``z = offset``, raised by ``tray_z`` [m] when it moves with the tray, moving then at
     ``tray_vz`` [m/s]): the overlap ``delta = r - (z - offset)`` [m] and the floor's vertical
     velocity [m/s]; the normal is ``e_z``."""
     if walls[w, WALL_MOTION] == WITH_TRAY:
         return r - (z - (walls[w, WALL_OFFSET] + tray_z)), tray_vz
-    return r - (z - walls[w, WALL_OFFSET]), 0.0
+    return r - (z - walls[w, WALL_OFFSET]), f64(0.0)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def wall_contact(walls, w, x, y, z, r, tray_z, tray_vz):
+def wall_contact(walls: Table, w: Index, x: Real, y: Real, z: Real, r: Real, tray_z: Real, tray_vz: Real):
     """A seed of radius ``r`` [m] centred at ``(x, y, z)`` [m] against wall row ``w``, the tray
     at height ``tray_z`` [m] moving at ``tray_vz`` [m/s].
 
@@ -76,11 +81,10 @@ def wall_contact(walls, w, x, y, z, r, tray_z, tray_vz):
     nz = walls[w, WALL_NZ]
     lifted = walls[w, WALL_MOTION] == WITH_TRAY
     offset = walls[w, WALL_OFFSET] + nz * tray_z if lifted else walls[w, WALL_OFFSET]
+    delta = f64(-1.0)  # an unknown kind touches nothing (the table is checked when it is built)
     if walls[w, WALL_KIND] == PLANE or walls[w, WALL_KIND] == FLOOR:
         delta = r - ((nx * x + ny * y + nz * z) - offset)
-    else:  # an unknown kind touches nothing (the table is checked when it is built)
-        delta = -1.0
-    return nx, ny, nz, delta, tray_vz if lifted else 0.0
+    return nx, ny, nz, delta, tray_vz if lifted else f64(0.0)
 
 
 @dataclass(frozen=True)
