@@ -140,3 +140,35 @@ def test_what_the_warp_engine_lacks_is_refused():
     e.set_tray(DynamicTray(mass=0.5, stiffness=2e4, damping=5.0, amplitude=4e-3, frequency=10.5))
     with pytest.raises(UnsupportedError, match="dynamic tray"):
         WarpEngine(e)
+
+
+def test_simulate_with_the_warp_backend_gives_the_same_run():
+    """The whole protocol (settling on the CPU engine, then the vibration's steps on the Warp
+    engine, on its CPU device): the same series, bit for bit, and the same measures."""
+    from tests.test_simulate import SMALL
+    from vibroseed.runs.simulate import run_simulation
+    from vibroseed.scenario import load_scenario
+
+    s = load_scenario(None, SMALL)
+    ref = run_simulation(s)
+    got = run_simulation(s, backend="warp", device="cpu")
+    for k in ("t", "G", "H", "h_v", "tray_z", "floor_force", "v_mean"):
+        assert np.array_equal(getattr(ref, k), getattr(got, k)), k
+    for k in ("G0", "H0", "transient_periods", "regime"):
+        assert ref.summary[k] == got.summary[k], k
+    assert (ref.summary["backend"], got.summary["backend"]) == ("numba", "warp (cpu)")
+
+
+def test_backend_and_device_errors_name_what_is_allowed(tmp_path):
+    from typer.testing import CliRunner
+
+    from vibroseed.cli import app
+
+    runner = CliRunner()
+    res = runner.invoke(app, ["simulate", "--backend", "cuda", "--out", str(tmp_path / "a")])
+    assert res.exit_code == 2 and "allowed are numba, warp" in res.output
+    res = runner.invoke(app, ["simulate", "--backend", "warp", "--device", "cuda:7", "--out", str(tmp_path / "b")])
+    assert res.exit_code == 2 and "--device 'cuda:7'" in res.output and "cpu" in res.output
+    res = runner.invoke(app, ["simulate", "--backend", "warp", "--engine", "lammps", "--out", str(tmp_path / "c")])
+    assert res.exit_code == 2 and "cannot be combined with --engine lammps" in res.output
+    assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()

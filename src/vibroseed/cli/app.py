@@ -37,6 +37,15 @@ SetOpt = Annotated[list[str] | None, typer.Option("--set", help="override sectio
 OutOpt = Annotated[Path, typer.Option("--out", help="output folder")]
 ForceOpt = Annotated[bool, typer.Option("--force", help="overwrite a finished run in --out")]
 ThreadsOpt = Annotated[int | None, typer.Option("--threads", help="numba threads (default: all cores)")]
+BackendOpt = Annotated[
+    str,
+    typer.Option(
+        "--backend",
+        help="the engine that makes the vibration's steps: numba (the CPU engine) or warp (NVIDIA Warp, "
+        "pip install -e '.[gpu]'; the bed is settled on the CPU engine)",
+    ),
+]
+DeviceOpt = Annotated[str, typer.Option("--device", help="with --backend warp: cpu or cuda:N")]
 CheckpointOpt = Annotated[
     float | None,
     typer.Option(
@@ -390,10 +399,15 @@ def _run_registered(
     resume: bool = False,
     vtk_every: int | None = None,
     trajectory_every: int | None = None,
+    backend: str = "numba",
+    device: str = "cpu",
 ) -> None:
     """Run the registered command ``name`` (:mod:`vibroseed.studies.run_registry`) under a
-    progress bar, with its checkpoint and frame options if it takes them; save its files, print
-    its line, the run's new warnings and where it wrote; an interrupted run exits with 130."""
+    progress bar, with its checkpoint and frame options if it takes them and the backend that
+    makes its steps; save its files, print its line, the run's new warnings and where it wrote;
+    an interrupted run exits with 130."""
+    import functools
+
     import typer
 
     from vibroseed.studies.run_registry import RUNS
@@ -402,6 +416,8 @@ def _run_registered(
     run = cmd.run
     if cmd.checkpoints:
         run = _run_options(run, s, out_dir, checkpoint_every, resume, vtk_every, trajectory_every)
+    if backend != "numba":
+        run = functools.partial(run, backend=backend, device=device)
     res = _with_progress(run, s, name)
     cmd.save(res, s, out_dir, plots)
     line = cmd.headline(res)

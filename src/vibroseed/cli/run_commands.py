@@ -9,7 +9,9 @@ from typing import Annotated
 import typer
 
 from vibroseed.cli.app import (
+    BackendOpt,
     CheckpointOpt,
+    DeviceOpt,
     ForceOpt,
     MaxMemoryOpt,
     MaxStepsOpt,
@@ -59,9 +61,13 @@ def simulate(
     mpi: Annotated[
         int | None, typer.Option("--mpi", help="with --engine lammps: run LAMMPS on N MPI ranks (mpirun -np N)")
     ] = None,
+    backend: BackendOpt = "numba",
+    device: DeviceOpt = "cpu",
 ) -> None:
     """The bed under vibration: G(t), H(t), their means and harmonics."""
 
+    if backend != "numba":
+        _check_backend(backend, device, engine)
     if engine != "builtin" or mpi is not None:  # the LAMMPS bridge (cli_lammps.py)
         from vibroseed.cli.lammps_commands import simulate_lammps
 
@@ -83,7 +89,27 @@ def simulate(
     s, out_dir = _start_run(
         scenario, set_, out, force, threads, resume, "simulate", checkpoint_every, max_steps, max_memory, verbose
     )
-    _run_registered("simulate", s, out_dir, plots, checkpoint_every, resume, vtk_every, trajectory_every)
+    _run_registered(
+        "simulate", s, out_dir, plots, checkpoint_every, resume, vtk_every, trajectory_every, backend, device
+    )
+
+
+def _check_backend(backend: str, device: str, engine: str) -> None:
+    """``--backend``/``--device`` refused with a message naming what is allowed (exit 2)."""
+    from vibroseed.runs.simulate import BACKENDS
+
+    if backend not in BACKENDS:
+        _fail(f"--backend {backend!r}: allowed are {', '.join(BACKENDS)}")
+    if engine != "builtin":
+        _fail(f"--backend {backend} runs vibroseed's engine; it cannot be combined with --engine {engine}")
+    from vibroseed.gpu import WarpUnavailableError
+
+    try:
+        from vibroseed.gpu.engine import UnsupportedError, check_device
+
+        check_device(device)
+    except (WarpUnavailableError, UnsupportedError) as err:
+        _fail(str(err))
 
 
 @app.command()

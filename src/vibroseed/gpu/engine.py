@@ -252,6 +252,21 @@ class WarpEngine:
                 self._rebuild_flagged()
         self.step_count += nsteps
 
+    def store(self, engine) -> None:
+        """Write the state back into the CPU engine ``engine`` it was made from (arrays, list,
+        tray state, step count, rebuild count), as if ``engine`` had made the steps."""
+        out = self.to_numpy()
+        err = out["err"]
+        err[REBUILDS] = engine.err[REBUILDS]
+        for k in gf.STATE_ARRAYS:
+            setattr(engine, k, np.ascontiguousarray(out[k]))
+        for k in ("up_start", "up_j", "lo_start", "lo_slot", "pos_build"):
+            setattr(engine, k, np.ascontiguousarray(out[k]))
+        engine.tray_state[:] = out["tray_state"]
+        engine.step_count = int(out["step_count"])
+        engine._list_builds = self.rebuilds - int(engine.err[REBUILDS])
+        engine._allocate_scratch(max(engine.capacity, self.capacity))  # sized to the slots, the wall flags remade
+
     def to_numpy(self) -> dict:
         """The state's arrays (the CPU engine's names), the tray's state, the step count and the
         rebuilds made."""
@@ -261,5 +276,25 @@ class WarpEngine:
         out["tray_state"] = self.tray_state.copy()
         out["step_count"] = self.step_count
         out["rebuilds"] = self.rebuilds
-        out["err"][REBUILDS] = 0
         return out
+
+
+def check_device(device: str) -> str:
+    """``device`` if Warp has it (``cpu``, ``cuda:N``), else a :class:`UnsupportedError` naming the
+    devices there are."""
+    names = [str(d) for d in wp.get_devices()]
+    if device not in names:
+        raise UnsupportedError(f"--device {device!r}: this machine's Warp devices are {', '.join(names)}")
+    return device
+
+
+def run_on_warp(engine, nsteps: int, device: str = "cpu") -> None:
+    """``engine.run(nsteps)`` made by the Warp engine on ``device``: the CPU engine's state goes
+    to the device, the steps are made there, and the state comes back into ``engine`` (so what
+    reads the engine between calls, samples, checkpoints, ParaView frames, sees it as after
+    ``engine.run``: on Warp's CPU device, the same bits)."""
+    if nsteps <= 0:
+        return
+    w = WarpEngine(engine, device)
+    w.run(nsteps)
+    w.store(engine)

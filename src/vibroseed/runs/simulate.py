@@ -85,13 +85,32 @@ def _window_plan(s: Scenario) -> tuple[int | None, int]:
 _SERIES = ("G", "hv", "tz", "ff", "vm", "temp")
 
 
+#: The engines that can make the vibration's steps (settling is the CPU engine's in both).
+BACKENDS = ("numba", "warp")
+
+
+def _stepper(backend: str, device: str):
+    """``advance(engine, nsteps)`` on the chosen backend: the CPU engine's own ``run``, or the
+    Warp engine on ``device`` (:func:`vibroseed.gpu.engine.run_on_warp`)."""
+    if backend not in BACKENDS:
+        raise ValueError(f"backend {backend!r}: allowed are {', '.join(BACKENDS)}")
+    if backend == "numba":
+        return lambda eng, nsteps: eng.run(nsteps)
+    from vibroseed.gpu.engine import check_device, run_on_warp
+
+    check_device(device)
+    return lambda eng, nsteps: run_on_warp(eng, nsteps, device)
+
+
 class SimulationRun(Run):
     """The protocol above as a :class:`~vibroseed.runs.driver.Run`: a frame is one sample."""
 
     kind = "simulate"
 
-    def __init__(self, s: Scenario):
+    def __init__(self, s: Scenario, backend: str = "numba", device: str = "cpu"):
         super().__init__(s)
+        self.backend, self.device = backend, device
+        self._advance = _stepper(backend, device)
         f = s.vibration.frequency
         self.dt = s.run.timestep
         self.spp = samples_per_period(s.run.sample_rate, f)
@@ -133,7 +152,7 @@ class SimulationRun(Run):
         r = s.seed.radius
         target = int(math.floor(self.t[k] / dt + 1e-9))
         if target > eng.step_count:
-            eng.run(target - eng.step_count)
+            self._advance(eng, target - eng.step_count)
         tau = self.t[k] - eng.step_count * dt
         az = eng.force[:, 2] * eng.inv_mass - GRAVITY
         z = eng.pos[:, 2] + eng.vel[:, 2] * tau + 0.5 * az * tau * tau
@@ -202,6 +221,7 @@ class SimulationRun(Run):
             status,
         )
         H = hv / self.h_s
+        summary["backend"] = self.backend if self.backend == "numba" else f"{self.backend} ({self.device})"
         return SimulationResult(t, G, H, hv, tray_z, self.h_s, self.spp, window, summary, floor_force, v_mean)
 
 
@@ -212,6 +232,8 @@ def run_simulation(
     checkpoint_every: float | None = None,
     resume_from: str | Path | None = None,
     frames=None,
+    backend: str = "numba",
+    device: str = "cpu",
 ) -> SimulationResult:
     """Run the protocol above (:class:`SimulationRun` under :func:`~vibroseed.runs.driver.drive`);
     returns the series and the summary.
@@ -219,9 +241,10 @@ def run_simulation(
     ``checkpoint``/``checkpoint_every``: file and interval [s of vibration]
     of checkpoints; ``resume_from``: a checkpoint of this scenario to continue;
     ``frames``: offered the engine at every sample (e.g. a
-    :class:`vibroseed.io.paraview.VtkSeries`).
+    :class:`vibroseed.io.paraview.VtkSeries`); ``backend``: the engine that makes the vibration's
+    steps (:data:`BACKENDS`; ``"warp"`` on Warp's ``device``, the same bits on its CPU device).
     """
-    return drive(SimulationRun(s), progress, checkpoint, checkpoint_every, resume_from, frames)
+    return drive(SimulationRun(s, backend, device), progress, checkpoint, checkpoint_every, resume_from, frames)
 
 
 def analyse(
