@@ -132,13 +132,30 @@ def test_warp_engine_on_a_periodic_bed():
     assert _state_bits_differ(e.state(), w.to_numpy(), e.pairs) == {}
 
 
-def test_what_the_warp_engine_lacks_is_refused():
+def test_warp_engine_with_the_dynamic_tray():
+    """The tray as a degree of freedom (mass on a spring and damper, driven; its load the seeds'
+    reaction summed in index order): 2000 steps, the same bits, the tray's state too."""
     from vibroseed.engine import DynamicTray
+    from vibroseed.gpu.engine import WarpEngine
+
+    e = _landed(())
+    e.set_tray(DynamicTray(amplitude=4e-3, frequency=10.5, mass=0.05, stiffness=2e3, damping=2.0))
+    w = WarpEngine(e)
+    w.run(2000)
+    e.run(2000)
+    assert w.rebuilds == e.rebuilds
+    got = w.to_numpy()
+    assert _state_bits_differ(e.state(), got, e.pairs) == {}
+    assert np.array_equal(got["tray_state"], e.tray_state) and e.tray_state[0] != 0.0
+
+
+def test_what_the_warp_engine_lacks_is_refused():
+    from vibroseed.engine.body_force import BodyForce
     from vibroseed.gpu.engine import UnsupportedError, WarpEngine
 
-    e = _dense_bed(steps=10)
-    e.set_tray(DynamicTray(mass=0.5, stiffness=2e4, damping=5.0, amplitude=4e-3, frequency=10.5))
-    with pytest.raises(UnsupportedError, match="dynamic tray"):
+    e = _landed(())
+    e.set_external(BodyForce(e.n, (3e-4, -1e-4, 5e-4)))
+    with pytest.raises(UnsupportedError, match="external force provider"):
         WarpEngine(e)
 
 

@@ -41,8 +41,8 @@ BackendOpt = Annotated[
     str,
     typer.Option(
         "--backend",
-        help="the engine that makes the vibration's steps: numba (the CPU engine) or warp (NVIDIA Warp, "
-        "pip install -e '.[gpu]'; the bed is settled on the CPU engine)",
+        help="the engine that makes the steps: numba (the CPU engine) or warp (NVIDIA Warp, "
+        "pip install -e '.[gpu]'; the bed is built on the CPU engine)",
     ),
 ]
 DeviceOpt = Annotated[str, typer.Option("--device", help="with --backend warp: cpu or cuda:N")]

@@ -7,8 +7,11 @@ rebuild test flags it, the prescribed tray's motion computed on the host by the 
 function. Each step is the CPU engine's arithmetic in its order, so on Warp's CPU device the two
 give the same bits (``tests/test_warp_engine.py``).
 
-What it does not do yet is refused with an error (:class:`UnsupportedError`), never run
-differently: a dynamic tray, an external force provider (the suction plate), mesh walls.
+The tray is prescribed (at rest or sinusoidal, its motion from the CPU engine's own function on
+the host) or dynamic (its kick and drift on the host, the seeds' reaction summed on the device by
+one thread in index order, as the CPU engine sums it). What it does not do yet is refused with an
+error (:class:`UnsupportedError`), never run differently: an external force provider (the
+suction plate), mesh walls.
 This is the first form of the GPU engine of issue 25: the step loop launches its kernels from
 the host and reads the status back every step (CUDA graphs and batches of cases come next).
 """
@@ -18,7 +21,7 @@ import numpy as np
 from ..engine import params as P
 from ..engine.codes import ERR_CODE, REBUILD_DUE, REBUILDS
 from ..engine.system import CAPACITY_MARGIN, SLOT_MARGIN, SimulationError
-from ..engine.tray import TRAY_A, TRAY_V, TRAY_Z, prescribed_motion
+from ..engine.tray import TRAY_A, TRAY_V, TRAY_Z, prescribed_motion, tray_acceleration
 from . import forces as gf
 from . import neighbors as gn
 from . import require_warp
@@ -42,11 +45,10 @@ class WarpEngine:
 
     def __init__(self, engine, device: str = "cpu"):
         e = engine
-        if e.params[P.TRAY_MODE] == P.TRAY_DYNAMIC:
-            raise UnsupportedError("the Warp engine has no dynamic tray yet (tray.mass); use the CPU engine")
         if e.external is not None:
             raise UnsupportedError(
-                f"the Warp engine has no external force provider yet ({e.external_description()}); use the CPU engine"
+                f"the Warp engine has no external force provider yet (this engine has {e.external.name!r}: "
+                "the suction plate, mesh walls and body forces are the CPU engine's for now); use --backend numba"
             )
         self.device = device
         self.n = e.n
@@ -57,6 +59,8 @@ class WarpEngine:
         self.tray_state = e.tray_state.copy()
         self.rebuilds = e.rebuilds
         self._prescribed = _scalar_function(prescribed_motion)
+        self._tray_acceleration = _scalar_function(tray_acceleration)
+        self.dynamic = bool(self.params[P.TRAY_MODE] == P.TRAY_DYNAMIC)
         st = e.state()
 
         def arr(a):
@@ -238,12 +242,23 @@ class WarpEngine:
         )  # fmt: skip
         if self._status()[REBUILD_DUE] != 0:
             self._rebuild_flagged()
+        tray = self.tray_state
+        load = wp.zeros(1, dtype=wp.float64, device=d)
         for s in range(nsteps):
             t = (self.step_count + s + 1) * dt
-            z, v, acc = self._prescribed(self.params, t)
-            self.tray_state[TRAY_Z], self.tray_state[TRAY_V], self.tray_state[TRAY_A] = z, v, acc
+            if self.dynamic:  # the tray's own kick and drift, and its predicted velocity
+                tray[TRAY_V] += tray[TRAY_A] * h
+                tray[TRAY_Z] += tray[TRAY_V] * dt
+                vw = tray[TRAY_V] + tray[TRAY_A] * h
+            else:
+                tray[TRAY_Z], tray[TRAY_V], tray[TRAY_A] = self._prescribed(self.params, t)
+                vw = tray[TRAY_V]
             more = s < nsteps - 1
-            self._sweep(float(z), float(v), h, dt, more)
+            self._sweep(float(tray[TRAY_Z]), float(vw), h, dt, more)
+            if self.dynamic:  # the seeds' reaction, summed in index order as on the CPU
+                wp.launch(gf.serial_sum, dim=1, inputs=[a["floor_fz"], load], device=d)
+                tray[TRAY_A] = self._tray_acceleration(self.params, t, tray[TRAY_Z], vw, float(load.numpy()[0]))
+                tray[TRAY_V] += tray[TRAY_A] * h
             err = self._status()
             if err[ERR_CODE] != 0:
                 self.step_count += s + 1

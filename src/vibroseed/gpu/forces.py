@@ -698,3 +698,13 @@ def kick_drift(
     pos[i, 0] = pos[i, 0] + vx * dt
     pos[i, 1] = pos[i, 1] + vy * dt
     pos[i, 2] = pos[i, 2] + vz * dt
+
+
+@wp.kernel
+def serial_sum(values: Col, out: Col):
+    """``out[0]``: the sum of ``values`` in index order, by one thread (the CPU engine's
+    ``integrate._sum``: the same bits; the dynamic tray's load)."""
+    s = f64(0.0)
+    for k in range(values.shape[0]):
+        s += values[k]
+    out[0] = s

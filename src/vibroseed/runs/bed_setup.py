@@ -155,15 +155,24 @@ def build_bed(s: Scenario) -> Engine:
     return eng
 
 
-def settle(eng: Engine, s: Scenario, progress: Callable[[float, str], None] | None = None) -> float:
-    """Step the bed with the tray at rest until it is settled; returns the time taken [s]."""
+def settle(
+    eng: Engine,
+    s: Scenario,
+    progress: Callable[[float, str], None] | None = None,
+    advance: Callable[[Engine, int], None] | None = None,
+) -> float:
+    """Step the bed with the tray at rest until it is settled; returns the time taken [s].
+    ``advance(eng, nsteps)`` makes the steps (default ``eng.run``; the Warp backend's otherwise)."""
     threshold = s.run.settle_energy_ratio * s.seed_mass * GRAVITY * s.seed.radius
     chunk = max(1, int(round(SETTLE_CHECK / s.run.timestep)))
     max_steps = int(math.ceil(s.run.settle / s.run.timestep))
     below = 0
     ke = math.inf
     while eng.step_count < max_steps:
-        eng.run(min(chunk, max_steps - eng.step_count))
+        if advance is None:
+            eng.run(min(chunk, max_steps - eng.step_count))
+        else:
+            advance(eng, min(chunk, max_steps - eng.step_count))
         ke = float(np.mean(eng.kinetic_energy()))
         below = below + 1 if ke < threshold else 0
         if progress is not None:

@@ -85,7 +85,8 @@ def _window_plan(s: Scenario) -> tuple[int | None, int]:
 _SERIES = ("G", "hv", "tz", "ff", "vm", "temp")
 
 
-#: The engines that can make the vibration's steps (settling is the CPU engine's in both).
+#: The engines that can make the steps (settling's and the vibration's; the bed is built, its
+#: list made and its first forces evaluated by the CPU engine).
 BACKENDS = ("numba", "warp")
 
 
@@ -131,7 +132,7 @@ class SimulationRun(Run):
     def prepare(self, progress):
         s = self.s
         eng = build_bed(s)
-        self.settle_time = settle(eng, s, (lambda fr, msg: progress(0.0, msg)) if progress else None)
+        self.settle_time = settle(eng, s, (lambda fr, msg: progress(0.0, msg)) if progress else None, self._advance)
         self.settle_steps = eng.step_count
         self.h_s = bed_height(eng.pos[:, 2], s.seed.radius)
         eng.set_tray(self.tray)
@@ -241,8 +242,9 @@ def run_simulation(
     ``checkpoint``/``checkpoint_every``: file and interval [s of vibration]
     of checkpoints; ``resume_from``: a checkpoint of this scenario to continue;
     ``frames``: offered the engine at every sample (e.g. a
-    :class:`vibroseed.io.paraview.VtkSeries`); ``backend``: the engine that makes the vibration's
-    steps (:data:`BACKENDS`; ``"warp"`` on Warp's ``device``, the same bits on its CPU device).
+    :class:`vibroseed.io.paraview.VtkSeries`); ``backend``: the engine that makes the steps of
+    settling and vibration (:data:`BACKENDS`; ``"warp"`` on Warp's ``device``, the same bits on its
+    CPU device).
     """
     return drive(SimulationRun(s, backend, device), progress, checkpoint, checkpoint_every, resume_from, frames)
 
