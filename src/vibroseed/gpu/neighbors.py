@@ -124,6 +124,17 @@ def scan_run(
     return n
 
 
+@wp.func
+def neighbour_cell(c: wp.int32, n: wp.int32, periodic: wp.bool):
+    """A neighbouring cell's index along one side of ``n`` cells, wrapped round when the sides
+    are periodic, and whether there is such a cell."""
+    if c < 0:
+        return c + n, periodic
+    if c >= n:
+        return c - n, periodic
+    return c, True
+
+
 @wp.kernel
 def upper_rows(
     cpos: Vec,
@@ -158,27 +169,11 @@ def upper_rows(
     count = wp.int32(0)
     wrap = periodic and (nx < 5 or ny < 5 or cx == 0 or cy == 0 or cx == nx - 1 or cy == ny - 1)
     for dx in range(-1, 2):
-        x2 = cx + dx
-        skip_x = False
-        if x2 < 0 or x2 >= nx:
-            if not periodic:
-                skip_x = True
-            elif x2 < 0:
-                x2 = x2 + nx
-            else:
-                x2 = x2 - nx
-        if not skip_x:
+        x2, in_x = neighbour_cell(cx + dx, nx, periodic)
+        if in_x:
             for dy in range(-1, 2):
-                y2 = cy + dy
-                skip_y = False
-                if y2 < 0 or y2 >= ny:
-                    if not periodic:
-                        skip_y = True
-                    elif y2 < 0:
-                        y2 = y2 + ny
-                    else:
-                        y2 = y2 - ny
-                if not skip_y:
+                y2, in_y = neighbour_cell(cy + dy, ny, periodic)
+                if in_y:
                     col = (x2 * ny + y2) * nz
                     count = scan_run(
                         start[col + za],
