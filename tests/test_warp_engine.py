@@ -189,3 +189,31 @@ def test_backend_and_device_errors_name_what_is_allowed(tmp_path):
     res = runner.invoke(app, ["simulate", "--backend", "warp", "--engine", "lammps", "--out", str(tmp_path / "c")])
     assert res.exit_code == 2 and "cannot be combined with --engine lammps" in res.output
     assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
+
+
+def test_a_sweep_case_on_the_warp_backend(tmp_path):
+    """A sweep's case (``run_case``, what each Dask worker runs) with ``backend="warp"``: the
+    same summary as on numba, the backend recorded; a command without the backend is refused
+    before any case runs."""
+    from tests.test_simulate import SMALL
+    from vibroseed.studies.run_registry import run_case
+    from vibroseed.studies.sweep import SweepError, run_sweep
+
+    ref = run_case("simulate", None, SMALL, ["vibration.frequency=12"], str(tmp_path / "n"), 1)
+    got = run_case("simulate", None, SMALL, ["vibration.frequency=12"], str(tmp_path / "w"), 1, None, "warp", "cpu")
+    assert got["status"] == "complete" and got["backend"] == "warp (cpu)"
+    for k in ("G0", "H0", "transient_periods", "regime", "G_harmonics", "H_harmonics", "bed_takeoff_phase_deg"):
+        assert ref[k] == got[k], k
+    assert (tmp_path / "n" / "series.csv").read_bytes() == (tmp_path / "w" / "series.csv").read_bytes()
+    with pytest.raises(SweepError, match="allowed are numba"):
+        run_sweep("meter", ["vibration.frequency=10,11"], tmp_path / "m", base_overrides=SMALL, backend="warp")
+    assert not (tmp_path / "m").exists()
+
+
+def test_meter_refuses_the_warp_backend(tmp_path):
+    from typer.testing import CliRunner
+
+    from vibroseed.cli import app
+
+    res = CliRunner().invoke(app, ["meter", "--backend", "warp", "--out", str(tmp_path / "m")])
+    assert res.exit_code == 2 and "no suction plate yet" in res.output and not (tmp_path / "m").exists()

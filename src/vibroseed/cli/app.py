@@ -90,6 +90,24 @@ def _fail(msg: str, code: int = 2) -> None:
     raise typer.Exit(code)
 
 
+def _check_backend(backend: str, device: str, engine: str) -> None:
+    """``--backend``/``--device`` refused with a message naming what is allowed (exit 2)."""
+    from vibroseed.runs.simulate import BACKENDS
+
+    if backend not in BACKENDS:
+        _fail(f"--backend {backend!r}: allowed are {', '.join(BACKENDS)}")
+    if engine != "builtin":
+        _fail(f"--backend {backend} runs vibroseed's engine; it cannot be combined with --engine {engine}")
+    from vibroseed.gpu import WarpUnavailableError
+
+    try:
+        from vibroseed.gpu.engine import UnsupportedError, check_device
+
+        check_device(device)
+    except (WarpUnavailableError, UnsupportedError) as err:
+        _fail(str(err))
+
+
 def _load(scenario: Path | None, overrides: list[str] | None) -> Scenario:
     try:
         return load_scenario(scenario, overrides or [])

@@ -23,6 +23,7 @@ from vibroseed.cli.app import (
     TrajOpt,
     VerboseOpt,
     VtkOpt,
+    _check_backend,
     _fail,
     _load,
     _print_reports,
@@ -92,24 +93,6 @@ def simulate(
     _run_registered(
         "simulate", s, out_dir, plots, checkpoint_every, resume, vtk_every, trajectory_every, backend, device
     )
-
-
-def _check_backend(backend: str, device: str, engine: str) -> None:
-    """``--backend``/``--device`` refused with a message naming what is allowed (exit 2)."""
-    from vibroseed.runs.simulate import BACKENDS
-
-    if backend not in BACKENDS:
-        _fail(f"--backend {backend!r}: allowed are {', '.join(BACKENDS)}")
-    if engine != "builtin":
-        _fail(f"--backend {backend} runs vibroseed's engine; it cannot be combined with --engine {engine}")
-    from vibroseed.gpu import WarpUnavailableError
-
-    try:
-        from vibroseed.gpu.engine import UnsupportedError, check_device
-
-        check_device(device)
-    except (WarpUnavailableError, UnsupportedError) as err:
-        _fail(str(err))
 
 
 @app.command()
@@ -258,9 +241,14 @@ def meter(
     max_steps: MaxStepsOpt = None,
     max_memory: MaxMemoryOpt = None,
     verbose: VerboseOpt = False,
+    backend: BackendOpt = "numba",
+    device: DeviceOpt = "cpu",
 ) -> None:
     """Air-suction metering: the plate picks seeds from the vibrating bed; pass, multiple and
     miss index with 95 % intervals."""
+    if backend != "numba":
+        _check_backend(backend, device, "builtin")
+        _fail(f"meter --backend {backend}: the Warp engine has no suction plate yet (issue 25); use --backend numba")
     s, out_dir = _start_run(
         scenario, set_, out, force, threads, resume, "meter", checkpoint_every, max_steps, max_memory, verbose
     )

@@ -9,11 +9,14 @@ from typing import Annotated
 import typer
 
 from vibroseed.cli.app import (
+    BackendOpt,
+    DeviceOpt,
     MaxMemoryOpt,
     MaxStepsOpt,
     OutOpt,
     ScenarioArg,
     SetOpt,
+    _check_backend,
     _fail,
     app,
     case_counter,
@@ -74,9 +77,13 @@ def sweep(
     threads_per_case: Annotated[int | None, typer.Option(help="numba threads per case")] = None,
     max_steps: MaxStepsOpt = None,
     max_memory: MaxMemoryOpt = None,
+    backend: BackendOpt = "numba",
+    device: DeviceOpt = "cpu",
 ) -> None:
     """Many cases of one command on a Dask cluster; resumable (finished cases are skipped).
     Exits with 1 when a case failed, 130 when interrupted."""
+    if backend != "numba":
+        _check_backend(backend, device, "builtin")
     from vibroseed.runs.budget import BudgetError, Limits
     from vibroseed.studies.sweep import SweepError, case_finished, plot_results, run_sweep
 
@@ -103,6 +110,8 @@ def sweep(
                 threads_per_case,
                 progress,
                 limits,
+                backend,
+                device,
             )
         except SweepError as err:
             _fail(str(err))

@@ -39,6 +39,7 @@ class RunCommand:
     checkpoints: bool = False
     check: Callable[[Scenario], None] | None = None  # refuses a scenario the run cannot do (ScenarioError)
     budget: Callable[[Scenario], Budget] | None = None  # its estimated steps and memory (runs.budget)
+    backends: tuple[str, ...] = ("numba",)  # the engines that can make its steps (runs.simulate.BACKENDS)
 
 
 def _simulate(s: Scenario, progress=None, **options):
@@ -205,6 +206,7 @@ RUNS: dict[str, RunCommand] = {
         lambda res: f"the {len(res.t)} samples computed so far",
         checkpoints=True,
         budget=_simulate_budget,
+        backends=("numba", "warp"),
     ),
     "meter": RunCommand(
         "meter",
@@ -251,6 +253,14 @@ def check_case(command: str, s: Scenario, limits: Limits | None = None) -> None:
         check_budget(cmd.budget(s), limits)
 
 
+def check_backend(command: str, backend: str) -> None:
+    """A ``ValueError`` unless ``command`` can make its steps on ``backend``; the message names the
+    command's backends."""
+    allowed = RUNS[command].backends if command in RUNS else ("numba",)
+    if backend not in allowed:
+        raise ValueError(f"--backend {backend!r} with {command}: allowed are {', '.join(allowed)}")
+
+
 def run_case(
     command: str,
     scenario_path: str | None,
@@ -259,9 +269,12 @@ def run_case(
     folder: str,
     threads: int,
     limits: Limits | None = None,
+    backend: str = "numba",
+    device: str = "cpu",
 ) -> dict:
-    """Run one case of ``command`` in ``folder`` with ``threads`` numba threads; returns its
-    summary, or ``{"status": "failed", "error": ...}`` with the traceback in ``error.txt``.
+    """Run one case of ``command`` in ``folder`` with ``threads`` numba threads (its steps made by
+    ``backend`` on ``device``, :func:`check_backend`); returns its summary, or
+    ``{"status": "failed", "error": ...}`` with the traceback in ``error.txt``.
 
     Never raises: a failing case is recorded and the others go on.
     """
@@ -275,7 +288,8 @@ def run_case(
         numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
         s = load_scenario(scenario_path, [*base_overrides, *case_overrides])
         check_case(command, s, limits)
-        res = RUNS[command].run(s)
+        check_backend(command, backend)
+        res = RUNS[command].run(s) if backend == "numba" else RUNS[command].run(s, backend=backend, device=device)
         RUNS[command].save(res, s, out, True)
         (out / "error.txt").unlink(missing_ok=True)
         return res.summary

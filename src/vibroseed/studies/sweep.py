@@ -38,7 +38,7 @@ from typing import Any
 from vibroseed.io.files import write_rows
 from vibroseed.runs.budget import Limits
 from vibroseed.scenario import ScenarioError, load_scenario, parse_override
-from vibroseed.studies.run_registry import check_case, run_case
+from vibroseed.studies.run_registry import check_backend, check_case, run_case
 
 #: Commands a sweep can run (``meter`` joins when it exists).
 COMMANDS = ("simulate", "meter")  # of run_registry.RUNS: the commands whose results a sweep plots
@@ -258,12 +258,19 @@ def run_sweep(
     threads_per_case: int | None = None,
     progress: Progress | None = None,
     limits: Limits | None = None,
+    backend: str = "numba",
+    device: str = "cpu",
 ) -> SweepReport:
     """Run the sweep described above; returns what ran, what was skipped and what failed.
     ``limits``: what each case may cost (:mod:`vibroseed.runs.budget`), checked for every case
-    before any runs."""
+    before any runs; ``backend``, ``device``: what makes each case's steps (one case after
+    another on the device: batches of cases are still to come)."""
     if command not in COMMANDS:
         raise SweepError(f"command {command!r}: allowed {', '.join(COMMANDS)}")
+    try:
+        check_backend(command, backend)
+    except ValueError as err:
+        raise SweepError(str(err)) from None
     base = list(base_overrides or [])
     if scenario_path is not None and not Path(scenario_path).is_file():
         raise SweepError(f"scenario file {str(scenario_path)!r} does not exist")
@@ -325,6 +332,8 @@ def run_sweep(
                 str(out / c.name),
                 threads,
                 limits,
+                backend,
+                device,
                 key=f"{c.name}-{os.getpid()}",
                 pure=False,
             )
