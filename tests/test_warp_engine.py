@@ -217,3 +217,22 @@ def test_meter_refuses_the_warp_backend(tmp_path):
 
     res = CliRunner().invoke(app, ["meter", "--backend", "warp", "--out", str(tmp_path / "m")])
     assert res.exit_code == 2 and "no suction plate yet" in res.output and not (tmp_path / "m").exists()
+
+
+def test_trouble_on_the_warp_engine_gives_the_cpu_engines_message():
+    """A step far too large for the contacts: both engines stop at the same step with the same
+    SimulationError, naming the same seeds, the time and what to change."""
+    from vibroseed.engine import SimulationError, SineTray
+    from vibroseed.engine import params as P
+    from vibroseed.gpu.engine import run_on_warp
+
+    messages = []
+    for advance in (lambda e, n: e.run(n), lambda e, n: run_on_warp(e, n, "cpu")):
+        e = _landed(())
+        e.params[P.DT] *= 40.0
+        e.set_tray(SineTray(4e-3, 10.5))
+        with pytest.raises(SimulationError) as info:
+            advance(e, 2000)
+        messages.append((str(info.value), e.step_count))
+    assert messages[0] == messages[1]
+    assert "run.timestep" in messages[0][0] and messages[0][1] > 0

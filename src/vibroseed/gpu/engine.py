@@ -20,7 +20,7 @@ import numpy as np
 
 from ..engine import params as P
 from ..engine.codes import ERR_CODE, REBUILD_DUE, REBUILDS
-from ..engine.system import CAPACITY_MARGIN, SLOT_MARGIN, SimulationError
+from ..engine.system import CAPACITY_MARGIN, SLOT_MARGIN
 from ..engine.tray import TRAY_A, TRAY_V, TRAY_Z, prescribed_motion, tray_acceleration
 from . import forces as gf
 from . import neighbors as gn
@@ -224,10 +224,13 @@ class WarpEngine:
         self.a["err"].assign(err)
         self.rebuilds += self._rebuild()
 
-    def run(self, nsteps: int) -> None:
-        """Advance ``nsteps`` steps (the CPU engine's ``integrate.advance``, steps for steps)."""
+    def run(self, nsteps: int) -> int:
+        """Advance ``nsteps`` steps (the CPU engine's ``integrate.advance``, step for step). Returns
+        0, or the ``codes.ERR_*`` code the step that stopped the run found (its seed and partner in
+        the status; :meth:`store` and the CPU engine's check turn it into the CPU engine's message,
+        as :func:`run_on_warp` does)."""
         if nsteps <= 0:
-            return
+            return 0
         a, d = self.a, self.device
         dt = self.dt
         h = 0.5 * dt
@@ -262,10 +265,11 @@ class WarpEngine:
             err = self._status()
             if err[ERR_CODE] != 0:
                 self.step_count += s + 1
-                raise SimulationError(f"the Warp engine stopped at step {self.step_count}: status {err[:3].tolist()}")
+                return int(err[ERR_CODE])
             if more and err[REBUILD_DUE] != 0:
                 self._rebuild_flagged()
         self.step_count += nsteps
+        return 0
 
     def store(self, engine) -> None:
         """Write the state back into the CPU engine ``engine`` it was made from (arrays, list,
@@ -311,5 +315,7 @@ def run_on_warp(engine, nsteps: int, device: str = "cpu") -> None:
     if nsteps <= 0:
         return
     w = WarpEngine(engine, device)
-    w.run(nsteps)
+    status = w.run(nsteps)
     w.store(engine)
+    if status != 0:
+        engine._check()  # the CPU engine's message for the trouble found (it raises SimulationError)
