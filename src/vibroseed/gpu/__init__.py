@@ -21,8 +21,8 @@ class WarpUnavailableError(RuntimeError):
 
 
 def require_warp():
-    """The ``warp`` module, initialised quietly, or a :class:`WarpUnavailableError` naming the
-    install command."""
+    """The ``warp`` module, initialised without its greeting, or a :class:`WarpUnavailableError`
+    naming the install command."""
     try:
         wp = importlib.import_module("warp")
     except ImportError as exc:
@@ -31,6 +31,6 @@ def require_warp():
         raise WarpUnavailableError(
             f"NVIDIA Warp {wp.__version__} is installed, the GPU parts are tested with {WARP_VERSION}; {INSTALL_HINT}"
         )
-    wp.config.quiet = True
+    wp.config.log_level = wp.LOG_WARNING  # no greeting, no line per module loaded; warnings still shown
     wp.init()
     return wp
