@@ -20,6 +20,7 @@ import numpy as np
 
 from ..engine import params as P
 from ..engine.codes import ERR_CODE, REBUILD_DUE, REBUILDS
+from ..engine.neighbors import XI_COLUMNS, XI_COLUMNS_ROLLING
 from ..engine.system import CAPACITY_MARGIN, SLOT_MARGIN
 from ..engine.tray import TRAY_A, TRAY_V, TRAY_Z, prescribed_motion, tray_acceleration
 from . import forces as gf
@@ -74,7 +75,6 @@ class WarpEngine:
         self.a["ext_force"] = wp.zeros((0, 3), dtype=wp.float64, device=device)
         self.a["ext_torque"] = wp.zeros((0, 3), dtype=wp.float64, device=device)
         self.a["displacement"] = wp.zeros((self.n, 3), dtype=wp.float64, device=device)
-        self.a["up_j"] = arr(e.up_j)  # the slot arrays at the CPU engine's capacity
         self._allocate_scratch(e.capacity, e.slot_capacity)
         self.a["err"].assign(np.asarray(st["err"], dtype=np.int64))
 
@@ -86,7 +86,8 @@ class WarpEngine:
         self.a["nup_new"] = wp.zeros(n, dtype=wp.int32, device=d)
         self.a["j_new"] = wp.zeros(slots, dtype=wp.int32, device=d)
         self.a["on_new"] = wp.zeros(slots, dtype=wp.uint8, device=d)
-        self.a["xi_new"] = wp.zeros((slots, 6 if self.rolling else 3), dtype=wp.float64, device=d)
+        columns = XI_COLUMNS_ROLLING if self.rolling else XI_COLUMNS
+        self.a["xi_new"] = wp.zeros((slots, columns), dtype=wp.float64, device=d)
         self.a["lo_key"] = wp.zeros(2 * slots, dtype=wp.int32, device=d)
         self.a["lo_value"] = wp.zeros(2 * slots, dtype=wp.int32, device=d)
 
