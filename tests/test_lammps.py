@@ -170,6 +170,7 @@ def test_summarise_reproduces_vibroseeds_analysis():
         )
         assert window == r.window
         skip = {"granular_temperature", "temperature_ratio", "regime", "particle_steps_per_second", "warnings"}
+        skip.add("backend")  # which of vibroseed's engines made the steps: not the read-back's to know
         for k, v in sm.items():
             if k not in skip:
                 assert mine[k] == pytest.approx(v, rel=1e-12, abs=1e-15) if isinstance(v, float) else mine[k] == v, k
